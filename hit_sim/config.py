@@ -1,0 +1,154 @@
+"""Typed scenario configuration.
+
+Each section is a frozen dataclass next to the defaults it configures. Field
+metadata carries the allowed range (``lo``/``hi``, inclusive) or the allowed
+``choices`` and a one-line ``doc``; the YAML loader (``hit_sim.scenario``)
+validates against it, so a mistyped key or an out-of-range value is an error
+rather than a silent default. Numbers marked "chosen" are ours: the paper does
+not give them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+
+def _f(default: Any, doc: str, lo: float | None = None, hi: float | None = None,
+       choices: tuple[Any, ...] | None = None) -> Any:
+    meta: dict[str, Any] = {"doc": doc}
+    if lo is not None:
+        meta["lo"] = lo
+    if hi is not None:
+        meta["hi"] = hi
+    if choices is not None:
+        meta["choices"] = choices
+    if isinstance(default, (list, dict)):
+        raise TypeError("use tuples for sequence defaults")
+    return field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class SceneConfig:
+    """Work-cell layout, world frame [m]; floor at z = 0, robot base at the origin of the table edge."""
+
+    table_height: float = _f(0.75, "table top height [m]", 0.3, 1.2)
+    # Four task regions in a row between robot and human (chosen: reachable by both).
+    region_centers: tuple[tuple[float, float], ...] = _f(
+        ((-0.24, 0.45), (-0.08, 0.45), (0.08, 0.45), (0.24, 0.45)),
+        "xy centres of regions 1..4 on the table [m]",
+    )
+    region_half_size: float = _f(0.05, "half side of each square task region [m]", 0.02, 0.15)
+    prep_center: tuple[float, float] = _f((0.0, 0.72), "xy centre of the preparation area [m]")
+    prep_half_size: tuple[float, float] = _f((0.16, 0.05), "half sizes of the preparation area [m]")
+    human_shoulder: tuple[float, float, float] = _f(
+        (0.15, 1.05, 1.30), "the human's right shoulder, world frame [m] (chosen)"
+    )
+
+
+@dataclass(frozen=True)
+class HumanConfig:
+    """The simulated human: a named subject profile plus per-trial variation."""
+
+    subject: str = _f("s1", "subject profile name (s1..s5) or import path module:Class")
+    task_sequence: tuple[int, ...] | None = _f(
+        None, "order of parts 1..4; null draws a permutation from the trial seed"
+    )
+    variation: float = _f(0.1, "relative per-trial spread of the subject's parameters", 0.0, 0.5)
+    react_to_robot: bool = _f(True, "slow down / wait when the robot is in the way")
+
+
+@dataclass(frozen=True)
+class PerceptionConfig:
+    """Skeleton detection from the two cameras, fused and Kalman-filtered (paper §IV-B)."""
+
+    rate_hz: float = _f(30.0, "skeleton tracking rate [Hz] (paper §IV-B)", 1.0, 500.0)
+    noise_top: float = _f(0.012, "std of the top view's wrist detection error [m] (chosen)", 0.0, 0.2)
+    noise_side: float = _f(0.015, "std of the side view's wrist detection error [m] (chosen)", 0.0, 0.2)
+    dropout_top: float = _f(0.03, "probability that the top view misses a frame (chosen)", 0.0, 1.0)
+    dropout_side: float = _f(0.05, "probability that the side view misses a frame (chosen)", 0.0, 1.0)
+    occlusion: bool = _f(True, "drop a view whose line of sight to the wrist is blocked")
+    kf_accel_std: float = _f(3.0, "Kalman filter white-acceleration std [m/s^2] (chosen)", 0.01, 100.0)
+    ft_noise: bool = _f(True, "add the F/T sensor's noise (UR5e datasheet precision)")
+
+
+@dataclass(frozen=True)
+class LowTrackerConfig:
+    """Low-level tracker: Mutable Intention Filter with the ILM (paper §IV-C)."""
+
+    kind: str = _f("mif", "registered tracker name or import path module:Class")
+    mutation_prob: float = _f(0.01, "MIF mutation probability p per update (alpha = 1 - p)", 0.0, 1.0)
+    particles_per_intention: int = _f(40, "particles per intention", 1, 10000)
+    window: int = _f(20, "observation window T_f [samples]", 2, 1000)
+    update_every: int = _f(2, "update every this many samples", 1, 100)
+    tau: float = _f(10.0, "weight temperature tau [1/m]", 0.0, 1e4)
+    goal_half_size: float = _f(0.05, "half size of the goal box sampled per intention [m]", 0.0, 0.5)
+
+
+@dataclass(frozen=True)
+class HighTrackerConfig:
+    """High-level tracker: Bayes filter with the Gaussian ILM (paper §IV-D, Eq. 12)."""
+
+    rate_hz: float = _f(5.0, "high-level tracking rate [Hz] (paper §IV-D)", 0.1, 30.0)
+    alpha_low: float = _f(0.9, "alpha of the low level in the hierarchy (Eq. 2) (chosen)", 0.0, 1.0)
+    alpha_high: float = _f(0.97, "alpha of the high level (Eq. 2), larger than alpha_low (chosen)", 0.0, 1.0)
+    sigma: float = _f(0.02, "Gaussian ILM process noise std per 30 Hz step [m] (chosen)", 1e-4, 1.0)
+    fr_radius: float = _f(0.08, "failure-recovery goal: neighbourhood radius around the TCP [m] (chosen)", 0.0, 1.0)
+
+
+@dataclass(frozen=True)
+class TrackingConfig:
+    low: LowTrackerConfig = field(default_factory=LowTrackerConfig)
+    high: HighTrackerConfig = field(default_factory=HighTrackerConfig)
+
+
+@dataclass(frozen=True)
+class ControlConfig:
+    """Coexistence and cooperation modules (paper §IV-E). Gains are chosen."""
+
+    speed_scale: float = _f(0.3, "robot speed in coexistence, share of maximum (paper §IV-B)", 0.01, 1.0)
+    guided_speed_scale: float = _f(1.0, "speed limit while guided, share of maximum (chosen)", 0.01, 1.0)
+    detect_prob: float = _f(0.8, "task intention detected above this probability (paper §IV-E)", 0.0, 1.0)
+    detect_hold: float = _f(1.5, "... held this long [s] (paper §IV-E)", 0.0, 30.0)
+    finish_prob: float = _f(0.25, "alignment finished below this probability (paper §IV-E)", 0.0, 1.0)
+    coop_prob: float = _f(0.9, "switch to cooperation above this P(CO) (paper §IV-E)", 0.0, 1.0)
+    coop_hold: float = _f(0.5, "... held this long [s] (paper §IV-E)", 0.0, 30.0)
+    apf_radius: float = _f(0.25, "repulsive field radius around the tracked wrist [m] (chosen)", 0.0, 2.0)
+    apf_gain: float = _f(0.05, "repulsive field gain [m^2/s] (chosen)", 0.0, 10.0)
+    approach_height: float = _f(0.10, "height of the ready-to-push pose above the part [m] (chosen)", 0.02, 0.5)
+    push_force: float = _f(30.0, "push ends when the F/T force exceeds this [N] (chosen)", 1.0, 50.0)
+    push_speed: float = _f(0.03, "downward speed of the force-controlled push [m/s] (chosen)", 0.001, 0.5)
+    push_goal_noise: float = _f(0.004, "half width of the uniform noise on the push goal [m] (paper §IV-E)", 0.0, 0.1)
+    admittance_mass: float = _f(4.0, "admittance virtual mass [kg] (chosen)", 0.01, 100.0)
+    admittance_damping: float = _f(40.0, "admittance virtual damping [N s/m] (chosen)", 0.1, 1000.0)
+    contact_force: float = _f(3.0, "guidance contact detected above this F/T force [N] (chosen)", 0.1, 50.0)
+    release_time: float = _f(0.6, "guidance ends after the force stays below contact_force this long [s] (chosen)", 0.0, 10.0)
+    smoothing_window: int = _f(5, "running mean of joint velocities over this many ticks (paper §IV-E)", 1, 100)
+
+
+@dataclass(frozen=True)
+class OutputConfig:
+    """What a run writes besides metrics.json and trace.npz."""
+
+    figures: bool = _f(True, "write the tracking and trajectory/force figures")
+    video: bool = _f(False, "write video.mp4 (also --video)")
+    fps: float = _f(30.0, "video frame rate [Hz]", 1.0, 120.0)
+    width: int = _f(480, "width of each camera view [px]", 64, 3840)
+    height: int = _f(360, "height of each camera view [px]", 64, 2160)
+    views: tuple[str, ...] = _f(("top", "side"), "cameras shown side by side")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One trial: scene, subject, hidden sequence, system, parameters, seed."""
+
+    name: str = _f("default", "scenario name")
+    system: str = _f("hit", "hit | coexistence | cooperation, or import path module:Class")
+    seed: int = _f(0, "trial seed: every random number derives from it", 0, 2**63 - 1)
+    time_limit: float = _f(240.0, "trial time limit [s] (chosen)", 0.1, 3600.0)
+    scene: SceneConfig = field(default_factory=SceneConfig)
+    human: HumanConfig = field(default_factory=HumanConfig)
+    perception: PerceptionConfig = field(default_factory=PerceptionConfig)
+    tracking: TrackingConfig = field(default_factory=TrackingConfig)
+    control: ControlConfig = field(default_factory=ControlConfig)
+    output: OutputConfig = field(default_factory=OutputConfig)

@@ -1,0 +1,102 @@
+"""MJCF names and physical constants shared across hit_sim, with their sources.
+
+Every string that names an element of the MuJoCo model lives here, so that
+code never scatters literals (DESIGN.md, "Contracts").
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+# --- Paths -------------------------------------------------------------------
+PACKAGE_ROOT = Path(__file__).resolve().parent
+REPO_ROOT = PACKAGE_ROOT.parent
+ASSETS_DIR = REPO_ROOT / "assets"
+ROBOT_DIR = ASSETS_DIR / "ur5e_handE"
+ROBOT_XML = ROBOT_DIR / "ur5e_handE.xml"
+ROBOT_SCENE_XML = ROBOT_DIR / "scene.xml"
+CONNECTOR_DIR = ASSETS_DIR / "connectors"
+
+# --- Robot names (DESIGN.md contracts) ---------------------------------------
+ARM_JOINTS: tuple[str, ...] = (
+    "shoulder_pan_joint",
+    "shoulder_lift_joint",
+    "elbow_joint",
+    "wrist_1_joint",
+    "wrist_2_joint",
+    "wrist_3_joint",
+)
+FINGER_JOINTS: tuple[str, ...] = ("left_finger_joint", "right_finger_joint")
+ARM_ACTUATORS: tuple[str, ...] = tuple(j.replace("_joint", "") for j in ARM_JOINTS)
+GRIPPER_ACTUATOR = "gripper"
+FLANGE_SITE = "flange"
+TCP_SITE = "tcp"
+WRIST_FORCE_SENSOR = "wrist_force"
+WRIST_TORQUE_SENSOR = "wrist_torque"
+HOME_KEY = "home"
+ROBOT_BASE_BODY = "base"
+GRIPPER_BODY = "hande"
+GRASP_SITE = "grasp_handle"  # where the human takes hold of the gripper
+
+# --- Scene names --------------------------------------------------------------
+TOP_CAMERA = "top"
+SIDE_CAMERA = "side"
+CAMERAS: tuple[str, ...] = (TOP_CAMERA, SIDE_CAMERA)
+HUMAN_WRIST_BODY = "human_wrist"
+HUMAN_WRIST_SITE = "human_wrist_site"
+HUMAN_GEOMS: tuple[str, ...] = ("human_hand", "human_forearm")
+NUM_PARTS = 4
+REGION_SITES: tuple[str, ...] = tuple(f"region_{i}" for i in range(1, NUM_PARTS + 1))
+PREP_SITE = "prep_area"
+MALE_BODIES: tuple[str, ...] = tuple(f"male_{i}" for i in range(1, NUM_PARTS + 1))
+FEMALE_BODIES: tuple[str, ...] = tuple(f"female_{i}" for i in range(1, NUM_PARTS + 1))
+# The human's pull on the gripper: a spatial tendon from the hand to the grasp
+# handle, driven by a force-limited spring-damper actuator (DESIGN.md "Human force").
+GUIDE_TENDON = "human_guide"
+GUIDE_ACTUATOR = "human_guide"
+
+# --- Physics ------------------------------------------------------------------
+PHYSICS_DT = 0.002  # [s] F/T sensor at 500 Hz (paper §IV-B)
+TRACKING_HZ = 30.0  # [Hz] skeleton tracking and low-level tracker (paper §IV-B, §IV-C)
+HIGH_LEVEL_HZ = 5.0  # [Hz] high-level tracker (paper §IV-D)
+GRAVITY = 9.81  # [m/s^2]
+
+# --- UR5e (Universal Robots, "DH parameters for calculations of kinematics and dynamics") ---
+UR5E_DH_A = (0.0, -0.425, -0.3922, 0.0, 0.0, 0.0)  # [m]
+UR5E_DH_D = (0.1625, 0.0, 0.0, 0.1333, 0.0997, 0.0996)  # [m]
+UR5E_DH_ALPHA = (math.pi / 2, 0.0, 0.0, math.pi / 2, -math.pi / 2, 0.0)  # [rad]
+UR5E_LINK_MASS = (3.761, 8.058, 2.846, 1.37, 1.3, 0.365)  # [kg]
+# Centre of mass of link i in DH frame i [m] (same UR table).
+UR5E_LINK_COM = (
+    (0.0, -0.02561, 0.00193),
+    (0.2125, 0.0, 0.11336),
+    (0.15, 0.0, 0.0265),
+    (0.0, -0.0018, 0.01634),
+    (0.0, 0.0018, 0.01634),
+    (0.0, 0.0, -0.001159),
+)
+UR5E_BASE_MASS = 4.0  # [kg] base casing; not in the DH table (chosen, the base is fixed)
+UR5E_JOINT_RANGE = (
+    (-2 * math.pi, 2 * math.pi),
+    (-2 * math.pi, 2 * math.pi),
+    (-math.pi, math.pi),  # elbow: +-pi in practice (UR5e datasheet)
+    (-2 * math.pi, 2 * math.pi),
+    (-2 * math.pi, 2 * math.pi),
+    (-2 * math.pi, 2 * math.pi),
+)
+UR5E_MAX_JOINT_SPEED = math.radians(180.0)  # [rad/s] UR5e datasheet, every joint
+UR5E_MAX_TCP_SPEED = 1.0  # [m/s] UR5e datasheet
+# Rated joint torques [N m] (UR5e datasheet: size 3 joints 150, size 1 joints 28).
+UR5E_JOINT_TORQUE = (150.0, 150.0, 150.0, 28.0, 28.0, 28.0)
+# Wrist F/T sensor (UR5e datasheet): range and precision.
+FT_FORCE_RANGE = 50.0  # [N]
+FT_FORCE_PRECISION = 3.5  # [N]
+FT_TORQUE_RANGE = 10.0  # [N m]
+FT_TORQUE_PRECISION = 0.2  # [N m]
+
+# --- Robotiq Hand-E (Robotiq Hand-E manual) -----------------------------------
+HANDE_STROKE = 0.050  # [m] total, 25 mm per finger
+HANDE_FINGER_TRAVEL = 0.025  # [m]
+HANDE_MASS = 1.0  # [kg] about 1 kg
+HANDE_GRIP_FORCE = (20.0, 185.0)  # [N]

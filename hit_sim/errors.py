@@ -1,0 +1,23 @@
+"""Exception hierarchy: every error hit_sim raises on purpose derives from HitSimError."""
+
+from __future__ import annotations
+
+
+class HitSimError(Exception):
+    """Root of all hit_sim errors."""
+
+
+class ConfigError(HitSimError, ValueError):
+    """A scenario, sweep file or parameter that does not validate.
+
+    The message is one line naming the file, the key path, the bad value and
+    what is allowed.
+    """
+
+
+class ModelError(HitSimError):
+    """A MuJoCo model that cannot be built or lacks a required element."""
+
+
+class SimulationDiverged(HitSimError):
+    """The physics produced non-finite state or MuJoCo reported instability."""
