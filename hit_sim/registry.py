@@ -1,0 +1,159 @@
+"""Name registries for the pluggable families: systems, low-level trackers, subjects.
+
+A scenario names its system, tracker and subject by a short registered name
+(``hit``, ``mif``, ``s1``) or by an import path ``package.module:Name``. The
+built-ins register themselves from their own modules with the ``register``
+decorator; to keep ``hit_sim.scenario`` free of import cycles a registry
+imports those modules only on its first lookup.
+
+    >>> from hit_sim.registry import SYSTEMS
+    >>> @SYSTEMS.register("my_system")
+    ... class MySystem: ...
+    >>> SYSTEMS.get("my_system") is MySystem
+    True
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any, Generic, TypeVar
+
+from hit_sim.errors import ConfigError
+
+__all__ = ["LOW_TRACKERS", "SUBJECTS", "SYSTEMS", "Registry", "import_object"]
+
+T = TypeVar("T")
+
+
+def import_object(path: str) -> Any:
+    """Import ``package.module:Name`` (``Name`` may be dotted) and return the object.
+
+    Raises:
+        ConfigError: malformed path, module that does not import, missing attribute.
+    """
+    module_name, sep, attr_path = path.partition(":")
+    if not sep or not module_name or not attr_path:
+        raise ConfigError(f"malformed import path {path!r}; expected 'package.module:Name'")
+    try:
+        obj: Any = importlib.import_module(module_name)
+    except Exception as exc:  # an import path is user input: any failure is a config error
+        raise ConfigError(
+            f"cannot import module {module_name!r} of {path!r}: {type(exc).__name__}: {exc}"
+        ) from exc
+    for attr in attr_path.split("."):
+        try:
+            obj = getattr(obj, attr)
+        except AttributeError:
+            raise ConfigError(f"module {module_name!r} has no attribute {attr_path!r}") from None
+    return obj
+
+
+class Registry(Generic[T]):
+    """A mapping from short names to objects (classes or factories) of one kind.
+
+    Args:
+        kind: what the registry holds, singular, used in messages ("system").
+        modules: modules that register the built-ins; imported on the first
+            lookup. A module that does not exist (yet) is skipped; one that
+            exists but fails to import raises, because that is a bug.
+    """
+
+    def __init__(self, kind: str, modules: Sequence[str] = ()) -> None:
+        if not kind:
+            raise ValueError("Registry kind must be a non-empty string")
+        self.kind = kind
+        self._modules = tuple(modules)
+        self._entries: dict[str, T] = {}
+        self._loaded = False
+        self._missing_modules: list[str] = []
+
+    # -- registration ------------------------------------------------------
+    def register(self, name: str) -> Callable[[T], T]:
+        """Decorator registering the decorated object under ``name``.
+
+        Re-registering the same object is a no-op (modules may be re-imported);
+        registering a different object under a taken name is an error.
+        """
+        if not isinstance(name, str) or not name or ":" in name:
+            raise ValueError(f"{self.kind} name must be a non-empty string without ':' (got {name!r})")
+
+        def decorator(obj: T) -> T:
+            previous = self._entries.get(name)
+            if previous is not None and previous is not obj and _qualname(previous) != _qualname(obj):
+                raise ValueError(
+                    f"{self.kind} {name!r} is already registered to {_qualname(previous)}"
+                )
+            self._entries[name] = obj
+            return obj
+
+        return decorator
+
+    # -- lookup ------------------------------------------------------------
+    def _load(self) -> None:
+        if self._loaded:
+            return
+        self._loaded = True
+        for module in self._modules:
+            try:
+                importlib.import_module(module)
+            except ModuleNotFoundError as exc:
+                # Only tolerate the module itself (or a parent package) being absent.
+                if exc.name is not None and (module == exc.name or module.startswith(exc.name + ".")):
+                    self._missing_modules.append(module)
+                else:
+                    raise
+
+    def names(self) -> tuple[str, ...]:
+        """Registered names, sorted."""
+        self._load()
+        return tuple(sorted(self._entries))
+
+    def __contains__(self, name: object) -> bool:
+        self._load()
+        return name in self._entries
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.names())
+
+    def __len__(self) -> int:
+        return len(self.names())
+
+    def get(self, name_or_path: str) -> T:
+        """The object registered as ``name_or_path``, or imported from ``module:Name``.
+
+        Raises:
+            ConfigError: unknown name (the message lists the registered names)
+                or an import path that does not resolve.
+        """
+        self._load()
+        if not isinstance(name_or_path, str):
+            raise ConfigError(f"{self.kind} must be a name or import path string (got {name_or_path!r})")
+        if ":" in name_or_path:
+            return import_object(name_or_path)  # type: ignore[no-any-return]
+        try:
+            return self._entries[name_or_path]
+        except KeyError:
+            raise ConfigError(
+                f"unknown {self.kind} {name_or_path!r}; {self.describe_allowed()}"
+            ) from None
+
+    def describe_allowed(self) -> str:
+        """Human-readable list of what ``get`` accepts, for error messages."""
+        names = ", ".join(self.names()) or "none registered"
+        text = f"registered {self.kind}s: {names}, or an import path 'package.module:Name'"
+        if self._missing_modules:
+            text += f" (not importable yet: {', '.join(self._missing_modules)})"
+        return text
+
+    def __repr__(self) -> str:
+        return f"Registry({self.kind!r}, names={list(self._entries)})"
+
+
+def _qualname(obj: Any) -> str:
+    return f"{getattr(obj, '__module__', '?')}.{getattr(obj, '__qualname__', repr(obj))}"
+
+
+SYSTEMS: Registry[Any] = Registry("system", modules=("hit_sim.systems",))
+LOW_TRACKERS: Registry[Any] = Registry("low-level tracker", modules=("hit_sim.intention",))
+SUBJECTS: Registry[Any] = Registry("subject", modules=("hit_sim.human.subjects",))
