@@ -1,0 +1,169 @@
+"""Joint-velocity control of the UR5e through mink's differential IK.
+
+The controller owns a robot-only copy of the model (``ur5e_handE.xml``) for the
+IK, so the work cell's free parts never enter the QP. Each call maps the arm's
+measured joint positions and a TCP target (a pose, or a linear velocity that
+is integrated into one) to joint velocities, solved by ``mink.solve_ik`` with a
+frame task on ``tcp``, a posture task, configuration limits and joint-speed
+limits scaled by ``speed_scale`` (30 % in coexistence, paper §IV-B). The TCP's
+linear speed is capped at ``speed_scale`` × 1 m/s (UR5e datasheet) by limiting
+the step towards the target. The resulting velocities are written to the
+arm's velocity actuators; MuJoCo's actuators track them against contacts and
+external forces.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mink
+import mujoco
+import numpy as np
+
+from hit_sim import constants as C
+from hit_sim.errors import ConfigError
+
+# Tool pointing straight down (world -z), fingers along world x: the pushing
+# orientation over the table (chosen).
+TOOL_DOWN_QUAT = np.array([0.0, 1.0, 0.0, 0.0])  # wxyz, rotation of pi about x
+
+
+@dataclass(frozen=True)
+class ArmIndices:
+    """Addresses of the arm in a (scene) model."""
+
+    qpos: np.ndarray  # (6,) int
+    qvel: np.ndarray  # (6,) int
+    actuators: np.ndarray  # (6,) int
+    gripper_actuator: int
+
+    @classmethod
+    def from_model(cls, model: mujoco.MjModel) -> ArmIndices:
+        try:
+            joints = [model.joint(j) for j in C.ARM_JOINTS]
+            acts = [model.actuator(a).id for a in C.ARM_ACTUATORS]
+            grip = model.actuator(C.GRIPPER_ACTUATOR).id
+        except KeyError as exc:
+            raise ConfigError(f"model lacks a UR5e element: {exc}") from None
+        return cls(
+            qpos=np.array([j.qposadr[0] for j in joints]),
+            qvel=np.array([j.dofadr[0] for j in joints]),
+            actuators=np.array(acts),
+            gripper_actuator=grip,
+        )
+
+
+class ArmController:
+    """Differential IK from TCP targets to joint velocities.
+
+    Args:
+        base_pos_world: position of the robot base in the world [m] (the base is
+            not rotated in the work cell).
+        speed_scale: share of the UR5e's maximum joint (180 deg/s) and TCP
+            (1 m/s) speed allowed; 0.3 is the coexistence default.
+        dt: control period [s] (30 Hz by default).
+        orientation_cost: weight of the tool orientation error against position.
+        posture_cost: weight pulling the arm toward the home posture (keeps the
+            redundant wrist and elbow away from singular configurations).
+    """
+
+    def __init__(
+        self,
+        base_pos_world: np.ndarray | tuple[float, float, float] = (0.0, 0.0, 0.0),
+        *,
+        speed_scale: float = 0.3,
+        dt: float = 1.0 / C.TRACKING_HZ,
+        orientation_cost: float = 0.5,
+        posture_cost: float = 1e-2,
+    ) -> None:
+        if not 0.0 < speed_scale <= 1.0:
+            raise ConfigError(f"speed_scale must be in (0, 1], got {speed_scale}")
+        if dt <= 0.0:
+            raise ConfigError(f"dt must be positive, got {dt}")
+        self.ik_model = mujoco.MjModel.from_xml_path(str(C.ROBOT_XML))
+        self.base_pos_world = np.asarray(base_pos_world, dtype=float)
+        self.dt = dt
+        self.configuration = mink.Configuration(self.ik_model)
+        self.configuration.update_from_keyframe(C.HOME_KEY)
+        self._arm_q = np.array([self.ik_model.joint(j).qposadr[0] for j in C.ARM_JOINTS])
+        self._arm_v = np.array([self.ik_model.joint(j).dofadr[0] for j in C.ARM_JOINTS])
+        self.tcp_task = mink.FrameTask(
+            C.TCP_SITE, "site", position_cost=1.0, orientation_cost=orientation_cost, lm_damping=1e-3
+        )
+        self.posture_task = mink.PostureTask(self.ik_model, cost=posture_cost)
+        self.posture_task.set_target_from_configuration(self.configuration)
+        self.home_q = self.configuration.q[self._arm_q].copy()
+        self._q = self.configuration.q.copy()
+        self.speed_scale = speed_scale
+        self.set_speed_scale(speed_scale)
+
+    def set_speed_scale(self, speed_scale: float) -> None:
+        """Change the share of maximum speed (e.g. faster while guided)."""
+        if not 0.0 < speed_scale <= 1.0:
+            raise ConfigError(f"speed_scale must be in (0, 1], got {speed_scale}")
+        self.speed_scale = speed_scale
+        vmax = C.UR5E_MAX_JOINT_SPEED * speed_scale
+        self.limits = [
+            mink.ConfigurationLimit(self.ik_model),
+            mink.VelocityLimit(self.ik_model, dict.fromkeys(C.ARM_JOINTS, vmax)),
+        ]
+        self.max_tcp_speed = C.UR5E_MAX_TCP_SPEED * speed_scale
+
+    def tcp_pose(self, q_arm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """World TCP position (3,) [m] and rotation (3, 3) for arm joints ``q_arm`` (6,) [rad]."""
+        self._load(q_arm)
+        T = self.configuration.get_transform_frame_to_world(C.TCP_SITE, "site")
+        return T.translation() + self.base_pos_world, T.rotation().as_matrix()
+
+    def _load(self, q_arm: np.ndarray) -> None:
+        self._q[self._arm_q] = q_arm
+        self.configuration.update(self._q)
+
+    def velocities_to_pose(
+        self,
+        q_arm: np.ndarray,
+        target_pos_world: np.ndarray,
+        target_quat: np.ndarray = TOOL_DOWN_QUAT,
+        max_tcp_speed: float | None = None,
+    ) -> np.ndarray:
+        """Joint velocities (6,) [rad/s] that move the TCP toward a world pose at bounded speed."""
+        self._load(q_arm)
+        vmax = self.max_tcp_speed if max_tcp_speed is None else min(max_tcp_speed, self.max_tcp_speed)
+        T = self.configuration.get_transform_frame_to_world(C.TCP_SITE, "site")
+        pos = T.translation()
+        goal = np.asarray(target_pos_world, dtype=float) - self.base_pos_world
+        step = goal - pos
+        dist = float(np.linalg.norm(step))
+        max_step = vmax * self.dt
+        if dist > max_step:
+            goal = pos + step * (max_step / dist)
+        target = mink.SE3.from_rotation_and_translation(mink.SO3(np.asarray(target_quat, float)), goal)
+        self.tcp_task.set_target(target)
+        v = mink.solve_ik(
+            self.configuration,
+            [self.tcp_task, self.posture_task],
+            self.dt,
+            solver="daqp",
+            damping=1e-3,
+            limits=self.limits,
+        )
+        return v[self._arm_v]
+
+    def velocities_for_tcp_velocity(
+        self,
+        q_arm: np.ndarray,
+        tcp_vel_world: np.ndarray,
+        target_quat: np.ndarray = TOOL_DOWN_QUAT,
+    ) -> np.ndarray:
+        """Joint velocities (6,) that realise a TCP linear velocity (3,) [m/s], clipped to the speed limit."""
+        pos, _ = self.tcp_pose(q_arm)
+        v = np.asarray(tcp_vel_world, dtype=float)
+        speed = float(np.linalg.norm(v))
+        if speed > self.max_tcp_speed:
+            v = v * (self.max_tcp_speed / speed)
+        return self.velocities_to_pose(q_arm, pos + v * self.dt, target_quat)
+
+
+def apply_joint_velocities(data: mujoco.MjData, idx: ArmIndices, qdot: np.ndarray) -> None:
+    """Write commanded joint velocities (6,) [rad/s] into the arm's velocity actuators."""
+    data.ctrl[idx.actuators] = qdot
