@@ -6,7 +6,7 @@
     <default class="ur5e">
       <joint axis="0 0 1" actuatorgravcomp="true"/>
       <default class="visual"><geom type="mesh" contype="0" conaffinity="0" group="2" rgba="0.7 0.72 0.75 1"/></default>
-      <default class="collision"><geom group="3" contype="2" conaffinity="13" rgba="0.6 0.3 0.3 0.3" friction="0.8 0.01 0.001"/></default>
+      <default class="collision"><geom group="3" contype="2" conaffinity="45" rgba="0.6 0.3 0.3 0.3" friction="0.8 0.01 0.001"/></default>
     </default>
   </default>
   <asset>

@@ -161,7 +161,7 @@ def link_com_body(i: int) -> np.ndarray:
 def cylinder_inertia(mass: float, segs: list[Segment], com: np.ndarray) -> np.ndarray:
     """Diagonal inertia [kg m^2] of ``mass`` spread over the segments' cylinders (about ``com``, body axes)."""
     vols = np.array([math.pi * s.radius**2 * np.linalg.norm(np.subtract(s.p1, s.p0)) for s in segs])
-    I = np.zeros((3, 3))
+    inertia = np.zeros((3, 3))
     for s, v in zip(segs, vols, strict=True):
         m = mass * v / vols.sum()
         p0, p1 = np.asarray(s.p0, float), np.asarray(s.p1, float)
@@ -171,8 +171,8 @@ def cylinder_inertia(mass: float, segs: list[Segment], com: np.ndarray) -> np.nd
         i_tr = m * (3 * s.radius**2 + L**2) / 12.0
         Ic = i_tr * np.eye(3) + (i_ax - i_tr) * np.outer(u, u)
         r = 0.5 * (p0 + p1) - com
-        I += Ic + m * (r @ r * np.eye(3) - np.outer(r, r))
-    return np.diag(I).copy()
+        inertia += Ic + m * (r @ r * np.eye(3) - np.outer(r, r))
+    return np.diag(inertia).copy()
 
 
 def _fmt(v: np.ndarray | tuple[float, ...] | list[float]) -> str:
@@ -201,7 +201,7 @@ def robot_xml() -> str:
     add('    <default class="ur5e">')
     add('      <joint axis="0 0 1" actuatorgravcomp="true"/>')
     add('      <default class="visual"><geom type="mesh" contype="0" conaffinity="0" group="2" rgba="0.7 0.72 0.75 1"/></default>')
-    add('      <default class="collision"><geom group="3" contype="2" conaffinity="13" rgba="0.6 0.3 0.3 0.3" friction="0.8 0.01 0.001"/></default>')
+    add('      <default class="collision"><geom group="3" contype="2" conaffinity="45" rgba="0.6 0.3 0.3 0.3" friction="0.8 0.01 0.001"/></default>')
     add("    </default>")
     add("  </default>")
     add("  <asset>")
