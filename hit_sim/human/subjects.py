@@ -1,0 +1,225 @@
+"""Subject profiles: how one simulated person moves, aligns, hesitates and guides.
+
+The paper's pilot study had five subjects (§V). ``s1`` ... ``s5`` are five
+invented profiles spanning a realistic spread (fast/slow, skilled/sloppy,
+patient/impatient); every number is chosen, within the ranges in each field's
+metadata. A trial draws its own variant of the profile with
+:func:`sample_trial_subject` (``HumanConfig.variation``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from hit_sim.constants import NUM_PARTS
+from hit_sim.errors import ConfigError
+from hit_sim.human.motion import (
+    MAX_REACH_PEAK_SPEED,
+    MIN_JERK_PEAK_FACTOR,
+    Dwell,
+    Reach,
+    Tremor,
+    bow_vector,
+    make_dwell,
+    reach_duration,
+)
+
+FloatArray = NDArray[np.float64]
+
+
+def _p(lo: float, hi: float, doc: str) -> Any:
+    """A profile parameter with its physical range [lo, hi] (inclusive)."""
+    return field(metadata={"lo": lo, "hi": hi, "doc": doc})
+
+
+@dataclass(frozen=True)
+class SubjectProfile:
+    """One simulated subject. Units in brackets; ranges in each field's metadata."""
+
+    name: str
+    speed_factor: float = _p(0.8, 1.4, "reach speed factor; reach duration divides by it [-]")
+    duration_jitter: float = _p(0.0, 0.3, "relative std of single reach durations [-]")
+    path_curvature: float = _p(0.0, 0.2, "bow of a reach: mid-path offset / reach distance [-]")
+    tremor_amplitude: float = _p(0.0, 0.001, "bound on the tremor displacement [m] (sub-millimetre)")
+    dwell_mean: float = _p(1.5, 12.0, "mean alignment dwell time [s]")
+    dwell_std: float = _p(0.0, 5.0, "std of the alignment dwell time [s]")
+    approach_error_std: float = _p(0.0, 0.02, "per-axis xy error at the end of the reach, before corrections [m]")
+    align_error_std: float = _p(0.0001, 0.003, "per-axis xy std of the final alignment error [m]")
+    correction_rate: float = _p(0.2, 3.0, "corrective motions per second of dwell [1/s]")
+    hesitation_prob: float = _p(0.0, 1.0, "probability that a reach pauses midway [-]")
+    hesitation_time: float = _p(0.0, 5.0, "mean length of such a pause [s]")
+    change_of_mind_prob: float = _p(0.0, 1.0, "probability that a reach is retargeted midway [-]")
+    guide_stiffness: float = _p(50.0, 2000.0, "stiffness of the hand-gripper spring when guiding [N/m]")
+    guide_damping: float = _p(1.0, 200.0, "damping of the hand-gripper spring [N s/m]")
+    guide_force_limit: float = _p(5.0, 25.0, "largest guiding force [N] (F/T range is 50 N)")
+    patience: float = _p(2.0, 120.0, "how long the human waits for the robot before re-aligning / giving up [s]")
+    slowdown_distance: float = _p(0.0, 1.0, "the human slows down when the robot is closer than this [m]")
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise ConfigError(f"subject name must be a non-empty string, got {self.name!r}")
+        for f in fields(self):
+            if f.name == "name":
+                continue
+            value = getattr(self, f.name)
+            lo, hi = f.metadata["lo"], f.metadata["hi"]
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and lo <= value <= hi):
+                raise ConfigError(
+                    f"subject {self.name!r}: {f.name} = {value!r} is outside [{lo}, {hi}] ({f.metadata['doc']})"
+                )
+
+    # -- helpers for the agent ------------------------------------------------
+    def reach_time(self, distance_m: float, rng: np.random.Generator | None = None) -> float:
+        """Duration [s] of a reach over ``distance_m`` [m] for this subject.
+
+        :func:`~hit_sim.human.motion.reach_duration` with this subject's speed
+        factor; with ``rng``, times a log-normal jitter (``duration_jitter``,
+        clipped at 2 std), never so short that the peak speed exceeds 1.5 m/s.
+        """
+        duration = reach_duration(distance_m, self.speed_factor)
+        if rng is not None and self.duration_jitter > 0.0:
+            z = float(np.clip(rng.standard_normal(), -2.0, 2.0))
+            duration *= math.exp(self.duration_jitter * z)
+        return max(duration, MIN_JERK_PEAK_FACTOR * distance_m / MAX_REACH_PEAK_SPEED, 0.2)
+
+    def plan_reach(self, t0: float, start: ArrayLike, goal: ArrayLike, rng: np.random.Generator,
+                   duration: float | None = None) -> Reach:
+        """A bowed minimum-jerk reach from ``start`` to ``goal`` [m] starting at ``t0`` [s].
+
+        The bow's size is ``path_curvature`` times the distance, its sideways
+        sense random; the duration is :meth:`reach_time` unless given.
+        """
+        start_v = np.asarray(start, dtype=float)
+        goal_v = np.asarray(goal, dtype=float)
+        dist = float(np.linalg.norm(goal_v - start_v))
+        side = 1.0 if rng.random() < 0.5 else -1.0
+        bow = bow_vector(start_v, goal_v, self.path_curvature * rng.uniform(0.5, 1.5), side_sign=side)
+        if duration is None:
+            duration = self.reach_time(dist, rng)
+        return Reach(t0, duration, start_v, goal_v, bow)
+
+    def draw_dwell_time(self, rng: np.random.Generator) -> float:
+        """Alignment dwell time [s]: gamma-distributed with ``dwell_mean`` and ``dwell_std``."""
+        if self.dwell_std <= 0.0:
+            return self.dwell_mean
+        shape = (self.dwell_mean / self.dwell_std) ** 2
+        return float(rng.gamma(shape, self.dwell_std**2 / self.dwell_mean))
+
+    def draw_approach_error(self, rng: np.random.Generator) -> FloatArray:
+        """Where the reach lands relative to the target: (3,) [m], xy Gaussian, z = 0."""
+        return np.array([*(self.approach_error_std * rng.standard_normal(2)), 0.0])
+
+    def draw_alignment_error(self, rng: np.random.Generator) -> FloatArray:
+        """Final placement error of the male part: (3,) [m], xy Gaussian, z = 0."""
+        return np.array([*(self.align_error_std * rng.standard_normal(2)), 0.0])
+
+    def plan_alignment(self, t0: float, start: ArrayLike, final: ArrayLike, rng: np.random.Generator,
+                       duration: float | None = None) -> Dwell:
+        """Alignment dwell from ``start`` to ``final`` [m] with about ``correction_rate`` corrections per second."""
+        if duration is None:
+            duration = self.draw_dwell_time(rng)
+        n = max(1, round(self.correction_rate * duration))
+        jitter = max(self.approach_error_std, self.align_error_std) / 2.0
+        return make_dwell(t0, duration, start, final, rng, n_corrections=n, jitter_m=jitter)
+
+    def make_tremor(self, rng: np.random.Generator) -> Tremor:
+        """This subject's tremor (8-12 Hz, norm at most ``tremor_amplitude``)."""
+        return Tremor.sample(rng, self.tremor_amplitude)
+
+    def draw_hesitation(self, rng: np.random.Generator) -> float:
+        """Length [s] of a midway pause in the next reach; 0 for none."""
+        if rng.random() >= self.hesitation_prob or self.hesitation_time <= 0.0:
+            return 0.0
+        return float(rng.exponential(self.hesitation_time))
+
+    def draws_change_of_mind(self, rng: np.random.Generator) -> bool:
+        """Whether the next reach is retargeted midway."""
+        return bool(rng.random() < self.change_of_mind_prob)
+
+
+SUBJECTS: dict[str, SubjectProfile] = {
+    p.name: p
+    for p in (
+        # Skilled and quick, patient: the "expert".
+        SubjectProfile(
+            name="s1", speed_factor=1.15, duration_jitter=0.08, path_curvature=0.06,
+            tremor_amplitude=0.0003, dwell_mean=3.0, dwell_std=0.8, approach_error_std=0.004,
+            align_error_std=0.00035, correction_rate=1.2, hesitation_prob=0.05, hesitation_time=0.6,
+            change_of_mind_prob=0.05, guide_stiffness=400.0, guide_damping=25.0,
+            guide_force_limit=15.0, patience=30.0, slowdown_distance=0.25,
+        ),
+        # Average on every count.
+        SubjectProfile(
+            name="s2", speed_factor=1.0, duration_jitter=0.10, path_curvature=0.08,
+            tremor_amplitude=0.0004, dwell_mean=3.5, dwell_std=1.0, approach_error_std=0.005,
+            align_error_std=0.00045, correction_rate=1.0, hesitation_prob=0.10, hesitation_time=0.8,
+            change_of_mind_prob=0.10, guide_stiffness=300.0, guide_damping=20.0,
+            guide_force_limit=12.0, patience=25.0, slowdown_distance=0.30,
+        ),
+        # Slow and careful, very patient, keeps well away from the robot.
+        SubjectProfile(
+            name="s3", speed_factor=0.85, duration_jitter=0.08, path_curvature=0.05,
+            tremor_amplitude=0.0003, dwell_mean=5.0, dwell_std=1.2, approach_error_std=0.003,
+            align_error_std=0.0003, correction_rate=0.8, hesitation_prob=0.15, hesitation_time=1.0,
+            change_of_mind_prob=0.05, guide_stiffness=250.0, guide_damping=20.0,
+            guide_force_limit=10.0, patience=45.0, slowdown_distance=0.40,
+        ),
+        # Fast and impatient, curved paths, pushes the robot hard.
+        SubjectProfile(
+            name="s4", speed_factor=1.3, duration_jitter=0.12, path_curvature=0.12,
+            tremor_amplitude=0.0006, dwell_mean=2.6, dwell_std=0.7, approach_error_std=0.007,
+            align_error_std=0.0005, correction_rate=1.5, hesitation_prob=0.05, hesitation_time=0.5,
+            change_of_mind_prob=0.20, guide_stiffness=600.0, guide_damping=30.0,
+            guide_force_limit=22.0, patience=12.0, slowdown_distance=0.15,
+        ),
+        # Sloppy and hesitant: the one whose placements often miss the fit tolerance.
+        SubjectProfile(
+            name="s5", speed_factor=0.95, duration_jitter=0.15, path_curvature=0.10,
+            tremor_amplitude=0.0007, dwell_mean=3.0, dwell_std=1.5, approach_error_std=0.008,
+            align_error_std=0.0009, correction_rate=1.0, hesitation_prob=0.30, hesitation_time=1.2,
+            change_of_mind_prob=0.15, guide_stiffness=350.0, guide_damping=20.0,
+            guide_force_limit=18.0, patience=20.0, slowdown_distance=0.30,
+        ),
+    )
+}
+
+
+def get_subject(name: str) -> SubjectProfile:
+    """The registered profile called ``name``; ConfigError listing the valid names otherwise."""
+    try:
+        return SUBJECTS[name]
+    except (KeyError, TypeError):
+        raise ConfigError(
+            f"unknown subject {name!r}; valid subjects: {', '.join(sorted(SUBJECTS))}"
+        ) from None
+
+
+def sample_trial_subject(profile: SubjectProfile, variation: float,
+                         rng: np.random.Generator) -> SubjectProfile:
+    """Per-trial variant of ``profile``.
+
+    Every numeric parameter is multiplied by ``exp(variation * z)``, ``z``
+    standard normal (median-preserving log-normal with relative spread
+    ``variation``), then clipped to the parameter's physical range. The draws
+    happen in field order, so the same generator state gives the same variant.
+    """
+    if not (math.isfinite(variation) and 0.0 <= variation <= 1.0):
+        raise ConfigError(f"variation must be in [0, 1], got {variation!r}")
+    changes: dict[str, float] = {}
+    for f in fields(profile):
+        if f.name == "name":
+            continue
+        z = rng.standard_normal()
+        value = getattr(profile, f.name) * math.exp(variation * z)
+        changes[f.name] = float(np.clip(value, f.metadata["lo"], f.metadata["hi"]))
+    return replace(profile, **changes)
+
+
+def draw_task_sequence(rng: np.random.Generator) -> tuple[int, ...]:
+    """A uniformly random order of the parts 1..4, e.g. ``(2, 3, 1, 4)``."""
+    return tuple(int(i) + 1 for i in rng.permutation(NUM_PARTS))
