@@ -1,0 +1,125 @@
+"""Gaussian Intention-aware Linear Model (GILM), paper Eq. 12.
+
+    x_{t+1} = x_t + d̃ (g - x_t) / ||g - x_t|| + w_t,   w_t ~ N(0, sigma^2 I_3)
+
+d̃ is the average step length [m/sample] over the observation window (mean of the
+per-sample step norms). Choices where the paper is silent:
+
+- A goal *region* is an axis-aligned box; ``g`` is the point of the box nearest to
+  x_t (``goal_point="nearest"``, default) or its centre (``"center"``).
+- The step is clamped so the prediction never overshoots the goal point:
+  mean = x_t + min(d̃, ||g - x_t||) (g - x_t)/||g - x_t||; inside a box the mean is x_t.
+- The failure-recovery (FR) goal is the ball of radius ``fr_radius`` around the robot's
+  end effector (TCP), which moves: the TCP position is passed in at every call, either
+  once (3,) or per sample (T, 3) aligned with the wrist history.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hit_sim.errors import ConfigError
+from hit_sim.intention._checks import as_half_sizes, as_points, check_int, check_range
+
+GOAL_POINTS = ("nearest", "center")
+
+
+class GaussianILM:
+    """Log-likelihoods of recent wrist motion under each goal (Eq. 12); a PredictionModel.
+
+    Args:
+        goal_centers: (k, 3) region centres, world frame [m].
+        goal_half_sizes: region half sizes [m]: scalar, (3,) or (k, 3).
+        sigma: process noise std per sample [m] (> 0).
+        fr_radius: radius [m] of the failure-recovery goal around the TCP; None = no FR goal.
+            When given, the FR goal is appended last (index k).
+        n_predict: number of most recent transitions scored (T_p); None = all in the history.
+        goal_point: ``"nearest"`` (nearest box point) or ``"center"``.
+    """
+
+    def __init__(
+        self,
+        goal_centers: np.ndarray,
+        goal_half_sizes: float | np.ndarray = 0.0,
+        *,
+        sigma: float = 0.02,
+        fr_radius: float | None = None,
+        n_predict: int | None = None,
+        goal_point: str = "nearest",
+    ) -> None:
+        self._centers = as_points(goal_centers, "goal_centers")
+        k = self._centers.shape[0]
+        self._half = as_half_sizes(goal_half_sizes, "goal_half_sizes", k)
+        self.sigma = check_range(sigma, "sigma", 1e-9, np.inf)
+        self.fr_radius = None if fr_radius is None else check_range(fr_radius, "fr_radius", 0.0, np.inf)
+        self.n_predict = None if n_predict is None else check_int(n_predict, "n_predict", 1)
+        if goal_point not in GOAL_POINTS:
+            raise ConfigError(f"goal_point must be one of {GOAL_POINTS}, got {goal_point!r}")
+        self.goal_point = goal_point
+        self._k = k
+
+    @property
+    def n_goals(self) -> int:
+        """Number of goals scored: k regions, plus one when the FR goal is on."""
+        return self._k + (self.fr_radius is not None)
+
+    def log_likelihood(self, history_human: np.ndarray, robot_state: np.ndarray | None = None
+                       ) -> np.ndarray:
+        """Log-likelihood of the last T_p transitions of ``history_human`` under every goal.
+
+        Args:
+            history_human: (T, 3) wrist positions [m], oldest first, T >= 2 (and
+                T >= n_predict + 1). d̃ is computed over all T samples.
+            robot_state: TCP position [m], (3,) or (T, 3); required when the FR goal is on.
+
+        Returns:
+            (n_goals,) log-likelihoods (finite).
+        """
+        hist = np.asarray(history_human, dtype=float)
+        if hist.ndim != 2 or hist.shape[1] != 3 or hist.shape[0] < 2:
+            raise ValueError(f"history_human must have shape (T, 3) with T >= 2, got {hist.shape}")
+        if not np.all(np.isfinite(hist)):
+            raise ValueError("history_human must be finite")
+        n_tr = hist.shape[0] - 1
+        n = n_tr if self.n_predict is None else self.n_predict
+        if n > n_tr:
+            raise ValueError(f"history_human has {n_tr} transitions, fewer than n_predict = {n}")
+        steps = np.diff(hist, axis=0)
+        d_mean = float(np.mean(np.linalg.norm(steps, axis=1)))
+        prev = hist[-n - 1:-1]  # (n, 3)
+        nxt = hist[-n:]
+        if self.goal_point == "nearest":
+            goals = np.clip(prev[None], (self._centers - self._half)[:, None],
+                            (self._centers + self._half)[:, None])  # (k, n, 3)
+        else:
+            goals = np.broadcast_to(self._centers[:, None], (self._k, n, 3))
+        if self.fr_radius is not None:
+            goals = np.concatenate([goals, self._fr_goal(prev, robot_state, hist.shape[0])[None]], axis=0)
+        vec = goals - prev[None]
+        dist = np.linalg.norm(vec, axis=2, keepdims=True)
+        step_len = np.minimum(d_mean, dist)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            unit = np.where(dist > 0.0, vec / dist, 0.0)
+        mean = prev[None] + step_len * unit
+        sq = np.sum((nxt[None] - mean) ** 2, axis=(1, 2))
+        return -0.5 * sq / self.sigma**2 - 3 * n * np.log(self.sigma * np.sqrt(2.0 * np.pi))
+
+    def _fr_goal(self, prev: np.ndarray, robot_state: np.ndarray | None, t: int) -> np.ndarray:
+        """Nearest point of the ball around the TCP to each previous wrist sample, (n, 3)."""
+        if robot_state is None:
+            raise ValueError("robot_state (TCP position [m]) is required when fr_radius is set")
+        tcp = np.asarray(robot_state, dtype=float)
+        n = prev.shape[0]
+        if tcp.shape == (3,):
+            tcp = np.broadcast_to(tcp, (n, 3))
+        elif tcp.shape == (t, 3):
+            tcp = tcp[-n - 1:-1]
+        else:
+            raise ValueError(f"robot_state must have shape (3,) or ({t}, 3), got {tcp.shape}")
+        if not np.all(np.isfinite(tcp)):
+            raise ValueError("robot_state must be finite")
+        off = prev - tcp
+        r = np.linalg.norm(off, axis=1, keepdims=True)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            surface = tcp + self.fr_radius * np.where(r > 0.0, off / r, 0.0)
+        return np.where(r > self.fr_radius, surface, prev)

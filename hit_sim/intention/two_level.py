@@ -1,0 +1,202 @@
+"""The two-level tracker of the closed loop (paper §III-B use case, §IV-C, §IV-D).
+
+Low level (30 Hz): MIF over the four part regions and the preparation area.
+High level (5 Hz): Bayes filter over coexistence (CE) and cooperation (CO); its
+likelihood is Eq. 7 with Gaussian-ILM likelihoods (Eq. 12) of the five regions and of
+failure recovery (FR, a ball around the robot's TCP), and the conditional of Eq. 11:
+
+    P(FR | CO) = 1,  P(i | CO) = 0,  P(FR | CE) = 0,
+    P(i | CE) = P_MIF(i) / sum_j P_MIF(j)   for i in the five CE intentions.
+
+Choice: the preparation area belongs to CE (picking up a part is coexistence work),
+so the normalisation runs over the 4 parts *and* the prep area; the paper's Eq. 11 has
+no prep intention and normalises over the 4 parts.
+
+The combined low-level posterior over ``LOW_LABELS`` is Eq. 8 with that conditional:
+P(i) = P(i | CE) P(CE) for the five CE intentions and P(FR) = P(CO). The MIF output
+already includes the newest wrist samples, so Eq. 8 uses it as written
+(``update_conditional=False``). ``alpha_low`` is the Eq. 2 parameter of the low level in
+the hierarchy; because the MIF supplies the low level's conditional (with its own
+mutation, Eq. 2 with alpha = 1 - p), it does not change the outputs of this instance.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from hit_sim.errors import ConfigError
+from hit_sim.intention._checks import (
+    as_distribution,
+    as_half_sizes,
+    as_points,
+    as_position,
+    check_range,
+)
+from hit_sim.intention.gilm import GaussianILM
+from hit_sim.intention.hierarchy import HierarchicalTracker, Level
+from hit_sim.intention.mif import MutableIntentionFilter
+
+if TYPE_CHECKING:
+    from hit_sim.config import HighTrackerConfig, LowTrackerConfig
+
+#: Low-level labels, the order of ``low_posterior`` (index 5 = failure recovery).
+LOW_LABELS: tuple[str, ...] = ("part_1", "part_2", "part_3", "part_4", "prep_area",
+                               "failure_recovery")
+#: High-level labels, the order of ``high_posterior`` (0 = CE, 1 = CO, as trace ``mode``).
+HIGH_LABELS: tuple[str, ...] = ("coexistence", "cooperation")
+#: Intentions tracked by the MIF (the CE intentions), the order of ``goal_centers``.
+MIF_LABELS: tuple[str, ...] = LOW_LABELS[:5]
+FR_INDEX = 5
+CE, CO = 0, 1
+
+
+class TwoLevelTracker:
+    """Two-level Hierarchical Intention Tracker: MIF at 30 Hz, CE/CO at 5 Hz.
+
+    Args:
+        goal_centers: (5, 3) centres of part regions 1..4 and the prep area, world [m].
+        goal_half_sizes: their half sizes [m]: scalar, (3,) or (5, 3). Used for the MIF's
+            goal samples and the Gaussian ILM's boxes.
+        rng: generator for the MIF; ``np.random.default_rng(0)`` when None.
+        alpha_low, alpha_high: Eq. 2 parameters of the two levels (HighTrackerConfig).
+        sigma: Gaussian ILM noise std per 30 Hz sample [m].
+        fr_radius: radius of the failure-recovery ball around the TCP [m].
+        rate_hz: high-level rate [Hz]; low_rate_hz: wrist sample rate [Hz]. The high level
+            scores the last T_p = round(low_rate_hz / rate_hz) transitions.
+        high_prior: (2,) initial P(CE), P(CO); uniform when None.
+        mutation_prob, particles_per_intention, window, update_every, tau: MIF parameters
+            (LowTrackerConfig).
+    """
+
+    def __init__(
+        self,
+        goal_centers: np.ndarray,
+        goal_half_sizes: float | np.ndarray = 0.05,
+        *,
+        rng: np.random.Generator | None = None,
+        alpha_low: float = 0.9,
+        alpha_high: float = 0.97,
+        sigma: float = 0.02,
+        fr_radius: float = 0.08,
+        rate_hz: float = 5.0,
+        low_rate_hz: float = 30.0,
+        high_prior: np.ndarray | None = None,
+        mutation_prob: float = 0.01,
+        particles_per_intention: int = 40,
+        window: int = 20,
+        update_every: int = 2,
+        tau: float = 10.0,
+    ) -> None:
+        centers = as_points(goal_centers, "goal_centers", n=len(MIF_LABELS))
+        halfs = as_half_sizes(goal_half_sizes, "goal_half_sizes", len(MIF_LABELS))
+        rate_hz = check_range(rate_hz, "rate_hz", 1e-6, np.inf)
+        low_rate_hz = check_range(low_rate_hz, "low_rate_hz", rate_hz, np.inf)
+        self.period_ticks = max(1, int(round(low_rate_hz / rate_hz)))
+        self.mif = MutableIntentionFilter(
+            centers, halfs, rng=rng, mutation_prob=mutation_prob,
+            particles_per_intention=particles_per_intention, window=window,
+            update_every=update_every, tau=tau)
+        self.gilm = GaussianILM(centers, halfs, sigma=sigma, fr_radius=fr_radius,
+                                n_predict=self.period_ticks)
+        prior = None if high_prior is None else as_distribution(high_prior, "high_prior", 2)
+        self.hierarchy = HierarchicalTracker([
+            Level(LOW_LABELS, alpha_low, conditional=None, update_conditional=False),
+            Level(HIGH_LABELS, alpha_high, prior=prior),
+        ])
+        self.history_len = max(window + 1, self.period_ticks + 1)
+        self.reset()
+
+    @classmethod
+    def from_config(cls, low_cfg: LowTrackerConfig, high_cfg: HighTrackerConfig,
+                    goal_centers: np.ndarray, goal_half_sizes: float | np.ndarray | None,
+                    rng: np.random.Generator | None) -> TwoLevelTracker:
+        """Build from the scenario's tracker sections; ``goal_half_sizes=None`` uses
+        ``low_cfg.goal_half_size``. ``low_cfg.kind`` must be ``"mif"``."""
+        if low_cfg.kind != "mif":
+            raise ConfigError(f"TwoLevelTracker needs tracking.low.kind = 'mif', got {low_cfg.kind!r}")
+        return cls(
+            goal_centers,
+            low_cfg.goal_half_size if goal_half_sizes is None else goal_half_sizes,
+            rng=rng,
+            alpha_low=high_cfg.alpha_low, alpha_high=high_cfg.alpha_high, sigma=high_cfg.sigma,
+            fr_radius=high_cfg.fr_radius, rate_hz=high_cfg.rate_hz,
+            mutation_prob=low_cfg.mutation_prob,
+            particles_per_intention=low_cfg.particles_per_intention,
+            window=low_cfg.window, update_every=low_cfg.update_every, tau=low_cfg.tau,
+        )
+
+    @property
+    def mif_probabilities(self) -> np.ndarray:
+        """(5,) MIF probabilities over ``MIF_LABELS``."""
+        return self.mif.probabilities
+
+    @property
+    def low_posterior(self) -> np.ndarray:
+        """(6,) combined low-level posterior over ``LOW_LABELS`` (Eq. 8)."""
+        return self._low.copy()
+
+    @property
+    def high_posterior(self) -> np.ndarray:
+        """(2,) posterior over ``HIGH_LABELS``."""
+        return self.hierarchy.posteriors[-1]
+
+    def reset(self) -> None:
+        """Forget everything: MIF, hierarchy and the internal wrist history."""
+        self.mif.reset()
+        self.hierarchy.reset()
+        self._history = np.zeros((self.history_len, 3))
+        self._tcp_history = np.zeros((self.history_len, 3))
+        self._count = 0
+        self._low = self._combine()
+
+    def conditional(self) -> np.ndarray:
+        """(6, 2) Eq. 11 conditional P(g^1 | x, g^2) from the current MIF probabilities."""
+        c = np.zeros((len(LOW_LABELS), len(HIGH_LABELS)))
+        p = self.mif.probabilities
+        c[:FR_INDEX, CE] = p / p.sum()
+        c[FR_INDEX, CO] = 1.0
+        return c
+
+    def update_low(self, wrist_pos: np.ndarray) -> np.ndarray:
+        """Feed one tracked wrist position (3,) [m] to the MIF; returns its (5,) probabilities.
+
+        Also refreshes ``low_posterior`` with the latest high-level posterior.
+        """
+        p = self.mif.update(wrist_pos)
+        self._low = self._combine()
+        return p
+
+    def update_high(self, wrist_history: np.ndarray, tcp_pos: np.ndarray) -> np.ndarray:
+        """One 5 Hz high-level step; returns the (2,) posterior over ``HIGH_LABELS``.
+
+        Args:
+            wrist_history: (T, 3) most recent tracked wrist positions [m] at the low rate,
+                oldest first, T >= T_p + 1; d̃ of Eq. 12 is averaged over all of it.
+            tcp_pos: TCP position [m], (3,) now or (T, 3) aligned with the history.
+        """
+        ll = self.gilm.log_likelihood(wrist_history, tcp_pos)
+        self.hierarchy.step(log_likelihood=ll, conditionals={0: self.conditional()})
+        self._low = self._combine()
+        return self.high_posterior
+
+    def step(self, wrist_pos: np.ndarray, tcp_pos: np.ndarray) -> np.ndarray:
+        """One 30 Hz tick: ``update_low`` every call, ``update_high`` every T_p calls
+        (once the internal history of ``history_len`` samples is full). Returns
+        ``low_posterior`` (6,)."""
+        x = as_position(wrist_pos, "wrist_pos")
+        tcp = as_position(tcp_pos, "tcp_pos")
+        self._history[:-1] = self._history[1:]
+        self._history[-1] = x
+        self._tcp_history[:-1] = self._tcp_history[1:]
+        self._tcp_history[-1] = tcp
+        self._count += 1
+        self.update_low(x)
+        if self._count >= self.history_len and (self._count - self.history_len) % self.period_ticks == 0:
+            self.update_high(self._history.copy(), self._tcp_history.copy())
+        return self.low_posterior
+
+    def _combine(self) -> np.ndarray:
+        """Eq. 8: sum over g^2 of P(g^1 | x, g^2) P(g^2 | x)."""
+        return self.conditional() @ self.high_posterior
