@@ -1,0 +1,285 @@
+"""The work cell of paper §IV-A, composed in code with MuJoCo's MjSpec.
+
+A table with the UR5e + Hand-E mounted on it; four square task regions
+(``region_1`` … ``region_4``), each holding a fixed female connector; a
+rectangular preparation area (``prep_area``) holding the four male connectors
+as free bodies; the ``top`` and ``side`` cameras of the paper; and the human's
+right wrist as a mocap body (``human_wrist``) with a hand and forearm that can
+touch the robot, carry a part (weld ``carry_i``) and pull the gripper through a
+force-limited spring-damper (tendon and actuator ``human_guide``).
+
+Collision groups (bit masks; a pair collides when ``contype`` of one meets
+``conaffinity`` of the other):
+
+====  ===================  ==================================================
+bit   what                 collides with
+====  ===================  ==================================================
+1     table, floor         robot, male parts
+2     robot                table, male parts, human, female housings
+4     male parts           table, robot, other males, seal/seat
+8     human hand/forearm   robot
+16    seal and seat        male parts (the insertion model, see insertion.py)
+32    female housings      robot
+====  ===================  ==================================================
+"""
+
+from __future__ import annotations
+
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from hit_sim import connectors
+from hit_sim import constants as C
+from hit_sim.config import SceneConfig
+from hit_sim.errors import ModelError
+from hit_sim.robot.ur5e_model import HOME_QPOS
+
+WORLD_BITS = 1
+ROBOT_BITS = 2
+MALE_BITS = 4
+HUMAN_BITS = 8
+SEAL_BITS = 16
+FEMALE_BITS = 32
+
+TABLE_HALF = (0.6, 0.6, 0.02)  # [m] table top half sizes (chosen)
+TABLE_CENTER_Y = 0.35  # [m] table spans y in [-0.25, 0.95]
+# Human hand and forearm in the wrist frame (+x points from elbow to fingers).
+HAND_HALF = (0.045, 0.04, 0.012)  # [m] palm + fingers, adult hand (chosen)
+HAND_OFFSET = (0.05, 0.0, -0.012)  # [m]
+FOREARM = ((0.0, 0.0, 0.0), (-0.26, 0.0, 0.0), 0.03)  # from, to [m], radius [m]
+SEAL_THICKNESS = 0.001  # [m]
+
+
+def look_at_xyaxes(pos: np.ndarray, target: np.ndarray, up: tuple[float, float, float] = (0, 0, 1)) -> np.ndarray:
+    """MuJoCo camera ``xyaxes`` (6,) for a camera at ``pos`` looking at ``target``."""
+    z = np.asarray(pos, float) - np.asarray(target, float)
+    z /= np.linalg.norm(z)
+    x = np.cross(np.asarray(up, float), z)
+    if np.linalg.norm(x) < 1e-9:
+        x = np.array([1.0, 0.0, 0.0])
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    return np.concatenate([x, y])
+
+
+@dataclass(frozen=True)
+class Layout:
+    """World positions [m] derived from a :class:`SceneConfig`."""
+
+    table_z: float
+    region_centers: np.ndarray  # (4, 3), on the table surface
+    region_half_size: float
+    prep_center: np.ndarray  # (3,)
+    prep_half_size: np.ndarray  # (2,)
+    male_start: np.ndarray  # (4, 3) male body origins in the prep area
+    base_pos: np.ndarray  # (3,)
+
+    @classmethod
+    def from_config(cls, cfg: SceneConfig) -> Layout:
+        if len(cfg.region_centers) != C.NUM_PARTS:
+            raise ModelError(f"scene.region_centers must list {C.NUM_PARTS} regions, got {len(cfg.region_centers)}")
+        z = cfg.table_height
+        regions = np.array([[x, y, z] for x, y in cfg.region_centers], dtype=float)
+        prep = np.array([cfg.prep_center[0], cfg.prep_center[1], z])
+        hx = cfg.prep_half_size[0]
+        xs = prep[0] + np.linspace(-0.75 * hx, 0.75 * hx, C.NUM_PARTS)
+        males = np.array([[x, prep[1], z + 0.0005] for x in xs])
+        return cls(z, regions, cfg.region_half_size, prep, np.asarray(cfg.prep_half_size, float), males,
+                   np.array([0.0, 0.0, z]))
+
+
+def _add_box_geoms(body: mujoco.MjsBody, boxes: list[connectors.Box], prefix: str, *, contype: int,
+                   conaffinity: int, rgba: tuple[float, ...]) -> None:
+    for box in boxes:
+        g = body.add_geom()
+        g.name = f"{prefix}_{box.name}"
+        g.type = mujoco.mjtGeom.mjGEOM_BOX
+        g.size = box.half_size
+        g.pos = box.pos
+        g.contype = contype
+        g.conaffinity = conaffinity
+        g.group = 3
+        g.rgba = rgba
+
+
+def build_spec(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
+    """The work cell as an editable :class:`mujoco.MjSpec`."""
+    cfg = cfg or SceneConfig()
+    lay = Layout.from_config(cfg)
+    spec = mujoco.MjSpec.from_file(str(C.ROBOT_XML))
+    spec.modelname = "hit_sim_workcell"
+    for key in list(spec.keys):
+        spec.delete(key)
+    spec.meshdir = str(C.ROBOT_DIR / "assets")
+    spec.option.timestep = C.PHYSICS_DT
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.visual.global_.offwidth = 1920
+    spec.visual.global_.offheight = 1080
+    spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
+    spec.visual.headlight.diffuse = [0.5, 0.5, 0.5]
+    spec.stat.center = [0.0, 0.4, lay.table_z]
+    spec.stat.extent = 1.2
+    spec.body(C.ROBOT_BASE_BODY).pos = lay.base_pos
+    world = spec.worldbody
+
+    tex = spec.add_texture(name="floor_tex", type=mujoco.mjtTexture.mjTEXTURE_2D,
+                           builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER, width=256, height=256,
+                           rgb1=[0.25, 0.3, 0.35], rgb2=[0.18, 0.22, 0.27])
+    floor_mat = spec.add_material(name="floor_mat", texrepeat=[6, 6], reflectance=0.1)
+    floor_mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = tex.name
+    floor = world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[3, 3, 0.05],
+                           material="floor_mat", contype=WORLD_BITS, conaffinity=ROBOT_BITS | MALE_BITS)
+    del floor
+    world.add_light(name="key_light", pos=[0.5, 0.2, 2.5], dir=[-0.2, 0.1, -1.0], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
+                    diffuse=[0.6, 0.6, 0.6], castshadow=False)
+    world.add_light(name="fill_light", pos=[-1.0, 1.5, 2.0], dir=[0.4, -0.5, -0.7], diffuse=[0.3, 0.3, 0.3],
+                    castshadow=False)
+
+    table = world.add_body(name="table", pos=[0.0, TABLE_CENTER_Y, lay.table_z - TABLE_HALF[2]])
+    table.add_geom(name="table_top", type=mujoco.mjtGeom.mjGEOM_BOX, size=TABLE_HALF, rgba=[0.55, 0.45, 0.35, 1],
+                   contype=WORLD_BITS, conaffinity=ROBOT_BITS | MALE_BITS, friction=[0.6, 0.005, 0.0001])
+    for sx in (-1, 1):
+        for sy in (-1, 1):
+            leg_h = (lay.table_z - 2 * TABLE_HALF[2]) / 2
+            table.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.025, 0.025, leg_h],
+                           pos=[sx * (TABLE_HALF[0] - 0.05), sy * (TABLE_HALF[1] - 0.05), -TABLE_HALF[2] - leg_h],
+                           rgba=[0.3, 0.3, 0.3, 1], contype=0, conaffinity=0)
+
+    for i, center in enumerate(lay.region_centers):
+        world.add_site(name=C.REGION_SITES[i], type=mujoco.mjtGeom.mjGEOM_BOX, pos=center + [0, 0, 0.0005],
+                       size=[lay.region_half_size, lay.region_half_size, 0.0005], rgba=[0.2, 0.6, 0.9, 0.35])
+    world.add_site(name=C.PREP_SITE, type=mujoco.mjtGeom.mjGEOM_BOX, pos=lay.prep_center + [0, 0, 0.0005],
+                   size=[lay.prep_half_size[0], lay.prep_half_size[1], 0.0005], rgba=[0.9, 0.7, 0.2, 0.35])
+
+    geo = connectors.DEFAULT_GEOMETRY
+    mesh_files = connectors.mesh_paths()
+    for name, path in mesh_files.items():
+        spec.add_mesh(name=f"connector_{name}", file=str(path))
+    fx, fy, fz = geo.female_size
+    aligned_z = float(connectors.aligned_offset(geo)[2])
+    seated_z = float(connectors.seated_offset(geo)[2])
+    for i, center in enumerate(lay.region_centers):
+        fem = world.add_body(name=C.FEMALE_BODIES[i], pos=center)
+        fem.add_geom(name=f"female_{i + 1}_visual", type=mujoco.mjtGeom.mjGEOM_MESH, meshname="connector_female",
+                     rgba=[0.85, 0.85, 0.8, 1], contype=0, conaffinity=0, group=1)
+        fem.add_geom(name=f"female_{i + 1}_housing", type=mujoco.mjtGeom.mjGEOM_BOX,
+                     size=[fx / 2, fy / 2, fz / 2], pos=[0, 0, fz / 2], contype=FEMALE_BITS,
+                     conaffinity=ROBOT_BITS, group=3, rgba=[0.5, 0.5, 0.5, 0.2])
+        # Seal: holds an aligned male with its plug tip lead_in deep in the mouth until a
+        # push opens it; seat: where the male's plug bottom rests when fully inserted.
+        margin = 0.004
+        fem.add_geom(name=f"female_{i + 1}_seal", type=mujoco.mjtGeom.mjGEOM_BOX,
+                     size=[fx / 2 + margin, fy / 2 + margin, SEAL_THICKNESS / 2],
+                     pos=[0, 0, aligned_z - SEAL_THICKNESS / 2], contype=SEAL_BITS, conaffinity=MALE_BITS,
+                     group=3, rgba=[0.2, 0.8, 0.2, 0.2])
+        fem.add_geom(name=f"female_{i + 1}_seat", type=mujoco.mjtGeom.mjGEOM_BOX,
+                     size=[fx / 2, fy / 2, SEAL_THICKNESS / 2], pos=[0, 0, seated_z - SEAL_THICKNESS / 2],
+                     contype=SEAL_BITS, conaffinity=MALE_BITS, group=3, rgba=[0.8, 0.2, 0.2, 0.2])
+        fem.add_site(name=f"female_{i + 1}_axis", pos=[0, 0, fz], size=[0.002, 0, 0], group=4)
+
+    colors = ([0.85, 0.2, 0.2, 1], [0.2, 0.65, 0.25, 1], [0.2, 0.35, 0.85, 1], [0.9, 0.6, 0.1, 1])
+    male_boxes = connectors.male_collision_boxes(geo)
+    for i, start in enumerate(lay.male_start):
+        male = world.add_body(name=C.MALE_BODIES[i], pos=start)
+        male.add_freejoint(name=f"male_{i + 1}_free")
+        male.add_geom(name=f"male_{i + 1}_visual", type=mujoco.mjtGeom.mjGEOM_MESH, meshname="connector_male",
+                      rgba=colors[i], contype=0, conaffinity=0, group=1, mass=0)
+        _add_box_geoms(male, male_boxes, f"male_{i + 1}", contype=MALE_BITS,
+                       conaffinity=WORLD_BITS | ROBOT_BITS | MALE_BITS | SEAL_BITS, rgba=[0.5, 0.5, 0.5, 0.3])
+        for g in male.geoms:
+            if g.name.endswith(("_housing", "_plug", "_key_rib")):
+                g.friction = [0.8, 0.005, 0.0001]
+        male.add_site(name=f"male_{i + 1}_top", pos=[0, 0, geo.male_height], size=[0.002, 0, 0], group=4)
+        # Inertia from the collision boxes at the part's total mass.
+        total_volume = sum(float(np.prod(2 * b.half_size)) for b in male_boxes)
+        for g in male.geoms:
+            if g.name.endswith(("_housing", "_plug", "_key_rib")):
+                g.density = geo.male_mass / total_volume
+
+    # The human's right wrist: mocap body with hand and forearm.
+    start = lay.prep_center + np.array([0.0, 0.12, 0.25])
+    wrist = world.add_body(name=C.HUMAN_WRIST_BODY, pos=start, mocap=True)
+    wrist.add_site(name=C.HUMAN_WRIST_SITE, size=[0.008, 0, 0], rgba=[1, 0.2, 0.2, 1], group=4)
+    wrist.add_site(name="human_palm", pos=HAND_OFFSET, size=[0.006, 0, 0], group=4)
+    skin = [0.86, 0.68, 0.56, 1]
+    wrist.add_geom(name=C.HUMAN_GEOMS[0], type=mujoco.mjtGeom.mjGEOM_BOX, size=HAND_HALF, pos=HAND_OFFSET,
+                   rgba=skin, contype=HUMAN_BITS, conaffinity=ROBOT_BITS, solref=[0.02, 1.0])
+    wrist.add_geom(name=C.HUMAN_GEOMS[1], type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                   fromto=list(FOREARM[0]) + list(FOREARM[1]), size=[FOREARM[2], 0, 0], rgba=[0.3, 0.4, 0.6, 1],
+                   contype=HUMAN_BITS, conaffinity=ROBOT_BITS, solref=[0.02, 1.0])
+
+    for i in range(C.NUM_PARTS):
+        spec.add_equality(name=f"carry_{i + 1}", type=mujoco.mjtEq.mjEQ_WELD, name1=C.HUMAN_WRIST_BODY,
+                          name2=C.MALE_BODIES[i], objtype=mujoco.mjtObj.mjOBJ_BODY, active=False,
+                          solref=[0.01, 1.0])
+        spec.add_equality(name=f"latch_{i + 1}", type=mujoco.mjtEq.mjEQ_WELD, name1=C.FEMALE_BODIES[i],
+                          name2=C.MALE_BODIES[i], objtype=mujoco.mjtObj.mjOBJ_BODY, active=False,
+                          solref=[0.01, 1.0])
+
+    tendon = spec.add_tendon(name=C.GUIDE_TENDON)
+    tendon.group = 5  # hidden in renders
+    tendon.rgba = [0, 0, 0, 0]
+    tendon.wrap_site("human_palm")
+    tendon.wrap_site(C.GRASP_SITE)
+    # force = ctrl * (-k * length - d * velocity), limited to [-f_max, 0]; k, d, f_max are
+    # set per subject at run time (hit_sim.human), ctrl in {0, 1} grips and releases.
+    spec.add_actuator(name=C.GUIDE_ACTUATOR, target=C.GUIDE_TENDON, trntype=mujoco.mjtTrn.mjTRN_TENDON,
+                      gaintype=mujoco.mjtGain.mjGAIN_AFFINE, gainprm=[0, -300.0, -20.0] + [0] * 7,
+                      biastype=mujoco.mjtBias.mjBIAS_NONE, ctrlrange=[0, 1], ctrllimited=True,
+                      forcerange=[-20.0, 0.0], forcelimited=True)
+
+    cam_target = np.array([0.0, 0.45, lay.table_z])
+    top_pos = np.array([0.0, 0.45, lay.table_z + 1.25])
+    world.add_camera(name=C.TOP_CAMERA, pos=top_pos, xyaxes=[1, 0, 0, 0, 1, 0], fovy=58)
+    side_pos = np.array([1.05, 0.40, lay.table_z + 0.45])
+    world.add_camera(name=C.SIDE_CAMERA, pos=side_pos, xyaxes=look_at_xyaxes(side_pos, cam_target), fovy=60)
+    world.add_camera(name="overview", pos=[1.3, -0.6, lay.table_z + 0.9],
+                     xyaxes=look_at_xyaxes(np.array([1.3, -0.6, lay.table_z + 0.9]), cam_target), fovy=50)
+    return spec
+
+
+def _add_home_key(spec: mujoco.MjSpec, model: mujoco.MjModel) -> None:
+    qpos = model.qpos0.copy()
+    for name, q in zip(C.ARM_JOINTS, HOME_QPOS, strict=True):
+        qpos[model.joint(name).qposadr[0]] = q
+    spec.add_key(name=C.HOME_KEY, qpos=qpos, mpos=model.body_pos[model.body_mocapid >= 0].ravel(),
+                 mquat=model.body_quat[model.body_mocapid >= 0].ravel(), ctrl=np.zeros(model.nu))
+
+
+def build_model(cfg: SceneConfig | None = None) -> mujoco.MjModel:
+    """Compile the default work cell (or the layout of ``cfg``) into a :class:`mujoco.MjModel`."""
+    spec = build_spec(cfg)
+    try:
+        model = spec.compile()
+        _add_home_key(spec, model)
+        return spec.compile()
+    except ValueError as exc:  # MuJoCo reports compile errors as ValueError
+        raise ModelError(f"the work cell does not compile: {exc}") from None
+
+
+def write_xml(folder: str | Path, cfg: SceneConfig | None = None) -> Path:
+    """Write the work cell as ``workcell.xml`` plus its meshes into ``folder``; returns the XML path.
+
+    Any MuJoCo client opens the result (``python -m mujoco.viewer --mjcf=FOLDER/workcell.xml``).
+    """
+    folder = Path(folder)
+    mesh_dir = folder / "assets"
+    mesh_dir.mkdir(parents=True, exist_ok=True)
+    spec = build_spec(cfg)
+    model = spec.compile()
+    _add_home_key(spec, model)
+    for mesh in spec.meshes:
+        src = Path(mesh.file)
+        if not src.is_absolute():
+            src = C.ROBOT_DIR / "assets" / src
+        shutil.copyfile(src, mesh_dir / src.name)
+        mesh.file = src.name
+    spec.meshdir = str(mesh_dir.resolve())
+    xml = spec.to_xml().replace(f'meshdir="{mesh_dir.resolve()}', 'meshdir="assets')
+    path = folder / "workcell.xml"
+    path.write_text(xml)
+    return path
