@@ -1,0 +1,196 @@
+"""Tests for hit_sim.render: headless video from a saved trace."""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # tests are an entry point (STYLE.md item 10)
+
+import subprocess
+import sys
+from pathlib import Path
+
+import imageio.v3 as iio
+import mujoco
+import numpy as np
+import pytest
+
+from hit_sim.config import OutputConfig
+from hit_sim.errors import HitSimError, ModelError
+from hit_sim.render import (
+    FrameState,
+    OverlayInfo,
+    benchmark_render,
+    draw_overlay,
+    frame_indices,
+    render_frames,
+    states_from_trace,
+    write_video,
+)
+
+LOW = ("part_1", "part_2", "part_3", "part_4", "prep_area", "failure_recovery")
+HIGH = ("coexistence", "cooperation")
+
+_XML = """
+<mujoco>
+  <worldbody>
+    <light pos="0 0 3" dir="0 0 -1"/>
+    <camera name="top" pos="0 0 2" xyaxes="1 0 0 0 1 0"/>
+    <camera name="side" pos="0 -2 0.6" xyaxes="1 0 0 0 0.3 1"/>
+    <geom type="plane" size="1 1 0.1" rgba="0.6 0.6 0.6 1"/>
+    <body name="box" pos="0 0 0.2">
+      <freejoint/>
+      <geom type="box" size="0.1 0.1 0.1" rgba="1 0 0 1"/>
+    </body>
+    <body name="human_wrist" mocap="true" pos="0.3 0 0.3">
+      <geom type="sphere" size="0.06" rgba="0 0 1 1" contype="0" conaffinity="0"/>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+CFG = OutputConfig(width=96, height=64)
+
+
+@pytest.fixture(scope="module")
+def model() -> mujoco.MjModel:
+    return mujoco.MjModel.from_xml_string(_XML)
+
+
+def _trace(model: mujoco.MjModel, n: int = 30) -> dict[str, np.ndarray]:
+    """A 30 Hz trace: the box slides along x, the wrist along y; ground truth switches halfway."""
+    t = np.arange(n) / 30.0
+    qpos = np.tile(model.qpos0, (n, 1))
+    qpos[:, 0] = np.linspace(-0.6, 0.6, n)
+    mocap_pos = np.zeros((n, 1, 3))
+    mocap_pos[:, 0] = [0.3, 0.0, 0.3]
+    mocap_pos[:, 0, 1] = np.linspace(-0.6, 0.6, n)
+    mocap_quat = np.zeros((n, 1, 4))
+    mocap_quat[..., 0] = 1.0
+    gt_low = np.where(np.arange(n) < n // 2, 1, 4)
+    p_low = np.full((n, len(LOW)), 0.1)
+    p_low[np.arange(n), gt_low] = 0.5
+    return {
+        "t": t, "qpos": qpos, "mocap_pos": mocap_pos, "mocap_quat": mocap_quat,
+        "mode": (np.arange(n) >= n // 2).astype(int), "gt_low": gt_low,
+        "gt_high": (np.arange(n) >= n // 2).astype(int), "p_low": p_low,
+        "p_high": np.tile([0.6, 0.4], (n, 1)),
+        "low_labels": np.array(LOW), "high_labels": np.array(HIGH),
+    }
+
+
+def test_frame_indices_resample_by_time() -> None:
+    t = np.arange(6) / 30.0
+    np.testing.assert_array_equal(frame_indices(t, 30.0), [0, 1, 2, 3, 4, 5])
+    np.testing.assert_array_equal(frame_indices(t, 15.0), [0, 2, 4])
+    np.testing.assert_array_equal(frame_indices(t, 60.0), [0, 0, 1, 1, 2, 2, 3, 3, 4, 4, 5, 5])
+    with pytest.raises(HitSimError, match="strictly increasing"):
+        frame_indices(np.array([0.0, 0.1, 0.1]), 30.0)
+
+
+@pytest.mark.parametrize("fps", [30.0, 15.0])
+def test_write_video_reads_back(model: mujoco.MjModel, tmp_path: Path, fps: float) -> None:
+    trace = _trace(model)
+    snapshot = {k: np.array(v, copy=True) for k, v in trace.items()}
+    cfg = OutputConfig(width=CFG.width, height=CFG.height, fps=fps)
+    path = write_video(model, trace, tmp_path / "video.mp4", cfg)
+    assert path == tmp_path / "video.mp4" and path.is_file()
+    assert not list(tmp_path.glob("*.partial*"))
+    frames = iio.imread(path)
+    duration = trace["t"].size / 30.0
+    assert abs(frames.shape[0] - duration * fps) <= 1
+    assert frames.shape[1:] == (CFG.height, 2 * CFG.width, 3)
+    # Not blank, and the scene moves: first and last frames differ clearly.
+    assert frames[0].std() > 10.0
+    assert np.abs(frames[0].astype(float) - frames[-1].astype(float)).mean() > 2.0
+    # The saved trace is only read.
+    for key, value in snapshot.items():
+        np.testing.assert_array_equal(trace[key], value)
+
+
+def test_write_video_from_npz_without_overlay(model: mujoco.MjModel, tmp_path: Path) -> None:
+    trace = _trace(model, n=12)
+    npz = tmp_path / "trace.npz"
+    np.savez(npz, **trace)
+    cfg = OutputConfig(width=65, height=65)  # odd sizes are padded to even for yuv420p
+    frames = iio.imread(write_video(model, npz, tmp_path / "v.mp4", cfg, overlay=False))
+    assert frames.shape == (12, 66, 130, 3)
+
+
+def test_render_frames_matches_states(model: mujoco.MjModel) -> None:
+    trace = _trace(model, n=4)
+    frames = list(render_frames(model, states_from_trace(trace, 30.0, overlay=False), CFG,
+                                overlay=False))
+    assert len(frames) == 4
+    assert all(f.shape == (64, 192, 3) and f.dtype == np.uint8 for f in frames)
+    # The same state renders the same image: rendering is a function of the state.
+    again = next(render_frames(model, states_from_trace(trace, 30.0, overlay=False), CFG,
+                               overlay=False))
+    np.testing.assert_array_equal(frames[0], again)
+
+
+def test_overlay_draws_on_a_copy() -> None:
+    frame = np.zeros((360, 480, 3), dtype=np.uint8)
+    info = OverlayInfo(1.5, 1, 2, 1, np.linspace(0.0, 1.0, 6), np.array([0.2, 0.8]), LOW, HIGH)
+    out = draw_overlay(frame, info)
+    assert frame.max() == 0
+    assert out.shape == frame.shape
+    # Text and bars sit in the top-left panel; the rest of the frame is untouched.
+    assert out[:200, :240].max() > 200
+    assert out[250:, 300:].max() == 0
+
+
+def test_unknown_camera_lists_available(model: mujoco.MjModel) -> None:
+    state = FrameState(model.qpos0, np.zeros((1, 3)), np.array([[1.0, 0, 0, 0]]))
+    with pytest.raises(ModelError, match=r"camera 'front' does not exist.*top, side"):
+        next(render_frames(model, [state], OutputConfig(views=("front",)), overlay=False))
+
+
+def test_trace_without_render_state_is_rejected(model: mujoco.MjModel, tmp_path: Path) -> None:
+    trace = _trace(model)
+    del trace["qpos"]
+    with pytest.raises(HitSimError, match="trace lacks qpos"):
+        write_video(model, trace, tmp_path / "v.mp4", CFG)
+    assert not list(tmp_path.iterdir())
+
+
+def test_benchmark_render_reports_rate(model: mujoco.MjModel) -> None:
+    result = benchmark_render(model, CFG, frames=3)
+    assert result["frames"] == 3 and result["views"] == ["top", "side"]
+    assert result["render_fps"] > 0.0
+
+
+def _ensure_in_subprocess(env_value: str | None,
+                          import_mujoco_first: bool = True) -> subprocess.CompletedProcess[str]:
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
+    if env_value is not None:
+        env["MUJOCO_GL"] = env_value
+    # With mujoco imported first (it reads MUJOCO_GL once) the backend must still switch.
+    code = (("import mujoco\n" if import_mujoco_first else "") + "import os\n"
+            "from hit_sim.render import ensure_gl_backend\n"
+            "print(ensure_gl_backend(), os.environ['MUJOCO_GL'])\n")
+    return subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                          text=True, timeout=60)
+
+
+def test_ensure_gl_backend_defaults_to_egl() -> None:
+    result = _ensure_in_subprocess(None)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.split() == ["egl", "egl"]
+
+
+def test_ensure_gl_backend_rejects_unknown_backend() -> None:
+    # (mujoco itself refuses to import with an invalid MUJOCO_GL, so import it after.)
+    result = _ensure_in_subprocess("nonsense", import_mujoco_first=False)
+    assert result.returncode != 0
+    last = result.stderr.strip().splitlines()[-1]
+    assert "HitSimError: MUJOCO_GL='nonsense' is not a headless-capable backend" in last
+
+
+def test_ensure_gl_backend_names_what_to_install() -> None:
+    result = _ensure_in_subprocess("osmesa")
+    if result.returncode == 0:
+        assert result.stdout.split() == ["osmesa", "osmesa"]
+    else:  # libosmesa6 missing: one line that says what to install
+        last = result.stderr.strip().splitlines()[-1]
+        assert "OSMesa not available: install libosmesa6 (Debian)" in last
