@@ -12,12 +12,16 @@ Choice: the preparation area belongs to CE (picking up a part is coexistence wor
 so the normalisation runs over the 4 parts *and* the prep area; the paper's Eq. 11 has
 no prep intention and normalises over the 4 parts.
 
-The combined low-level posterior over ``LOW_LABELS`` is Eq. 8 with that conditional:
-P(i) = P(i | CE) P(CE) for the five CE intentions and P(FR) = P(CO). The MIF output
-already includes the newest wrist samples, so Eq. 8 uses it as written
-(``update_conditional=False``). ``alpha_low`` is the Eq. 2 parameter of the low level in
-the hierarchy; because the MIF supplies the low level's conditional (with its own
-mutation, Eq. 2 with alpha = 1 - p), it does not change the outputs of this instance.
+Eq. 7 needs P(g^1_{t+T_p} | x_{1:t}, CE): the MIF's probabilities propagated over one
+high-level period with Eq. 2 (``alpha_low``, over the five CE intentions), i.e. Eq. 1 at
+the low level. This also keeps every CE intention in the mixture while the MIF lags
+behind a new reach, so the first samples of a reach toward a part are not mistaken for
+a reach toward the robot.
+
+The combined low-level posterior over ``LOW_LABELS`` is Eq. 8: P(i) = P(i | CE) P(CE)
+for the five CE intentions and P(FR) = P(CO), with P(i | CE) the MIF's *current*
+probabilities (they already include the newest wrist samples, so no propagation).
+It is refreshed at 30 Hz with the latest high-level posterior.
 """
 
 from __future__ import annotations
@@ -37,6 +41,7 @@ from hit_sim.intention._checks import (
 from hit_sim.intention.gilm import GaussianILM
 from hit_sim.intention.hierarchy import HierarchicalTracker, Level
 from hit_sim.intention.mif import MutableIntentionFilter
+from hit_sim.intention.transition import transition_matrix
 
 if TYPE_CHECKING:
     from hit_sim.config import HighTrackerConfig, LowTrackerConfig
@@ -100,6 +105,8 @@ class TwoLevelTracker:
             update_every=update_every, tau=tau)
         self.gilm = GaussianILM(centers, halfs, sigma=sigma, fr_radius=fr_radius,
                                 n_predict=self.period_ticks)
+        self.alpha_low = check_range(alpha_low, "alpha_low", 0.0, 1.0)
+        self._low_transition = transition_matrix(len(MIF_LABELS), self.alpha_low)
         prior = None if high_prior is None else as_distribution(high_prior, "high_prior", 2)
         self.hierarchy = HierarchicalTracker([
             Level(LOW_LABELS, alpha_low, conditional=None, update_conditional=False),
@@ -151,10 +158,17 @@ class TwoLevelTracker:
         self._count = 0
         self._low = self._combine()
 
-    def conditional(self) -> np.ndarray:
-        """(6, 2) Eq. 11 conditional P(g^1 | x, g^2) from the current MIF probabilities."""
+    def conditional(self, predicted: bool = False) -> np.ndarray:
+        """(6, 2) Eq. 11 conditional P(g^1 | x, g^2) from the current MIF probabilities.
+
+        With ``predicted=True`` the CE column is first propagated over one high-level
+        period with Eq. 2 (alpha_low, over the five CE intentions), i.e. Eq. 1 at the low
+        level: P(g^1_{t+T_p} | x_{1:t}, CE). That is the conditional Eq. 7 needs.
+        """
         c = np.zeros((len(LOW_LABELS), len(HIGH_LABELS)))
         p = self.mif.probabilities
+        if predicted:
+            p = p @ self._low_transition
         c[:FR_INDEX, CE] = p / p.sum()
         c[FR_INDEX, CO] = 1.0
         return c
@@ -177,7 +191,7 @@ class TwoLevelTracker:
             tcp_pos: TCP position [m], (3,) now or (T, 3) aligned with the history.
         """
         ll = self.gilm.log_likelihood(wrist_history, tcp_pos)
-        self.hierarchy.step(log_likelihood=ll, conditionals={0: self.conditional()})
+        self.hierarchy.step(log_likelihood=ll, conditionals={0: self.conditional(predicted=True)})
         self._low = self._combine()
         return self.high_posterior
 
