@@ -161,8 +161,10 @@ def test_benchmark_render_reports_rate(model: mujoco.MjModel) -> None:
 
 
 def _ensure_in_subprocess(env_value: str | None,
-                          import_mujoco_first: bool = True) -> subprocess.CompletedProcess[str]:
+                          import_mujoco_first: bool = True,
+                          **extra_env: str) -> subprocess.CompletedProcess[str]:
     env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
+    env.update(extra_env)
     if env_value is not None:
         env["MUJOCO_GL"] = env_value
     # With mujoco imported first (it reads MUJOCO_GL once) the backend must still switch.
@@ -194,3 +196,11 @@ def test_ensure_gl_backend_names_what_to_install() -> None:
     else:  # libosmesa6 missing: one line that says what to install
         last = result.stderr.strip().splitlines()[-1]
         assert "OSMesa not available: install libosmesa6 (Debian)" in last
+
+
+def test_unusable_backend_is_one_line_hit_sim_error() -> None:
+    # A conflicting PyOpenGL platform makes the OSMesa backend fail to load on any machine.
+    result = _ensure_in_subprocess("osmesa", PYOPENGL_PLATFORM="egl")
+    assert result.returncode != 0
+    last = result.stderr.strip().splitlines()[-1]
+    assert last.startswith("hit_sim.errors.HitSimError: OSMesa not available: install libosmesa6")
