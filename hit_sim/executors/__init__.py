@@ -1,0 +1,14 @@
+"""Executors that run sweep trials: in-process, a local process pool, or a Ray cluster.
+
+All share :class:`~hit_sim.executors.base.Executor`: ``run(fn, tasks)`` yields
+``(key, fn(payload))`` pairs as trials finish, in whatever order they finish;
+the sweep sorts results back into trial order, so rows do not depend on the
+executor or the worker count.
+"""
+
+from __future__ import annotations
+
+from hit_sim.executors.base import Executor, SerialExecutor, make_executor
+from hit_sim.executors.process import ProcessExecutor
+
+__all__ = ["Executor", "ProcessExecutor", "SerialExecutor", "make_executor"]

@@ -1,0 +1,79 @@
+"""A local process pool (``spawn``/``forkserver``: no forked MuJoCo or GL state)."""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from typing import Any
+
+from hit_sim.executors.base import Executor, Task
+
+__all__ = ["ProcessExecutor"]
+
+
+def _init_worker() -> None:
+    """Worker initialiser: exit when the parent dies (e.g. SIGKILL) instead of idling forever.
+
+    The parent is the sweep process (spawn) or the fork server, which exits with
+    the sweep process; either way the worker is re-parented and notices.
+    """
+    parent_pid = os.getppid()
+
+    def watch() -> None:
+        while os.getppid() == parent_pid:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="hit_sim-parent-watch", daemon=True).start()
+
+
+class ProcessExecutor(Executor):
+    """Runs tasks on ``workers`` local processes.
+
+    Args:
+        workers: pool size; None = ``os.cpu_count()``.
+        start_method: ``forkserver`` (default on Linux: the server preloads
+            hit_sim once) or ``spawn``.
+    """
+
+    def __init__(self, workers: int | None = None, start_method: str | None = None) -> None:
+        if workers is not None and workers < 1:
+            raise ValueError(f"ProcessExecutor needs workers >= 1 (got {workers})")
+        self.workers = workers or os.cpu_count() or 1
+        if start_method is None:
+            start_method = "forkserver" if sys.platform.startswith("linux") else "spawn"
+        if start_method not in ("forkserver", "spawn"):
+            raise ValueError(f"start_method must be 'forkserver' or 'spawn' (got {start_method!r})")
+        ctx = multiprocessing.get_context(start_method)
+        if start_method == "forkserver":
+            ctx.set_forkserver_preload(["numpy", "hit_sim.scenario", "hit_sim.trial"])
+        self._pool: ProcessPoolExecutor | None = ProcessPoolExecutor(
+            max_workers=self.workers, mp_context=ctx, initializer=_init_worker
+        )
+
+    def run(self, fn: Callable[[Any], Any], tasks: Sequence[Task]) -> Iterator[tuple[str, Any]]:
+        if self._pool is None:
+            raise RuntimeError("ProcessExecutor is closed")
+        # Keep at most 2 tasks per worker queued so that a kill loses little and
+        # results stream back in roughly trial order.
+        queue = list(tasks)[::-1]
+        in_flight: dict[Future[Any], str] = {}
+        limit = 2 * self.workers
+        while queue or in_flight:
+            while queue and len(in_flight) < limit:
+                key, payload = queue.pop()
+                in_flight[self._pool.submit(fn, payload)] = key
+            done, _ = wait(in_flight, return_when=FIRST_COMPLETED)
+            for future in sorted(done, key=lambda f: in_flight[f]):
+                key = in_flight.pop(future)
+                yield key, future.result()
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None

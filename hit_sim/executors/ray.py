@@ -1,0 +1,66 @@
+"""Ray executor: a local Ray instance or an existing cluster (``pip install hit_sim[ray]``)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any
+
+from hit_sim.errors import ConfigError, HitSimError
+from hit_sim.executors.base import Executor, Task
+
+__all__ = ["RayExecutor"]
+
+
+class RayExecutor(Executor):
+    """Runs each task as a Ray task with one CPU.
+
+    Args:
+        address: cluster address (``auto``, ``ray://head:10001``); None starts a
+            local instance, unless Ray is already initialised in this process
+            (then that instance is used and left running).
+        max_in_flight: the most tasks submitted at once; None = all.
+        num_cpus: CPUs of a local instance started here; None = all.
+    """
+
+    def __init__(self, address: str | None = None, max_in_flight: int | None = None,
+                 num_cpus: int | None = None) -> None:
+        try:
+            import ray
+        except ImportError:
+            raise ConfigError(
+                "--executor ray: Ray is not installed (got executor 'ray'; expected "
+                "`pip install hit_sim[ray]` first, or --executor process)"
+            ) from None
+        self._ray = ray
+        self.max_in_flight = max_in_flight
+        self._owns = False
+        if not ray.is_initialized():
+            try:
+                if address is None:
+                    ray.init(num_cpus=num_cpus or max_in_flight, include_dashboard=False,
+                             log_to_driver=False, configure_logging=False)
+                else:
+                    ray.init(address=address, log_to_driver=False, configure_logging=False)
+            except (ConnectionError, RuntimeError, ValueError) as exc:
+                raise HitSimError(f"cannot start or reach Ray at {address or 'local'}: {exc}") from None
+            self._owns = True
+
+    def run(self, fn: Callable[[Any], Any], tasks: Sequence[Task]) -> Iterator[tuple[str, Any]]:
+        ray = self._ray
+        remote = ray.remote(num_cpus=1, max_retries=0)(fn)
+        queue = list(tasks)[::-1]
+        limit = self.max_in_flight or len(queue) or 1
+        in_flight: dict[Any, str] = {}
+        while queue or in_flight:
+            while queue and len(in_flight) < limit:
+                key, payload = queue.pop()
+                in_flight[remote.remote(payload)] = key
+            done, _ = ray.wait(list(in_flight), num_returns=1)
+            for ref in done:
+                key = in_flight.pop(ref)
+                yield key, ray.get(ref)
+
+    def close(self) -> None:
+        if self._owns:
+            self._ray.shutdown()
+            self._owns = False

@@ -1,0 +1,300 @@
+"""Writing results without half-written files, and the sweep tables.
+
+Every file goes to a temporary name in the same folder first and is renamed
+over the target (``os.replace`` is atomic on POSIX), so a killed process leaves
+either the old file, the new file, or a stray ``.tmp`` that readers ignore.
+A whole trial folder is staged the same way (:func:`staged_dir`).
+
+The sweep tables: ``results.csv`` (one row per trial, every metric) and the
+Table I summary (rows = systems; mean ± std of completion time, automated
+path, guided path, human force, human energy, failures).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import io
+import json
+import math
+import os
+import shutil
+import tempfile
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "METRIC_ORDER",
+    "SUMMARY_METRICS",
+    "SYSTEM_LABELS",
+    "MetricStats",
+    "SystemSummary",
+    "atomic_write_bytes",
+    "atomic_write_json",
+    "atomic_write_text",
+    "format_csv_value",
+    "mean_std",
+    "staged_dir",
+    "summarize",
+    "summary_latex",
+    "summary_markdown",
+    "to_jsonable",
+    "write_csv",
+    "write_trace_npz",
+]
+
+# metrics.json keys in DESIGN.md order; unknown extra keys follow, sorted.
+METRIC_ORDER: tuple[str, ...] = (
+    "system", "subject", "seed", "task_sequence", "completed", "completion_time",
+    "automated_path", "guided_path", "human_force", "human_energy", "failures",
+    "push_attempts", "failed_pushes", "adjustments", "tracking_accuracy_low",
+    "tracking_accuracy_high", "min_separation", "unintended_contacts", "termination",
+)
+
+# (metric key, column title, decimals) in the layout of the paper's Table I.
+SUMMARY_METRICS: tuple[tuple[str, str, int], ...] = (
+    ("completion_time", "Completion Time (s)", 1),
+    ("automated_path", "Automated Path (m)", 2),
+    ("guided_path", "Guided Path (m)", 2),
+    ("human_force", "Human Force (N)", 2),
+    ("human_energy", "Human Energy (J)", 2),
+    ("failures", "Number of Failures", 1),
+)
+
+SYSTEM_LABELS: dict[str, str] = {
+    "coexistence": "Coexistence Mode",
+    "cooperation": "Cooperation Mode",
+    "hit": "HIT System",
+}
+
+
+# --------------------------------------------------------------------------
+# Atomic files
+# --------------------------------------------------------------------------
+def atomic_write_bytes(path: str | Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` via a temporary file in the same folder and a rename."""
+    target = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, target)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
+def atomic_write_text(path: str | Path, text: str) -> None:
+    """Atomically write UTF-8 ``text`` to ``path``."""
+    atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def to_jsonable(value: Any) -> Any:
+    """Plain JSON types: numpy scalars/arrays → Python, tuples → lists, NaN/inf → None."""
+    if isinstance(value, Mapping):
+        return {str(k): to_jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [to_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return to_jsonable(value.tolist())
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, Path):
+        return str(value)
+    return value
+
+
+def atomic_write_json(path: str | Path, obj: Any) -> None:
+    """Atomically write ``obj`` (made JSON-safe by :func:`to_jsonable`) as indented JSON."""
+    text = json.dumps(to_jsonable(obj), indent=2, allow_nan=False) + "\n"
+    atomic_write_text(path, text)
+
+
+def write_trace_npz(path: str | Path, trace: Mapping[str, Any]) -> None:
+    """Atomically write the trace arrays as a compressed ``.npz``."""
+    buffer = io.BytesIO()
+    np.savez_compressed(buffer, **{k: np.asarray(v) for k, v in trace.items()})
+    atomic_write_bytes(path, buffer.getvalue())
+
+
+@contextlib.contextmanager
+def staged_dir(target: str | Path) -> Iterator[Path]:
+    """Yield a fresh temporary folder beside ``target``; on success it becomes ``target``.
+
+    On an exception the temporary folder is removed and ``target`` is left as
+    it was. An existing ``target`` is replaced (the caller decides whether that
+    is allowed).
+    """
+    final = Path(target)
+    final.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.", suffix=".tmp", dir=final.parent))
+    try:
+        yield tmp
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    old: Path | None = None
+    if final.exists():
+        old = final.parent / f".{final.name}.old-{os.getpid()}"
+        os.replace(final, old)
+    os.replace(tmp, final)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+# --------------------------------------------------------------------------
+# CSV
+# --------------------------------------------------------------------------
+def format_csv_value(value: Any) -> str:
+    """A cell: empty for None, ``repr`` precision for floats, JSON for lists/mappings."""
+    value = to_jsonable(value)
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, (list, dict)):
+        return json.dumps(value, separators=(",", ":"))
+    return str(value)
+
+
+def write_csv(path: str | Path, columns: Sequence[str], rows: Sequence[Mapping[str, Any]]) -> None:
+    """Atomically write ``rows`` (missing keys → empty cells) under ``columns``."""
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(columns)
+    for row in rows:
+        writer.writerow([format_csv_value(row.get(c)) for c in columns])
+    atomic_write_text(path, buffer.getvalue())
+
+
+# --------------------------------------------------------------------------
+# Table I summary
+# --------------------------------------------------------------------------
+@dataclass(frozen=True)
+class MetricStats:
+    """Mean and sample standard deviation (ddof = 1; 0 for a single value) over ``n`` trials."""
+
+    mean: float
+    std: float
+    n: int
+
+
+@dataclass(frozen=True)
+class SystemSummary:
+    """One row of the Table I summary.
+
+    Attributes:
+        system: system name as in the scenario (``hit``).
+        label: row title (``HIT System``).
+        trials: trials of this system in the sweep.
+        errors: of those, trials that raised or diverged (left out of the statistics).
+        stats: per summary metric, the statistics, or None where every value is null.
+    """
+
+    system: str
+    label: str
+    trials: int
+    errors: int
+    stats: Mapping[str, MetricStats | None]
+
+
+def mean_std(values: Sequence[float]) -> MetricStats:
+    """Mean and sample std (ddof = 1, 0.0 for one value) of a non-empty sequence."""
+    if not values:
+        raise ValueError("mean_std needs at least one value")
+    arr = np.asarray(values, dtype=float)
+    std = float(arr.std(ddof=1)) if arr.size > 1 else 0.0
+    return MetricStats(mean=float(arr.mean()), std=std, n=int(arr.size))
+
+
+def summarize(rows: Sequence[Mapping[str, Any]]) -> list[SystemSummary]:
+    """Group sweep rows by ``system`` and compute the Table I statistics.
+
+    Args:
+        rows: one mapping per trial with ``system``, ``error`` (None/empty when
+            the trial ran cleanly) and the metric keys (None where null).
+
+    Returns:
+        Rows for the paper's systems in the paper's order, then any others in
+        order of first appearance.
+    """
+    order: list[str] = []
+    for row in rows:
+        system = str(row.get("system"))
+        if system not in order:
+            order.append(system)
+    paper = [s for s in SYSTEM_LABELS if s in order]
+    order = paper + [s for s in order if s not in SYSTEM_LABELS]
+    out: list[SystemSummary] = []
+    for system in order:
+        mine = [r for r in rows if str(r.get("system")) == system]
+        clean = [r for r in mine if not r.get("error")]
+        stats: dict[str, MetricStats | None] = {}
+        for key, _, _ in SUMMARY_METRICS:
+            values = [float(r[key]) for r in clean if r.get(key) is not None]
+            stats[key] = mean_std(values) if values else None
+        out.append(SystemSummary(system, SYSTEM_LABELS.get(system, system), len(mine),
+                                 len(mine) - len(clean), stats))
+    return out
+
+
+def _cell(stats: MetricStats | None, decimals: int, pm: str) -> str:
+    if stats is None:
+        return "N/A"
+    return f"{stats.mean:.{decimals}f}{pm}{stats.std:.{decimals}f}"
+
+
+def summary_markdown(summary: Sequence[SystemSummary], title: str = "Sweep summary") -> str:
+    """Markdown table in the layout of Table I (mean ± std; N/A where null)."""
+    head = ["System", *(t for _, t, _ in SUMMARY_METRICS)]
+    lines = [
+        f"# {title}",
+        "",
+        "| " + " | ".join(head) + " |",
+        "|" + "|".join(["---"] + [":---:"] * len(SUMMARY_METRICS)) + "|",
+    ]
+    for row in summary:
+        cells = [_cell(row.stats[k], d, " ± ") for k, _, d in SUMMARY_METRICS]
+        lines.append("| " + " | ".join([row.label, *cells]) + " |")
+    lines.append("")
+    lines.append("Mean ± sample standard deviation over trials; N/A where the system has no such quantity.")
+    for row in summary:
+        note = f"- {row.label}: {row.trials} trials"
+        if row.errors:
+            note += f", {row.errors} with errors (left out)"
+        lines.append(note)
+    return "\n".join(lines) + "\n"
+
+
+def _tex_escape(text: str) -> str:
+    for a, b in (("\\", r"\textbackslash{}"), ("&", r"\&"), ("%", r"\%"), ("_", r"\_"), ("#", r"\#")):
+        text = text.replace(a, b)
+    return text
+
+
+def summary_latex(summary: Sequence[SystemSummary]) -> str:
+    """LaTeX ``tabular`` (booktabs) in the layout of Table I."""
+    head = ["System", *(t.replace("(s)", "(sec)") for _, t, _ in SUMMARY_METRICS)]
+    lines = [
+        "% Generated by hit_sim.sweep: mean $\\pm$ sample std over trials.",
+        "\\begin{tabular}{l" + "c" * len(SUMMARY_METRICS) + "}",
+        "    \\toprule",
+        "    " + " & ".join(head) + " \\\\",
+        "    \\midrule",
+    ]
+    for row in summary:
+        cells = [_cell(row.stats[k], d, "$\\pm$") for k, _, d in SUMMARY_METRICS]
+        lines.append("    " + " & ".join([_tex_escape(row.label), *cells]) + " \\\\")
+    lines += ["    \\bottomrule", "\\end{tabular}"]
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,258 @@
+"""``python -m hit_sim.run SCENARIO.yaml``: run one trial and write its folder.
+
+Writes ``metrics.json``, ``trace.npz``, ``scenario.resolved.yaml`` (rerunnable
+as is), ``version.json``, the figures (``output.figures``) and, with
+``--video`` or ``output.video``, ``video.mp4``. Everything is written into a
+temporary folder beside the target and renamed at the end, so a run that fails
+leaves nothing half-written.
+
+Bad input (a scenario that does not validate, a missing file, an unknown key,
+a bad option) exits with status 2 and one line on stderr,
+``hit_sim: error: <message>``, before any folder is created. A simulation that
+diverges is not an error of the command: its metrics record it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import importlib
+import os
+import platform
+import re
+import sys
+import time
+from collections.abc import Callable, Sequence
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any, NoReturn
+
+from hit_sim.errors import ConfigError, HitSimError
+
+__all__ = ["build_parser", "default_out_dir", "main", "run_scenario"]
+
+PROG = "hit_sim"
+RUN_MARKERS = ("metrics.json", "version.json")  # files that identify a previous run folder
+
+
+class _OneLineParser(argparse.ArgumentParser):
+    """argparse that reports usage errors as one line and exit status 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{PROG}: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command-line parser of ``python -m hit_sim.run``."""
+    parser = _OneLineParser(
+        prog="python -m hit_sim.run",
+        description="Run one hit_sim trial and write metrics, trace, figures and optionally a video.",
+    )
+    parser.add_argument("scenario", help="scenario YAML file (see scenarios/reference.yaml)")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="output folder (default: runs/<name>-<timestamp>-seed<N>/)")
+    parser.add_argument("--seed", type=int, default=None, help="trial seed (overrides the file)")
+    parser.add_argument("--video", action="store_true", help="also write video.mp4")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a scenario key by dotted path, e.g. --set human.subject=s3")
+    return parser
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", text).strip("._") or "scenario"
+
+
+def default_out_dir(name: str, seed: int, root: Path = Path("runs")) -> Path:
+    """A fresh ``runs/<name>-<YYYYmmdd-HHMMSS>-seed<N>`` folder path (not created)."""
+    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
+    base = root / f"{_slug(name)}-{stamp}-seed{seed}"
+    candidate, k = base, 2
+    while candidate.exists():
+        candidate = base.with_name(f"{base.name}-{k}")
+        k += 1
+    return candidate
+
+
+def _check_out_dir(out: Path) -> None:
+    """An output folder may be new, empty, or a previous run's folder (then it is replaced)."""
+    if not out.exists():
+        return
+    if not out.is_dir():
+        raise ConfigError(f"--out: not a folder (got {out}; expected a new or empty folder, or a previous run's folder)")
+    entries = list(out.iterdir())
+    if entries and not any((out / m).is_file() for m in RUN_MARKERS):
+        raise ConfigError(
+            f"--out: folder exists and is not a hit_sim run (got {out}; "
+            "expected a new or empty folder, or a previous run's folder)"
+        )
+
+
+def _optional(module: str, attr: str, what: str, key: str) -> Callable[..., Any]:
+    try:
+        return getattr(importlib.import_module(module), attr)  # type: ignore[no-any-return]
+    except (ImportError, AttributeError) as exc:
+        raise ConfigError(
+            f"{key}: {what} need {module}.{attr}, which is not available "
+            f"({type(exc).__name__}: {exc}) (got true; expected false until it is installed)"
+        ) from None
+
+
+def _trial_runner() -> Callable[..., Any]:
+    try:
+        module = importlib.import_module("hit_sim.trial")
+    except ModuleNotFoundError as exc:
+        if exc.name != "hit_sim.trial":
+            raise
+        raise HitSimError("hit_sim.trial is not available in this installation") from None
+    return module.run_trial  # type: ignore[no-any-return]
+
+
+def _progress_bar(total_s: float) -> tuple[Callable[[float], None] | None, Callable[[], None]]:
+    """A tqdm bar over simulated seconds on a TTY; nothing otherwise."""
+    if not sys.stderr.isatty():
+        return None, lambda: None
+    from tqdm import tqdm
+
+    bar = tqdm(total=total_s, unit="s", unit_scale=False, desc="simulating", file=sys.stderr,
+               bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} s sim [{elapsed}<{remaining}]")
+
+    def update(t_sim_s: float) -> None:
+        bar.n = min(float(t_sim_s), total_s)
+        bar.refresh()
+
+    return update, bar.close
+
+
+def _versions(argv: Sequence[str], started: datetime, wall_s: float) -> dict[str, Any]:
+    import mujoco
+    import numpy
+
+    from hit_sim import __version__
+
+    return {
+        "hit_sim": __version__,
+        "mujoco": mujoco.__version__,
+        "numpy": numpy.__version__,
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "command": [Path(sys.executable).name, "-m", "hit_sim.run", *argv],
+        "started_utc": started.isoformat(timespec="seconds"),
+        "wall_time_s": round(wall_s, 3),
+    }
+
+
+def run_scenario(
+    scenario: Any,
+    out: Path,
+    *,
+    argv: Sequence[str] = (),
+    progress: Callable[[float], None] | None = None,
+) -> tuple[Any, Path]:
+    """Run ``scenario`` and write its folder ``out`` atomically.
+
+    Args:
+        scenario: a validated :class:`hit_sim.config.Scenario`.
+        out: target folder; replaced if it exists.
+        argv: the command line, recorded in ``version.json``.
+        progress: called with the simulated time [s] as the trial advances.
+
+    Returns:
+        ``(TrialResult, out)``.
+    """
+    from hit_sim.results import atomic_write_json, atomic_write_text, staged_dir, write_trace_npz
+    from hit_sim.scenario import dump_scenario
+
+    write_figures = (
+        _optional("hit_sim.figures", "write_trial_figures", "figures", "output.figures")
+        if scenario.output.figures else None
+    )
+    write_video = (
+        _optional("hit_sim.render", "write_video", "videos", "output.video")
+        if scenario.output.video else None
+    )
+    run_trial = _trial_runner()
+    started = datetime.now(timezone.utc)
+    t0 = time.perf_counter()
+    result = run_trial(scenario, progress=progress)
+    with staged_dir(out) as tmp:
+        atomic_write_json(tmp / "metrics.json", result.metrics)
+        write_trace_npz(tmp / "trace.npz", result.trace)
+        atomic_write_text(
+            tmp / "scenario.resolved.yaml",
+            "# Resolved by hit_sim.run: rerun with python -m hit_sim.run scenario.resolved.yaml\n"
+            + dump_scenario(scenario),
+        )
+        if write_figures is not None:
+            write_figures(result.trace, result.metrics, tmp)
+        if write_video is not None:
+            write_video(scenario, result.trace, tmp / "video.mp4")
+        atomic_write_json(tmp / "version.json", _versions(argv, started, time.perf_counter() - t0))
+    return result, out
+
+
+def _fmt_metric(value: Any, unit: str = "") -> str:
+    if value is None:
+        return "N/A"
+    if isinstance(value, float):
+        return f"{value:.2f}{unit}"
+    return f"{value}{unit}"
+
+
+def _summary(metrics: dict[str, Any], out: Path) -> str:
+    get = metrics.get
+    lines = [
+        f"{get('system')} / {get('subject')} / seed {get('seed')}: "
+        f"{'completed' if get('completed') else 'not completed'} "
+        f"({get('termination', '?')}) in {_fmt_metric(get('completion_time'), ' s')}",
+        f"  failures {_fmt_metric(get('failures'))}, pushes {_fmt_metric(get('push_attempts'))} "
+        f"({_fmt_metric(get('failed_pushes'))} failed), automated path {_fmt_metric(get('automated_path'), ' m')}, "
+        f"guided path {_fmt_metric(get('guided_path'), ' m')}",
+        f"  human force {_fmt_metric(get('human_force'), ' N')}, energy {_fmt_metric(get('human_energy'), ' J')}, "
+        f"tracking accuracy low {_fmt_metric(get('tracking_accuracy_low'))} "
+        f"high {_fmt_metric(get('tracking_accuracy_high'))}",
+        f"  wrote {out}",
+    ]
+    return "\n".join(lines)
+
+
+def _fail(message: str, status: int) -> int:
+    print(f"{PROG}: error: {' '.join(str(message).split())}", file=sys.stderr)
+    return status
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``python -m hit_sim.run``; returns the exit status."""
+    os.environ.setdefault("MUJOCO_GL", "egl")  # before anything imports an OpenGL backend
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = build_parser().parse_args(argv)
+
+    from hit_sim.scenario import apply_overrides, load_scenario
+
+    try:
+        scenario = load_scenario(args.scenario, args.overrides)
+        if args.seed is not None:
+            scenario = apply_overrides(scenario, {"seed": args.seed}, source="--seed")
+        if args.video:
+            scenario = dataclasses.replace(
+                scenario, output=dataclasses.replace(scenario.output, video=True)
+            )
+        out = args.out if args.out is not None else default_out_dir(scenario.name, scenario.seed)
+        _check_out_dir(out)
+    except ConfigError as exc:
+        return _fail(str(exc), 2)
+
+    update, close = _progress_bar(scenario.time_limit)
+    try:
+        result, out = run_scenario(scenario, out, argv=argv, progress=update)
+    except ConfigError as exc:
+        return _fail(str(exc), 2)
+    except HitSimError as exc:
+        return _fail(f"{type(exc).__name__}: {exc}", 1)
+    finally:
+        close()
+    print(_summary(dict(result.metrics), out))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,6 @@
+# The quickstart trial: the HIT system with subject s1, written with its video.
+#   python -m hit_sim.run scenarios/default.yaml
+base: hit.yaml
+name: default
+output:
+  video: true
