@@ -1,0 +1,230 @@
+"""Simulated skeleton detection of the right wrist from the ``top`` and ``side`` cameras.
+
+The real system runs OpenPose on two RealSense RGB-D views (paper §IV-B). Here
+each view, at each frame:
+
+1. sees the wrist if it lies inside the camera's field of view and the ray
+   from the camera to the wrist hits nothing closer than the wrist
+   (``mujoco.mj_ray``; the human's own geoms and the wrist body are ignored,
+   and a hit within ``occlusion_margin_m`` of the wrist, e.g. a part held in
+   the hand, does not count);
+2. misses the frame anyway with the view's dropout probability;
+3. otherwise reports the true wrist plus Gaussian noise that is larger along
+   the viewing ray (depth) than across it: lateral std ``noise_std``, depth
+   std ``depth_ratio * noise_std``. The depth ratio of 2 is chosen: RGB-D
+   depth error dominates the lateral keypoint error at arm's length.
+
+The same random numbers are drawn every frame whatever is visible, so one
+seed gives the same noise sequence whether or not the robot happens to block
+a view. Views are fused by inverse-covariance weighting.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from hit_sim.constants import CAMERAS, HUMAN_GEOMS, HUMAN_WRIST_BODY
+from hit_sim.errors import ModelError
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+DEFAULT_DEPTH_RATIO = 2.0  # depth std / lateral std (chosen)
+DEFAULT_OCCLUSION_MARGIN = 0.03  # [m] hits this close to the wrist do not occlude it (chosen)
+DEFAULT_ASPECT = 4.0 / 3.0  # image width / height for the field-of-view test (chosen, RealSense 640x480)
+_MAX_RAY_HOPS = 8  # rays pass through at most this many ignored geoms
+
+
+@dataclass(frozen=True)
+class ViewDetections:
+    """One frame of detections, one row per camera view.
+
+    Attributes:
+        cameras: view names, in row order.
+        positions: (n_views, 3) detected wrist [m], NaN where not detected.
+        covariances: (n_views, 3, 3) measurement covariance [m^2] of each view's detection model.
+        visible: (n_views,) line of sight clear and wrist in the field of view.
+        detected: (n_views,) visible and not dropped: the rows to use.
+    """
+
+    cameras: tuple[str, ...]
+    positions: FloatArray
+    covariances: FloatArray
+    visible: BoolArray
+    detected: BoolArray
+
+    @property
+    def n_visible(self) -> int:
+        return int(self.visible.sum())
+
+    @property
+    def n_detected(self) -> int:
+        return int(self.detected.sum())
+
+
+def fuse_detections(positions: FloatArray, covariances: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Inverse-covariance weighted fusion of (n, 3) positions with (n, 3, 3) covariances.
+
+    Returns ``(z, R)``: ``R = (sum R_i^-1)^-1`` and ``z = R sum R_i^-1 z_i``.
+    ``n`` must be at least 1.
+    """
+    if len(positions) == 0:
+        raise ValueError("fuse_detections needs at least one detection")
+    if len(positions) == 1:
+        return positions[0].copy(), covariances[0].copy()
+    infos = np.linalg.inv(covariances)
+    info = infos.sum(axis=0)
+    R = np.linalg.inv(info)
+    z = R @ np.einsum("nij,nj->i", infos, positions)
+    return z, 0.5 * (R + R.T)
+
+
+class SkeletonDetector:
+    """Noisy, occludable wrist detections from named MuJoCo cameras.
+
+    Args:
+        model: compiled model with the cameras and the wrist body.
+        rng: generator for noise and dropouts.
+        cameras: camera names, e.g. ``("top", "side")``.
+        noise_std: lateral detection std per camera [m].
+        dropout: per-camera probability of missing a frame.
+        depth_ratio: depth std / lateral std (>= 1 is typical).
+        occlusion: if False, line of sight is not checked.
+        check_fov: if True, a wrist outside the camera's field of view is not visible.
+        wrist_body: the body whose origin is the wrist.
+        ignore_geoms: geoms that never occlude (the human's own); names missing from the model are skipped.
+        occlusion_margin_m: hits this close to the wrist [m] do not occlude it.
+        aspect: image width / height for the field-of-view test.
+    """
+
+    def __init__(self, model: mujoco.MjModel, rng: np.random.Generator, *,
+                 cameras: Sequence[str] = CAMERAS,
+                 noise_std: Sequence[float] = (0.012, 0.015),
+                 dropout: Sequence[float] = (0.03, 0.05),
+                 depth_ratio: float = DEFAULT_DEPTH_RATIO,
+                 occlusion: bool = True,
+                 check_fov: bool = True,
+                 wrist_body: str = HUMAN_WRIST_BODY,
+                 ignore_geoms: Sequence[str] = HUMAN_GEOMS,
+                 occlusion_margin_m: float = DEFAULT_OCCLUSION_MARGIN,
+                 aspect: float = DEFAULT_ASPECT) -> None:
+        self.cameras = tuple(cameras)
+        n = len(self.cameras)
+        if n == 0:
+            raise ValueError("SkeletonDetector needs at least one camera")
+        if len(noise_std) != n or len(dropout) != n:
+            raise ValueError(
+                f"noise_std and dropout need one value per camera ({n}), got {len(noise_std)} and {len(dropout)}"
+            )
+        for name, value in zip(self.cameras, noise_std, strict=True):
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"noise_std of camera {name!r} must be >= 0 m, got {value}")
+        for name, value in zip(self.cameras, dropout, strict=True):
+            if not 0.0 <= value <= 1.0:
+                raise ValueError(f"dropout of camera {name!r} must be in [0, 1], got {value}")
+        if not (math.isfinite(depth_ratio) and depth_ratio > 0.0):
+            raise ValueError(f"depth_ratio must be positive, got {depth_ratio}")
+        if not occlusion_margin_m >= 0.0:
+            raise ValueError(f"occlusion_margin_m must be >= 0 m, got {occlusion_margin_m}")
+        if not aspect > 0.0:
+            raise ValueError(f"aspect must be positive, got {aspect}")
+        self.model = model
+        self.rng = rng
+        self.cam_ids = np.array([self._id(mujoco.mjtObj.mjOBJ_CAMERA, c, "camera") for c in self.cameras])
+        self.wrist_id = self._id(mujoco.mjtObj.mjOBJ_BODY, wrist_body, "body")
+        self.ignore_geom_ids = frozenset(
+            gid for g in ignore_geoms
+            if (gid := mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, g)) >= 0
+        )
+        self.noise_std = np.array(noise_std, dtype=float)
+        self.depth_std = depth_ratio * self.noise_std
+        self.dropout = np.array(dropout, dtype=float)
+        self.occlusion = bool(occlusion)
+        self.check_fov = bool(check_fov)
+        self.margin = float(occlusion_margin_m)
+        half_fovy = np.radians(model.cam_fovy[self.cam_ids]) / 2.0
+        self._tan_half_fovy = np.tan(half_fovy)
+        self._tan_half_fovx = aspect * self._tan_half_fovy
+        self._geomid = np.zeros(1, dtype=np.int32)
+
+    def _id(self, kind: mujoco.mjtObj, name: str, label: str) -> int:
+        i = mujoco.mj_name2id(self.model, kind, name)
+        if i < 0:
+            count = {"camera": self.model.ncam, "body": self.model.nbody}[label]
+            available = [mujoco.mj_id2name(self.model, kind, j) for j in range(count)]
+            raise ModelError(f"{label} {name!r} does not exist in the model; available {label}s: {available}")
+        return i
+
+    # -- geometry --
+    def in_view(self, data: mujoco.MjData, k: int, point: FloatArray) -> bool:
+        """Whether ``point`` (3,) [m] lies inside camera ``k``'s field of view."""
+        cid = self.cam_ids[k]
+        rel = data.cam_xmat[cid].reshape(3, 3).T @ (point - data.cam_xpos[cid])
+        depth = -rel[2]  # MuJoCo cameras look along their -z axis
+        if depth <= 0.0:
+            return False
+        return bool(abs(rel[0]) <= self._tan_half_fovx[k] * depth
+                    and abs(rel[1]) <= self._tan_half_fovy[k] * depth)
+
+    def line_of_sight(self, data: mujoco.MjData, k: int, point: FloatArray) -> bool:
+        """Whether nothing but ignored geoms lies between camera ``k`` and ``point`` (3,) [m]."""
+        origin = data.cam_xpos[self.cam_ids[k]].copy()
+        vec = point - origin
+        dist = float(np.linalg.norm(vec))
+        if dist < 1e-9:
+            return True
+        unit = vec / dist
+        travelled = 0.0
+        reach = dist - self.margin
+        for _ in range(_MAX_RAY_HOPS):
+            hit = mujoco.mj_ray(self.model, data, origin, unit, None, 1, self.wrist_id, self._geomid)
+            if hit < 0.0 or travelled + hit >= reach:
+                return True
+            if int(self._geomid[0]) not in self.ignore_geom_ids:
+                return False
+            step = hit + 1e-4  # continue just past the ignored geom's surface
+            origin = origin + step * unit
+            travelled += step
+        return True
+
+    # -- detection --
+    def detect(self, data: mujoco.MjData) -> ViewDetections:
+        """Detections for the current kinematics of ``data`` (after mj_forward / mj_step)."""
+        n = len(self.cameras)
+        wrist = data.xpos[self.wrist_id].copy()
+        # Fixed number of draws per frame: dropouts (n,), lateral (n, 3), depth (n,).
+        u_drop = self.rng.random(n)
+        noise = self.rng.standard_normal((n, 4))
+        rays = wrist - data.cam_xpos[self.cam_ids]  # (n, 3) camera -> wrist
+        norms = np.linalg.norm(rays, axis=1, keepdims=True)
+        axes = rays / np.maximum(norms, 1e-9)  # viewing (depth) direction per view
+        c_lat2 = np.maximum(self.noise_std, 1e-6) ** 2  # floor keeps R invertible for noiseless views
+        c_dep2 = np.maximum(self.depth_std, 1e-6) ** 2
+        covariances = (c_lat2[:, None, None] * np.eye(3)
+                       + (c_dep2 - c_lat2)[:, None, None] * axes[:, :, None] * axes[:, None, :])
+        if self.check_fov:
+            xmat = data.cam_xmat[self.cam_ids].reshape(n, 3, 3)
+            rel = np.einsum("nji,nj->ni", xmat, rays)  # ray in camera frame
+            depth = -rel[:, 2]  # MuJoCo cameras look along their -z axis
+            visible = ((depth > 0.0)
+                       & (np.abs(rel[:, 0]) <= self._tan_half_fovx * depth)
+                       & (np.abs(rel[:, 1]) <= self._tan_half_fovy * depth))
+        else:
+            visible = np.ones(n, dtype=bool)
+        if self.occlusion:
+            for k in range(n):
+                if visible[k]:
+                    visible[k] = self.line_of_sight(data, k, wrist)
+        detected = visible & (u_drop >= self.dropout)
+        along = np.einsum("ni,ni->n", noise[:, :3], axes)
+        lateral = noise[:, :3] - along[:, None] * axes
+        positions = (wrist + self.noise_std[:, None] * lateral
+                     + (self.depth_std * noise[:, 3])[:, None] * axes)
+        positions[~detected] = np.nan
+        return ViewDetections(self.cameras, positions, covariances, visible, detected)

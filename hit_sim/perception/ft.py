@@ -1,0 +1,161 @@
+"""Wrist force/torque sensor model (UR5e datasheet).
+
+The UR5e datasheet gives the built-in F/T sensor a range of 50 N / 10 N m
+and a precision of 3.5 N / 0.2 N m. We read "precision" as a two-sigma
+band (about 95 % of readings within it), so the per-axis white noise std is
+half of it: 1.75 N and 0.1 N m (chosen). Readings saturate per axis at the
+range. The sensor runs at the physics rate, 500 Hz (paper §IV-B); control
+code that thresholds forces should use the low-passed reading.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from hit_sim.constants import (
+    FT_FORCE_PRECISION,
+    FT_FORCE_RANGE,
+    FT_TORQUE_PRECISION,
+    FT_TORQUE_RANGE,
+    PHYSICS_DT,
+    WRIST_FORCE_SENSOR,
+    WRIST_TORQUE_SENSOR,
+)
+from hit_sim.errors import ModelError
+
+FloatArray = NDArray[np.float64]
+
+PRECISION_SIGMAS = 2.0  # datasheet precision = this many std (chosen)
+FORCE_NOISE_STD = FT_FORCE_PRECISION / PRECISION_SIGMAS  # [N] 1.75
+TORQUE_NOISE_STD = FT_TORQUE_PRECISION / PRECISION_SIGMAS  # [N m] 0.1
+DEFAULT_CUTOFF_HZ = 10.0  # low-pass cut-off for control use (chosen)
+
+
+class LowPassFilter:
+    """First-order IIR low-pass ``y += a (x - y)``, ``a = dt / (dt + 1 / (2 pi f_c))``.
+
+    Works on arrays of any fixed shape; the first sample initialises the output.
+    """
+
+    def __init__(self, cutoff_hz: float, dt: float) -> None:
+        if not (math.isfinite(cutoff_hz) and cutoff_hz > 0.0):
+            raise ValueError(f"cutoff_hz must be positive, got {cutoff_hz}")
+        if not (math.isfinite(dt) and dt > 0.0):
+            raise ValueError(f"dt must be positive, got {dt}")
+        self.alpha = dt / (dt + 1.0 / (2.0 * math.pi * cutoff_hz))
+        self._y: FloatArray | None = None
+
+    def reset(self) -> None:
+        self._y = None
+
+    @property
+    def value(self) -> FloatArray | None:
+        """Last output, ``None`` before the first sample."""
+        return None if self._y is None else self._y.copy()
+
+    def __call__(self, x: ArrayLike) -> FloatArray:
+        x_a = np.asarray(x, dtype=float)
+        if self._y is None:
+            self._y = x_a.copy()
+        else:
+            self._y = self._y + self.alpha * (x_a - self._y)
+        return self._y.copy()
+
+
+class FTNoiseModel:
+    """Additive Gaussian noise and per-axis saturation of force/torque readings.
+
+    Args:
+        rng: noise generator.
+        force_std, torque_std: per-axis noise std [N], [N m]; defaults from the datasheet.
+        force_range, torque_range: saturation [N], [N m].
+        noise: if False, only saturation is applied.
+    """
+
+    def __init__(self, rng: np.random.Generator, *, force_std: float = FORCE_NOISE_STD,
+                 torque_std: float = TORQUE_NOISE_STD, force_range: float = FT_FORCE_RANGE,
+                 torque_range: float = FT_TORQUE_RANGE, noise: bool = True) -> None:
+        for label, value in (("force_std", force_std), ("torque_std", torque_std)):
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"{label} must be >= 0, got {value}")
+        for label, value in (("force_range", force_range), ("torque_range", torque_range)):
+            if not value > 0.0:
+                raise ValueError(f"{label} must be positive, got {value}")
+        self.rng = rng
+        self.force_std = float(force_std)
+        self.torque_std = float(torque_std)
+        self.force_range = float(force_range)
+        self.torque_range = float(torque_range)
+        self.noise = bool(noise)
+
+    def apply(self, force: ArrayLike, torque: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """Measured ``(force (3,) [N], torque (3,) [N m])`` for the true ones."""
+        f = np.asarray(force, dtype=float).reshape(3)
+        tau = np.asarray(torque, dtype=float).reshape(3)
+        if self.noise:
+            n = self.rng.standard_normal(6)
+            f = f + self.force_std * n[:3]
+            tau = tau + self.torque_std * n[3:]
+        return (np.clip(f, -self.force_range, self.force_range),
+                np.clip(tau, -self.torque_range, self.torque_range))
+
+
+@dataclass(frozen=True)
+class FTReading:
+    """One F/T sample in the sensor site frame: raw noisy and low-passed, [N] and [N m], each (3,)."""
+
+    force: FloatArray
+    torque: FloatArray
+    force_filtered: FloatArray
+    torque_filtered: FloatArray
+
+
+class FTSensor:
+    """Reads the model's wrist force/torque sensors, adds the noise model, low-passes.
+
+    Args:
+        model: model with force and torque sensors named ``force_sensor`` / ``torque_sensor``.
+        rng: noise generator.
+        noise: add the datasheet noise (``PerceptionConfig.ft_noise``).
+        cutoff_hz: low-pass cut-off for :attr:`FTReading.force_filtered` [Hz].
+        dt: sampling period [s] (the physics step).
+    """
+
+    def __init__(self, model: mujoco.MjModel, rng: np.random.Generator, *, noise: bool = True,
+                 cutoff_hz: float = DEFAULT_CUTOFF_HZ, dt: float = PHYSICS_DT,
+                 force_sensor: str = WRIST_FORCE_SENSOR, torque_sensor: str = WRIST_TORQUE_SENSOR) -> None:
+        self._force_adr = self._sensor_adr(model, force_sensor)
+        self._torque_adr = self._sensor_adr(model, torque_sensor)
+        self.noise_model = FTNoiseModel(rng, noise=noise)
+        self._lp_force = LowPassFilter(cutoff_hz, dt)
+        self._lp_torque = LowPassFilter(cutoff_hz, dt)
+
+    @staticmethod
+    def _sensor_adr(model: mujoco.MjModel, name: str) -> int:
+        i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, name)
+        if i < 0:
+            names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_SENSOR, j) for j in range(model.nsensor)]
+            raise ModelError(f"sensor {name!r} does not exist in the model; available sensors: {names}")
+        if model.sensor_dim[i] != 3:
+            raise ModelError(f"sensor {name!r} has dimension {model.sensor_dim[i]}, expected 3")
+        return int(model.sensor_adr[i])
+
+    def true_values(self, data: mujoco.MjData) -> tuple[FloatArray, FloatArray]:
+        """Noise-free ``(force, torque)`` from ``data.sensordata``."""
+        sd = data.sensordata
+        return (sd[self._force_adr:self._force_adr + 3].copy(),
+                sd[self._torque_adr:self._torque_adr + 3].copy())
+
+    def read(self, data: mujoco.MjData) -> FTReading:
+        """Sample the sensor once (call every physics step so the low-pass sees 500 Hz)."""
+        f, tau = self.noise_model.apply(*self.true_values(data))
+        return FTReading(f, tau, self._lp_force(f), self._lp_torque(tau))
+
+    def reset(self) -> None:
+        self._lp_force.reset()
+        self._lp_torque.reset()
