@@ -1,0 +1,185 @@
+"""Tests for hit_sim.scenario: schema validation, messages, overrides, inheritance, reference."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import pytest
+
+from hit_sim.config import Scenario
+from hit_sim.errors import ConfigError
+from hit_sim.registry import SYSTEMS
+from hit_sim.scenario import (
+    apply_overrides,
+    dump_scenario,
+    load_scenario,
+    parse_override,
+    parse_yaml,
+    reference_yaml,
+    scenario_from_dict,
+    scenario_to_dict,
+)
+
+REPO = Path(__file__).resolve().parents[1]
+SCENARIOS = REPO / "scenarios"
+SWEEP_FILES = {"ablation.yaml"}
+
+
+@pytest.mark.parametrize(
+    "path", sorted(p.name for p in SCENARIOS.glob("*.yaml") if p.name not in SWEEP_FILES)
+)
+def test_shipped_scenarios_validate(path: str) -> None:
+    s = load_scenario(SCENARIOS / path)
+    assert isinstance(s, Scenario)
+    assert load_scenario_roundtrip(s) == s
+
+
+def load_scenario_roundtrip(s: Scenario) -> Scenario:
+    return scenario_from_dict(parse_yaml(dump_scenario(s), "<dump>"))
+
+
+def test_shipped_scenarios_content() -> None:
+    for name in ("hit", "coexistence", "cooperation"):
+        s = load_scenario(SCENARIOS / f"{name}.yaml")
+        assert (s.name, s.system) == (name, name)
+    default = load_scenario(SCENARIOS / "default.yaml")
+    assert default.system == "hit" and default.output.video is True
+    assert dataclasses.replace(default, name="hit", output=Scenario().output) == load_scenario(SCENARIOS / "hit.yaml")
+
+
+def test_reference_file_is_generated() -> None:
+    assert (SCENARIOS / "reference.yaml").read_text(encoding="utf-8") == reference_yaml(), (
+        "regenerate: python -m hit_sim.scenario --reference -o scenarios/reference.yaml"
+    )
+
+
+def test_reference_lists_every_key_with_default() -> None:
+    text = reference_yaml()
+    assert scenario_from_dict(parse_yaml(text, "reference")) == Scenario()
+    assert "# MIF mutation probability p per update (alpha = 1 - p) [float; 0.0 <= value <= 1.0]" in text
+    assert "\n    mutation_prob: 0.01\n" in text
+
+
+def test_dict_roundtrip_non_defaults() -> None:
+    s = apply_overrides(Scenario(), ["human.task_sequence=[2, 3, 1, 4]", "seed=7",
+                                     "scene.region_centers=[[-0.3, 0.4], [-0.1, 0.4], [0.1, 0.4], [0.3, 0.4]]"])
+    d = scenario_to_dict(s)
+    assert d["human"]["task_sequence"] == [2, 3, 1, 4]
+    assert s.human.task_sequence == (2, 3, 1, 4)
+    assert s.scene.region_centers[0] == (-0.3, 0.4)
+    assert scenario_from_dict(d) == s
+    assert load_scenario_roundtrip(s) == s
+
+
+def test_types_coerced() -> None:
+    s = scenario_from_dict({"time_limit": 5, "control": {"push_force": 1e1}, "scene": {"prep_center": [0, 1]}})
+    assert s.time_limit == 5.0 and isinstance(s.time_limit, float)
+    assert s.scene.prep_center == (0.0, 1.0) and isinstance(s.scene.prep_center, tuple)
+    assert parse_yaml("a: 1e-3", "x") == {"a": 0.001}  # YAML 1.1 would read a string
+
+
+def _msg(data: object) -> str:
+    with pytest.raises(ConfigError) as info:
+        scenario_from_dict(data, "f.yaml")
+    text = str(info.value)
+    assert "\n" not in text
+    return text
+
+
+BAD_DICTS = [
+    ({"human": {"subjekt": "s1"}},
+     "f.yaml: human.subjekt: unknown key; did you mean 'subject'? (got 'subjekt'; expected one of "
+     "subject, task_sequence, variation, react_to_robot)"),
+    ({"seed": True}, "f.yaml: seed: wrong type (got true; expected an integer)"),
+    ({"seed": 1.5}, "f.yaml: seed: wrong type (got 1.5; expected an integer)"),
+    ({"time_limit": -3}, "f.yaml: time_limit: out of range (got -3.0; expected 0.1 <= value <= 3600.0)"),
+    ({"time_limit": "long"}, "f.yaml: time_limit: wrong type (got 'long'; expected a number)"),
+    ({"output": {"video": 1}}, "f.yaml: output.video: wrong type (got 1; expected true or false)"),
+    ({"scene": {"prep_center": [1, 2, 3]}},
+     "f.yaml: scene.prep_center: wrong length 3 (got [1, 2, 3]; expected [float, float])"),
+    ({"scene": {"region_centers": [[0, 0], [0, "x"], [0, 0], [0, 0]]}},
+     "f.yaml: scene.region_centers[1][1]: wrong type (got 'x'; expected a number)"),
+    ({"human": {"task_sequence": [1, 2, 2, 4]}},
+     "f.yaml: human.task_sequence: not a permutation of the parts (got [1, 2, 2, 4]; "
+     "expected each of 1..4 exactly once, or null)"),
+    ({"perception": {"noise_top": float("nan")}},
+     "f.yaml: perception.noise_top: not a finite number (got .nan; expected a finite number)"),
+    ({"output": {"views": ["front"]}}, "f.yaml: output.views[0]: unknown camera (got 'front'; expected one of top, side)"),
+    ({"control": 3}, "f.yaml: control: wrong type (got 3; expected a mapping of keys to values)"),
+    ([1, 2], "f.yaml: (top level): wrong type (got [1, 2]; expected a mapping of keys to values)"),
+    ({"system": "no_such_mod_xyz:System"},
+     "f.yaml: system: import path does not resolve: cannot import module 'no_such_mod_xyz' of "
+     "'no_such_mod_xyz:System': ModuleNotFoundError: No module named 'no_such_mod_xyz' "
+     "(got 'no_such_mod_xyz:System'; expected 'package.module:Name')"),
+]
+
+
+@pytest.mark.parametrize(("data", "message"), BAD_DICTS)
+def test_bad_values(data: object, message: str) -> None:
+    assert _msg(data) == message
+
+
+def test_unknown_system_name() -> None:
+    added = "test_only_system" not in SYSTEMS
+    SYSTEMS.register("test_only_system")(object)
+    try:
+        message = _msg({"system": "test_only_systen"})
+        assert message.startswith("f.yaml: system: unknown system; did you mean 'test_only_system'? "
+                                  "(got 'test_only_systen'; expected one of ")
+        assert "test_only_system" in message.split("expected")[1]
+    finally:
+        if added:
+            SYSTEMS._entries.pop("test_only_system", None)
+
+
+def _write(tmp_path: Path, text: str, name: str = "s.yaml") -> Path:
+    p = tmp_path / name
+    p.write_text(text, encoding="utf-8")
+    return p
+
+
+def test_file_errors(tmp_path: Path) -> None:
+    missing = tmp_path / "nope.yaml"
+    with pytest.raises(ConfigError, match=r"nope.yaml: file not found \(got .*nope.yaml; expected an existing scenario YAML file\)$"):
+        load_scenario(missing)
+    p = _write(tmp_path, "seed: [1, 2\nname: x\n")
+    with pytest.raises(ConfigError, match=r"s.yaml: line \d+, column \d+: malformed YAML: "):
+        load_scenario(p)
+    p = _write(tmp_path, "seed: !!python/object/apply:os.system ['echo pwned']\n")
+    with pytest.raises(ConfigError, match=r"s.yaml: line 1, column 7: YAML tag not allowed \(got !!python/object/apply:os.system; expected plain YAML"):
+        load_scenario(p)
+    p = _write(tmp_path, "seed: 1\nseed: 2\n")
+    with pytest.raises(ConfigError, match=r"s.yaml: line 2, column 1: malformed YAML: .*duplicate key 'seed'"):
+        load_scenario(p)
+
+
+def test_base_inheritance(tmp_path: Path) -> None:
+    _write(tmp_path, "name: parent\nseed: 3\ncontrol: {push_force: 20.0, push_speed: 0.02}\n", "parent.yaml")
+    (tmp_path / "sub").mkdir()
+    child = _write(tmp_path, "base: ../parent.yaml\ncontrol: {push_force: 25.0}\n", "sub/child.yaml")
+    s = load_scenario(child)
+    assert (s.name, s.seed, s.control.push_force, s.control.push_speed) == ("child", 3, 25.0, 0.02)
+    _write(tmp_path, "base: b.yaml\n", "a.yaml")
+    _write(tmp_path, "base: a.yaml\n", "b.yaml")
+    with pytest.raises(ConfigError, match="inheritance cycle"):
+        load_scenario(tmp_path / "a.yaml")
+    bad = _write(tmp_path, "base: gone.yaml\n", "c.yaml")
+    with pytest.raises(ConfigError, match=r"c.yaml: base: file not found \(got 'gone.yaml'"):
+        load_scenario(bad)
+
+
+def test_overrides() -> None:
+    assert parse_override("human.subject=s3") == ("human.subject", "s3")
+    assert parse_override("scene.prep_center=[0.1, 0.7]") == ("scene.prep_center", [0.1, 0.7])
+    s = load_scenario(SCENARIOS / "hit.yaml", ["seed=5", "control.push_force=12", "human.task_sequence=null"])
+    assert (s.seed, s.control.push_force, s.human.task_sequence) == (5, 12.0, None)
+    with pytest.raises(ConfigError, match=r"^--set: control.push_forse: unknown key; did you mean 'push_force'\?"):
+        apply_overrides(s, ["control.push_forse=3"])
+    with pytest.raises(ConfigError, match=r"^--set: control.push_force: out of range \(got 0.0; expected 1.0 <= value <= 50.0\)$"):
+        apply_overrides(s, ["control.push_force=0"])
+    with pytest.raises(ConfigError, match=r"^--set: seed.x: not a section"):
+        apply_overrides(s, ["seed.x=1"])
+    with pytest.raises(ConfigError, match=r"^--set: malformed override \(got 'seed'; expected key.path=value"):
+        apply_overrides(s, ["seed"])
+    assert apply_overrides(s, {"human.subject": "s2"}).human.subject == "s2"
