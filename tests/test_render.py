@@ -204,3 +204,18 @@ def test_unusable_backend_is_one_line_hit_sim_error() -> None:
     assert result.returncode != 0
     last = result.stderr.strip().splitlines()[-1]
     assert last.startswith("hit_sim.errors.HitSimError: OSMesa not available: install libosmesa6")
+
+
+def test_real_scene_video(tmp_path: Path) -> None:
+    """The work cell from hit_sim.scene renders through both contract cameras."""
+    scene = pytest.importorskip("hit_sim.scene")
+    model = scene.build_model()
+    n = 6
+    data = mujoco.MjData(model)
+    mocap_pos = np.repeat(data.mocap_pos[None], n, axis=0)
+    mocap_pos[:, :, 0] += np.linspace(0.0, 0.2, n)[:, None]  # the hand sweeps along x
+    trace = {"t": np.arange(n) / 30.0, "qpos": np.repeat(model.qpos0[None], n, axis=0),
+             "mocap_pos": mocap_pos, "mocap_quat": np.repeat(data.mocap_quat[None], n, axis=0)}
+    frames = iio.imread(write_video(model, trace, tmp_path / "v.mp4", CFG, overlay=False))
+    assert frames.shape == (n, CFG.height, 2 * CFG.width, 3)
+    assert frames[0].std() > 10.0
