@@ -106,6 +106,7 @@ class TwoLevelTracker:
         self.gilm = GaussianILM(centers, halfs, sigma=sigma, fr_radius=fr_radius,
                                 n_predict=self.period_ticks)
         self.alpha_low = check_range(alpha_low, "alpha_low", 0.0, 1.0)
+        self.alpha_high = check_range(alpha_high, "alpha_high", 0.0, 1.0)
         self._low_transition = transition_matrix(len(MIF_LABELS), self.alpha_low)
         prior = None if high_prior is None else as_distribution(high_prior, "high_prior", 2)
         self.hierarchy = HierarchicalTracker([
