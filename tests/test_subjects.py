@@ -108,3 +108,12 @@ def test_behaviour_draws_follow_the_profile() -> None:
     dwell_seg = s4.plan_alignment(1.0, final + [0.006, -0.004, 0.0], final, rng, duration=2.0)
     assert dwell_seg.n_corrections == 3  # 1.5 per second for 2 s
     np.testing.assert_allclose(dwell_seg.position(3.5), final)
+
+
+def test_profiles_are_in_the_subject_registry() -> None:
+    from hit_sim.registry import SUBJECTS as REGISTRY
+
+    for name in ("s1", "s2", "s3", "s4", "s5"):
+        assert REGISTRY.get(name) is SUBJECTS[name]
+    with pytest.raises(ConfigError, match="unknown subject 'bob'"):
+        REGISTRY.get("bob")

@@ -28,6 +28,7 @@ from hit_sim.human.motion import (
     make_dwell,
     reach_duration,
 )
+from hit_sim.registry import SUBJECTS as SUBJECT_REGISTRY
 
 FloatArray = NDArray[np.float64]
 
@@ -187,6 +188,10 @@ SUBJECTS: dict[str, SubjectProfile] = {
         ),
     )
 }
+
+
+for _name, _profile in SUBJECTS.items():
+    SUBJECT_REGISTRY.register(_name)(_profile)
 
 
 def get_subject(name: str) -> SubjectProfile:
