@@ -22,11 +22,16 @@ from hit_sim.render import (
     OverlayInfo,
     benchmark_render,
     draw_overlay,
+    ensure_gl_backend,
     frame_indices,
     render_frames,
     states_from_trace,
     write_video,
 )
+
+# Another test module may have imported mujoco before MUJOCO_GL was set; mujoco
+# reads it once, so switch its GL backend explicitly (as the CLI does).
+ensure_gl_backend()
 
 LOW = ("part_1", "part_2", "part_3", "part_4", "prep_area", "failure_recovery")
 HIGH = ("coexistence", "cooperation")
