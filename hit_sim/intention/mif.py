@@ -156,17 +156,22 @@ class MutableIntentionFilter:
         intent = self.mutate(self._intent)
         start = self._buf[0]
         observed = self._buf[1:]  # (T_f, 3)
-        v_mean = float(np.mean(np.linalg.norm(np.diff(self._buf, axis=0), axis=1)))
+        steps = self._buf[1:] - self._buf[:-1]
+        v_mean = float(np.sqrt(np.einsum("kj,kj->k", steps, steps)).mean())
         # ILM goal samples, uniform inside each particle's box.
         lo = self._centers[intent] - self._half[intent]
         goals = lo + 2.0 * self._half[intent] * rng.random((self._n, 3))
         delta = goals - start  # (N, 3)
-        dist = np.linalg.norm(delta, axis=1)
+        dist = np.sqrt(np.einsum("nj,nj->n", delta, delta))
         n_steps = np.floor(dist / max(v_mean, MIN_STEP_M)) + rng.integers(
             ILM_EXTRA_STEPS[0], ILM_EXTRA_STEPS[1] + 1, size=self._n)
         frac = np.minimum(self._steps / n_steps[:, None], 1.0)  # (N, T_f)
-        pred = start + frac[:, :, None] * delta[:, None, :]  # (N, T_f, 3)
-        aoe = np.mean(np.linalg.norm(pred - observed[None], axis=2), axis=1)  # (N,) [m]
+        # prediction - observation = a_k + f_nk delta_n with a_k = x_0 - x_k; expand the
+        # squared norm so only (N, T_f) arrays are formed.
+        a = start - observed  # (T_f, 3)
+        sq = (np.einsum("kj,kj->k", a, a)[None, :] + 2.0 * frac * (delta @ a.T)
+              + frac**2 * np.einsum("nj,nj->n", delta, delta)[:, None])
+        aoe = np.sqrt(np.maximum(sq, 0.0)).mean(axis=1)  # (N,) [m]
         logw = -self.tau * aoe
         w = np.exp(logw - logw.max())
         w /= w.sum()
