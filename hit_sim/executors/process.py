@@ -16,20 +16,30 @@ from hit_sim.executors.base import Executor, Task
 __all__ = ["ProcessExecutor"]
 
 
-def _init_worker() -> None:
-    """Worker initialiser: exit when the parent dies (e.g. SIGKILL) instead of idling forever.
+def _init_worker(sweep_pid: int) -> None:
+    """Worker initialiser: exit when the sweep process dies (e.g. SIGKILL) instead of idling.
 
-    The parent is the sweep process (spawn) or the fork server, which exits with
-    the sweep process; either way the worker is re-parented and notices.
+    The sweep process is watched by pid, not as the parent: under ``forkserver``
+    the parent is the fork server, which outlives the sweep while its workers
+    hold its pipe open.
     """
-    parent_pid = os.getppid()
 
     def watch() -> None:
-        while os.getppid() == parent_pid:
+        while _alive(sweep_pid):
             time.sleep(0.5)
         os._exit(1)
 
-    threading.Thread(target=watch, name="hit_sim-parent-watch", daemon=True).start()
+    threading.Thread(target=watch, name="hit_sim-sweep-watch", daemon=True).start()
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # exists, owned by someone else (pid reused): treat as gone
+        return False
+    return True
 
 
 class ProcessExecutor(Executor):
@@ -53,7 +63,7 @@ class ProcessExecutor(Executor):
         if start_method == "forkserver":
             ctx.set_forkserver_preload(["numpy", "hit_sim.scenario", "hit_sim.trial"])
         self._pool: ProcessPoolExecutor | None = ProcessPoolExecutor(
-            max_workers=self.workers, mp_context=ctx, initializer=_init_worker
+            max_workers=self.workers, mp_context=ctx, initializer=_init_worker, initargs=(os.getpid(),)
         )
 
     def run(self, fn: Callable[[Any], Any], tasks: Sequence[Task]) -> Iterator[tuple[str, Any]]:

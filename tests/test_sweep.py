@@ -1,0 +1,206 @@
+"""Tests for hit_sim.sweep: expansion, executors agree row for row, kill + resume, summary."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from hit_sim.errors import ConfigError
+from hit_sim.results import SUMMARY_METRICS, SYSTEM_LABELS
+from hit_sim.sweep import expand, load_sweep, run_sweep, sweep_from_dict
+
+REPO = Path(__file__).resolve().parents[1]
+SMALL = REPO / "tests" / "data" / "small_sweep.yaml"
+HIT = REPO / "scenarios" / "hit.yaml"
+RUNNER = "tests.data.fake_trial:run_trial"
+
+
+@pytest.fixture(autouse=True)
+def _importable_runner(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.syspath_prepend(str(REPO))
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]))
+
+
+def _compared(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    return [{k: v for k, v in r.items() if k != "wall_time_s"} for r in rows]
+
+
+def _csv_rows(path: Path) -> list[dict[str, str]]:
+    with path.open(newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_expand_order_ids_and_ablation() -> None:
+    spec = load_sweep(SMALL)
+    trials = expand(spec)
+    assert [(t.overrides["system"], t.overrides["human.subject"]) for t in trials] == [
+        ("coexistence", "s1"), ("coexistence", "s2"), ("cooperation", "s1"),
+        ("cooperation", "s2"), ("hit", "s1"), ("hit", "s2")]
+    assert [t.index for t in trials] == list(range(6))
+    assert trials[0].trial_id.startswith("coexistence-s1-seed0-")
+    assert [t.trial_id for t in expand(load_sweep(SMALL))] == [t.trial_id for t in trials]
+    assert all(t.scenario["time_limit"] == 3.0 for t in trials)
+    # The id hashes the resolved scenario: a changed base is a different trial.
+    other = sweep_from_dict({"base": {"base": str(HIT), "time_limit": 4.0}, "grid": {"system": ["hit"]}})
+    assert expand(other)[0].trial_id.split("-")[:2] == ["hit", "seed0"]
+    assert expand(other)[0].trial_id != trials[4].trial_id
+
+    ablation = expand(load_sweep(REPO / "scenarios" / "ablation.yaml"))
+    assert len(ablation) == 150 and len({t.trial_id for t in ablation}) == 150
+    assert {t.scenario["system"] for t in ablation} == {"hit", "coexistence", "cooperation"}
+    assert {t.scenario["human"]["subject"] for t in ablation} == {f"s{i}" for i in range(1, 6)}
+    assert sorted({t.scenario["seed"] for t in ablation}) == list(range(10))
+
+
+def test_list_and_seeds() -> None:
+    spec = sweep_from_dict({"base": str(HIT), "grid": {"system": ["hit", "cooperation"]},
+                            "list": [{"control.push_force": 20.0}, {"control.push_force": 25}],
+                            "seeds": {"start": 3, "count": 2}})
+    trials = expand(spec)
+    assert len(trials) == 8
+    assert spec.swept_keys == ("system", "control.push_force", "seed")
+    assert [(t.scenario["system"], t.scenario["control"]["push_force"], t.scenario["seed"]) for t in trials[:4]] == [
+        ("hit", 20.0, 3), ("hit", 20.0, 4), ("hit", 25.0, 3), ("hit", 25.0, 4)]
+
+
+@pytest.mark.parametrize(("data", "message"), [
+    ({"base": str(HIT), "gird": {}}, "s.yaml: gird: unknown key; did you mean 'grid'? (got 'gird'; expected one of name, base, grid, list, seeds)"),
+    ({"grid": {}}, "s.yaml: base: missing (got null; expected a scenario file path or an inline scenario mapping)"),
+    ({"base": "nope.yaml"}, "s.yaml: base: file not found (got 'nope.yaml'; expected a scenario file relative to ."),
+    ({"base": str(HIT), "grid": {"system": "hit"}}, "s.yaml: grid.system: not a list of values (got 'hit'; expected a non-empty list)"),
+    ({"base": str(HIT), "seeds": [0, -1]}, "s.yaml: seeds[1]: not a seed (got -1; expected an integer >= 0)"),
+    ({"base": str(HIT), "seeds": {"start": 0}}, "s.yaml: seeds.count: not a count (got null; expected an integer >= 1)"),
+    ({"base": str(HIT), "grid": {"seed": [1]}, "seeds": [0]}, "s.yaml: seeds: seed also swept in grid/list"),
+    ({"base": str(HIT), "grid": {"time_limit": [1.0, -1.0]}}, "s.yaml: time_limit: out of range (got -1.0; expected 0.1 <= value <= 3600.0)"),
+    ({"base": str(HIT), "grid": {"control.pushforce": [1.0]}}, "s.yaml: control.pushforce: unknown key; did you mean 'push_force'?"),
+    ({"base": str(HIT), "grid": {"seed": [1, 1]}}, "s.yaml: grid: trials 0 and 1 are identical"),
+])
+def test_sweep_errors(data: dict[str, Any], message: str) -> None:
+    with pytest.raises(ConfigError) as info:
+        expand(sweep_from_dict(data, "s.yaml"))
+    assert str(info.value).startswith(message)
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The small sweep on one worker process: what every other way of running it must match."""
+    out = tmp_path_factory.mktemp("sweep") / "reference"
+    with pytest.MonkeyPatch.context() as mp:
+        mp.syspath_prepend(str(REPO))
+        mp.setenv("PYTHONPATH", os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]))
+        run_sweep(load_sweep(SMALL), out, workers=1, runner=RUNNER)
+    return out
+
+
+def test_workers_agree_and_summary(tmp_path: Path, reference: Path) -> None:
+    spec = load_sweep(SMALL)
+    rows2 = run_sweep(spec, tmp_path / "w2", workers=2, runner=RUNNER)
+    assert len(rows2) == 6 and not any(r["error"] for r in rows2)
+    csv1, csv2 = _csv_rows(reference / "results.csv"), _csv_rows(tmp_path / "w2" / "results.csv")
+    assert _compared(csv1) == _compared(csv2)  # type: ignore[arg-type]
+    assert [r["trial_id"] for r in csv1] == [t.trial_id for t in expand(spec)]
+    assert (reference / "summary.md").read_text() == (tmp_path / "w2" / "summary.md").read_text()
+    _check_summary_against_csv(reference)
+    tex = (reference / "summary.tex").read_text()
+    assert "Coexistence Mode &" in tex and "N/A" in tex and "$\\pm$" in tex
+
+
+def _check_summary_against_csv(out: Path) -> None:
+    """Recompute mean ± std per system from results.csv and find it in summary.md."""
+    rows = [r for r in _csv_rows(out / "results.csv") if not r["error"]]
+    md_lines = (out / "summary.md").read_text().splitlines()
+    for system, label in SYSTEM_LABELS.items():
+        mine = [r for r in rows if r["system"] == system]
+        cells = []
+        for key, _, digits in SUMMARY_METRICS:
+            values = [float(r[key]) for r in mine if r[key] != ""]
+            if not values:
+                cells.append("N/A")
+                continue
+            std = statistics.stdev(values) if len(values) > 1 else 0.0
+            cells.append(f"{statistics.fmean(values):.{digits}f} ± {std:.{digits}f}")
+        assert f"| {label} | " + " | ".join(cells) + " |" in md_lines
+
+
+def test_error_rows_do_not_stop_the_sweep(tmp_path: Path) -> None:
+    spec = sweep_from_dict({"base": {"base": str(HIT), "time_limit": 3.0}, "grid": {"system": ["hit"]},
+                            "list": [{"control.push_force": 13.0}, {"control.push_force": 14.0},
+                                     {"control.push_force": 20.0}]})
+    rows = run_sweep(spec, tmp_path / "e", workers=2, runner=RUNNER)
+    assert rows[0]["error"].startswith("RuntimeError: fake trial asked to fail [at fake_trial.py:")
+    assert rows[0]["system"] == "hit" and rows[0].get("completion_time") is None
+    assert rows[1]["error"] == "diverged" and rows[1]["completion_time"] is not None
+    assert rows[2]["error"] is None
+    md = (tmp_path / "e" / "summary.md").read_text()
+    assert "- HIT System: 3 trials, 2 with errors (left out)" in md
+    # The summary uses only the clean trial: its std is zero.
+    assert f"| HIT System | {rows[2]['completion_time']:.1f} ± 0.0 |" in md
+
+
+def test_out_folder_rules(tmp_path: Path) -> None:
+    spec = load_sweep(SMALL)
+    (tmp_path / "x").mkdir()
+    (tmp_path / "x" / "file").write_text("")
+    with pytest.raises(ConfigError, match="folder exists and is not empty"):
+        run_sweep(spec, tmp_path / "x", workers=0, runner=RUNNER)
+    with pytest.raises(ConfigError, match="--workers: must be >= 0"):
+        run_sweep(spec, tmp_path / "y", workers=-1, runner=RUNNER)
+
+
+def test_kill_and_resume(tmp_path: Path, reference: Path) -> None:
+    ids = [t.trial_id for t in expand(load_sweep(SMALL))]
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "hit_sim.sweep", str(SMALL), "--out", str(out), "--workers", "2",
+           "--runner", RUNNER]
+    proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and proc.poll() is None:
+        if (out / "trials").is_dir() and any((out / "trials").glob("*.json")):
+            break
+        time.sleep(0.005)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=10)
+    with pytest.raises(ProcessLookupError):  # the workers exit with their parent
+        for _ in range(50):
+            os.killpg(proc.pid, 0)
+            time.sleep(0.1)
+    finished = {p.name: p.stat().st_mtime_ns for p in (out / "trials").glob("*.json")}
+    assert 1 <= len(finished) < len(ids), "the kill should land partway"
+    assert not (out / "results.csv").exists()
+
+    status = subprocess.run([*cmd, "--resume"], cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert status.returncode == 0, status.stderr
+    trial_files = sorted(p.name for p in (out / "trials").iterdir())
+    assert trial_files == sorted(f"{i}.json" for i in ids)  # every trial once, no temp files left
+    for name, mtime in finished.items():  # finished trials were not run again
+        assert (out / "trials" / name).stat().st_mtime_ns == mtime
+    rows = _csv_rows(out / "results.csv")
+    assert [r["trial_id"] for r in rows] == ids
+    assert _compared(rows) == _compared(_csv_rows(reference / "results.csv"))  # type: ignore[arg-type]
+    record = json.loads((out / "trials" / f"{ids[0]}.json").read_text())
+    assert record["overrides"] == {"system": "coexistence", "human.subject": "s1", "seed": 0}
+
+
+def test_ray_executor_same_rows(tmp_path: Path, reference: Path) -> None:
+    ray = pytest.importorskip("ray", reason="Ray is not installed (pip install hit_sim[ray])")
+    spec = load_sweep(SMALL)
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        rows = run_sweep(spec, tmp_path / "ray", executor="ray", runner=RUNNER)
+    finally:
+        ray.shutdown()
+    assert _compared(_csv_rows(tmp_path / "ray" / "results.csv")) == _compared(  # type: ignore[arg-type]
+        _csv_rows(reference / "results.csv"))  # type: ignore[arg-type]
+    assert len(rows) == 6
+    assert (tmp_path / "ray" / "summary.md").read_text() == (reference / "summary.md").read_text()
