@@ -204,3 +204,26 @@ def test_ray_executor_same_rows(tmp_path: Path, reference: Path) -> None:
         _csv_rows(reference / "results.csv"))  # type: ignore[arg-type]
     assert len(rows) == 6
     assert (tmp_path / "ray" / "summary.md").read_text() == (reference / "summary.md").read_text()
+
+
+def test_missing_ray_is_a_clear_error(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setitem(sys.modules, "ray", None)  # import ray -> ImportError
+    with pytest.raises(ConfigError, match=r"Ray is not installed .*pip install hit_sim\[ray\]"):
+        run_sweep(load_sweep(SMALL), tmp_path / "r", executor="ray", runner=RUNNER)
+
+
+def test_cli_bad_sweep_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from hit_sim.sweep import main
+
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(f"base: {HIT}\ngrid:\n  human.subject: [s1, s9]\n")
+    assert main([str(bad), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith(f"hit_sim: error: {bad}: human.subject: unknown subject")
+    assert main([str(SMALL), "--resume"]) == 2
+    assert "--resume: needs the folder to resume" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as info:
+        main([str(SMALL), "--executor", "dask"])
+    assert info.value.code == 2
+    assert "invalid choice: 'dask'" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.yaml"]

@@ -9,8 +9,10 @@ import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
+from hit_sim.errors import HitSimError
 from hit_sim.executors.base import Executor, Task
 
 __all__ = ["ProcessExecutor"]
@@ -81,7 +83,14 @@ class ProcessExecutor(Executor):
             done, _ = wait(in_flight, return_when=FIRST_COMPLETED)
             for future in sorted(done, key=lambda f: in_flight[f]):
                 key = in_flight.pop(future)
-                yield key, future.result()
+                try:
+                    result = future.result()
+                except BrokenProcessPool as exc:
+                    raise HitSimError(
+                        f"a worker process died while running trial {key} ({exc}); "
+                        "finished trials are kept, continue with --resume"
+                    ) from None
+                yield key, result
 
     def close(self) -> None:
         if self._pool is not None:

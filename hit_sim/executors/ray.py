@@ -58,7 +58,15 @@ class RayExecutor(Executor):
             done, _ = ray.wait(list(in_flight), num_returns=1)
             for ref in done:
                 key = in_flight.pop(ref)
-                yield key, ray.get(ref)
+                try:
+                    result = ray.get(ref)
+                except ray.exceptions.RayError as exc:  # a lost worker or node, not a trial error
+                    msg = " ".join(str(exc).split())[:300]
+                    raise HitSimError(
+                        f"Ray task for trial {key} failed ({type(exc).__name__}: {msg}); "
+                        "finished trials are kept, continue with --resume"
+                    ) from None
+                yield key, result
 
     def close(self) -> None:
         if self._owns:
