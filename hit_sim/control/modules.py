@@ -1,0 +1,252 @@
+"""The coexistence and cooperation modules (paper §IV-E) as small state machines.
+
+Each module maps what the robot perceives (:class:`Observation`) to a TCP
+command (:class:`TcpCommand`): a target pose or a linear velocity, plus
+whether the 500 Hz force loop must watch the F/T signal (during a push).
+Gains not given by the paper are chosen and live in ``ControlConfig``.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+
+from hit_sim import constants as C
+from hit_sim.config import ControlConfig
+
+
+@dataclass(frozen=True)
+class Observation:
+    """The robot's view at one 30 Hz tick (world frame)."""
+
+    t: float  # [s]
+    tcp: np.ndarray  # (3,) [m]
+    wrist: np.ndarray  # (3,) tracked wrist [m] (NaN before the first detection)
+    p_parts: np.ndarray  # (5,) low-level probabilities over parts 1-4 and the prep area
+    p_cooperation: float  # P(CO) from the high level (0 where none)
+    force_ext: np.ndarray  # (3,) external force on the gripper from the F/T signal [N]
+
+
+@dataclass(frozen=True)
+class TcpCommand:
+    """A TCP command: move toward ``target`` or at ``velocity`` (exactly one is set)."""
+
+    target: np.ndarray | None = None  # (3,) [m]
+    velocity: np.ndarray | None = None  # (3,) [m/s]
+    pushing: bool = False  # run the force loop at 500 Hz
+    speed_scale: float | None = None  # override the module's speed
+
+
+def repulsion(tcp: np.ndarray, wrist: np.ndarray, radius: float, gain: float) -> np.ndarray:
+    """Khatib's repulsive potential field velocity (3,) [m/s] pushing ``tcp`` away from ``wrist``."""
+    if not np.all(np.isfinite(wrist)) or radius <= 0.0:
+        return np.zeros(3)
+    d_vec = tcp - wrist
+    d = float(np.linalg.norm(d_vec))
+    if d >= radius or d < 1e-6:
+        return np.zeros(3)
+    return gain * (1.0 / d - 1.0 / radius) / d**2 * (d_vec / d)
+
+
+class CoexState(Enum):
+    IDLE = "idle"
+    REACH = "reach"
+    PUSH = "push"
+    RETRACT = "retract"
+
+
+@dataclass
+class PushRecord:
+    t_start: float
+    part: int
+    depth_reached: bool = False
+    t_end: float | None = None
+
+
+@dataclass
+class CoexistenceModule:
+    """Task set, ongoing and ready queues, APF-avoiding reach, force-controlled push.
+
+    Args:
+        cfg: control section of the scenario.
+        part_tops: (4, 3) nominal top centres of the aligned male parts [m].
+        seated_tops_z: (4,) heights of the male tops when seated [m].
+        home: (3,) TCP waiting pose [m].
+        rng: generator for the push-goal noise.
+    """
+
+    cfg: ControlConfig
+    part_tops: np.ndarray
+    seated_tops_z: np.ndarray
+    home: np.ndarray
+    rng: np.random.Generator
+    task_set: set[int] = field(default_factory=lambda: set(range(C.NUM_PARTS)))
+    ongoing: list[int] = field(default_factory=list)
+    ready: deque[int] = field(default_factory=deque)
+    done: set[int] = field(default_factory=set)
+    state: CoexState = CoexState.IDLE
+    target_part: int | None = None
+    pushes: list[PushRecord] = field(default_factory=list)
+    _above_since: dict[int, float] = field(default_factory=dict)
+    _goal: np.ndarray | None = None
+    _push_start_t: float = 0.0
+
+    def update_queues(self, t: float, p_parts: np.ndarray) -> None:
+        """Paper §IV-E: detect aligning (P > 0.8 for 1.5 s) and finished alignment (P < 0.25)."""
+        cfg = self.cfg
+        best = int(np.argmax(p_parts))
+        for i in list(self._above_since):
+            if i != best or p_parts[i] <= cfg.detect_prob:
+                del self._above_since[i]
+        if best < C.NUM_PARTS and best in self.task_set and p_parts[best] > cfg.detect_prob:
+            since = self._above_since.setdefault(best, t)
+            if t - since >= cfg.detect_hold:
+                self.task_set.discard(best)
+                self.ongoing.append(best)
+                del self._above_since[best]
+        for i in list(self.ongoing):
+            if p_parts[i] < cfg.finish_prob:
+                self.ongoing.remove(i)
+                self.ready.append(i)
+
+    def requeue(self, i: int) -> None:
+        """A push did not seat part ``i``: it goes back to the task set."""
+        if i not in self.done:
+            self.task_set.add(i)
+
+    def mark_done(self, i: int) -> None:
+        self.done.add(i)
+        self.task_set.discard(i)
+        if i in self.ongoing:
+            self.ongoing.remove(i)
+        while i in self.ready:
+            self.ready.remove(i)
+
+    def start_push_at(self, t: float, part: int, xy: np.ndarray) -> None:
+        """Push ``part`` at once at ``xy`` (after a guided recovery)."""
+        self.target_part = part
+        self._goal = np.array([xy[0], xy[1], self.part_tops[part][2] + self.cfg.approach_height])
+        self.state = CoexState.PUSH
+        self._push_start_t = t
+        self.pushes.append(PushRecord(t, part))
+
+    def command(self, obs: Observation) -> TcpCommand:
+        cfg = self.cfg
+        rep = repulsion(obs.tcp, obs.wrist, cfg.apf_radius, cfg.apf_gain)
+        if self.state == CoexState.IDLE:
+            while self.ready and self.ready[0] in self.done:
+                self.ready.popleft()
+            if self.ready:
+                self.target_part = self.ready.popleft()
+                noise = self.rng.uniform(-cfg.push_goal_noise, cfg.push_goal_noise, size=2)
+                top = self.part_tops[self.target_part]
+                self._goal = np.array([top[0] + noise[0], top[1] + noise[1], top[2] + cfg.approach_height])
+                self.state = CoexState.REACH
+            else:
+                return self._move(obs, self.home, rep)
+        if self.state == CoexState.REACH:
+            assert self._goal is not None
+            if np.linalg.norm(obs.tcp - self._goal) < 0.004 and np.linalg.norm(rep) < 1e-3:
+                self.state = CoexState.PUSH
+                self._push_start_t = obs.t
+                self.pushes.append(PushRecord(obs.t, int(self.target_part)))
+            else:
+                return self._move(obs, self._goal, rep)
+        if self.state == CoexState.PUSH:
+            assert self._goal is not None
+            xy_err = self._goal[:2] - obs.tcp[:2]
+            v = np.array([3.0 * xy_err[0], 3.0 * xy_err[1], -cfg.push_speed])
+            return TcpCommand(velocity=v, pushing=True)
+        # RETRACT
+        assert self._goal is not None
+        if obs.tcp[2] >= self._goal[2] - 0.005:
+            self.state = CoexState.IDLE
+            return self._move(obs, self.home, rep)
+        return TcpCommand(target=np.array([obs.tcp[0], obs.tcp[1], self._goal[2]]))
+
+    def end_push(self, t: float, tcp_z: float) -> PushRecord:
+        """The force loop saw the push force: retract, and judge the push by depth (proprioception)."""
+        rec = self.pushes[-1]
+        rec.t_end = t
+        part = rec.part
+        rec.depth_reached = tcp_z <= self.seated_tops_z[part] + 0.0025
+        if rec.depth_reached:
+            self.mark_done(part)
+        else:
+            self.requeue(part)
+        self.state = CoexState.RETRACT
+        return rec
+
+    def push_timed_out(self, t: float) -> bool:
+        return self.state == CoexState.PUSH and t - self._push_start_t > 6.0
+
+    def _move(self, obs: Observation, goal: np.ndarray, rep: np.ndarray) -> TcpCommand:
+        """Goal attraction plus repulsion from the wrist (the APF; local minima are possible)."""
+        v_att = 2.0 * (goal - obs.tcp)
+        v = v_att + rep
+        if np.linalg.norm(rep) < 1e-9:
+            return TcpCommand(target=goal)
+        return TcpCommand(velocity=v)
+
+
+class CoopState(Enum):
+    WAIT = "wait"
+    APPROACH = "approach"
+    GUIDED = "guided"
+    RELEASED = "released"
+
+
+@dataclass
+class CooperationModule:
+    """Attractive field to the wrist, then admittance on the F/T signal, then release.
+
+    Args:
+        cfg: control section.
+        approach: come to the human's wrist (HIT) or wait to be taken (cooperation baseline).
+    """
+
+    cfg: ControlConfig
+    approach: bool = True
+    state: CoopState = CoopState.WAIT
+    _v: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    _quiet_since: float | None = None
+    touched: bool = False
+
+    def reset(self) -> None:
+        self.state = CoopState.APPROACH if self.approach else CoopState.WAIT
+        self._v = np.zeros(3)
+        self._quiet_since = None
+        self.touched = False
+
+    def command(self, obs: Observation, dt: float) -> TcpCommand:
+        cfg = self.cfg
+        f = obs.force_ext
+        fmag = float(np.linalg.norm(f))
+        if self.state in (CoopState.APPROACH, CoopState.WAIT):
+            if fmag > cfg.contact_force:
+                self.state = CoopState.GUIDED
+                self.touched = True
+            elif self.state == CoopState.APPROACH and np.all(np.isfinite(obs.wrist)):
+                d = obs.wrist - obs.tcp
+                dist = float(np.linalg.norm(d))
+                if dist > 0.12:  # stop short of the hand and let it take hold
+                    return TcpCommand(velocity=1.0 * d * (1 - 0.12 / dist))
+                return TcpCommand(velocity=np.zeros(3))
+            else:
+                return TcpCommand(velocity=np.zeros(3))
+        # Admittance: M dv/dt + D v = F_ext.
+        m, b = cfg.admittance_mass, cfg.admittance_damping
+        force = f if fmag > 0.5 * cfg.contact_force else np.zeros(3)
+        self._v = self._v + dt * (force - b * self._v) / m
+        if fmag < cfg.contact_force:
+            if self._quiet_since is None:
+                self._quiet_since = obs.t
+            elif obs.t - self._quiet_since >= cfg.release_time:
+                self.state = CoopState.RELEASED
+                self._v = np.zeros(3)
+        else:
+            self._quiet_since = None
+        return TcpCommand(velocity=self._v.copy(), speed_scale=cfg.guided_speed_scale)

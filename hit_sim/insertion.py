@@ -1,0 +1,248 @@
+"""Insertion physics: when a push on a male part seats it, and when it knocks it out.
+
+The model (DESIGN.md, "Insertion and failure"). A placed male rests with its
+plug tip ``lead_in`` deep in the socket mouth on the female's *seal* geom (the
+waterproof seal that resists insertion). Every physics step while the robot
+touches the part, the contacts between the gripper and the male are read from
+MuJoCo: their total normal force along the part's axis and the centre of
+pressure in the part frame. When that force exceeds ``insertion_force``:
+
+* if the part is still seated on its female (lateral offset of its axis from
+  the socket axis within ``capture_tolerance``, the chamfer's reach, and yaw
+  within ``yaw_tolerance``) and the centre of pressure lies within
+  ``jam_offset`` of the part's axis, the seal gives way: its collision is
+  switched off and the robot's push drives the male down the insertion
+  travel onto the *seat* geom; once fully seated, the latch (a weld between
+  male and female) engages and the pair stays assembled;
+* otherwise the plug jams: the off-axis moment pops it out of the mouth and
+  the part is displaced sideways (by ``knock_distance``, in the direction of
+  the centre of pressure's offset, or of its own misalignment), where it
+  stays for the human to re-align.
+
+So a push fails because of where and how hard the robot pushes relative to
+the part's seat, and whether the part was still seated, never by a coin flip;
+the uniform noise on the robot's push goal (paper §IV-E) and the human's
+alignment error set how often. Tolerances are chosen values (scenario keys
+under ``insertion``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import IntEnum
+
+import mujoco
+import numpy as np
+
+from hit_sim import connectors
+from hit_sim import constants as C
+
+
+class PartState(IntEnum):
+    PREP = 0  # in the preparation area
+    CARRIED = 1  # in the human's hand
+    PLACED = 2  # resting on its female, seal closed
+    INSERTING = 3  # seal open, on its way to the seat
+    ASSEMBLED = 4  # latched
+
+
+@dataclass(frozen=True)
+class InsertionParams:
+    """Tolerances of the insertion model (chosen; see module docstring)."""
+
+    insertion_force: float = 8.0  # [N] seal breakaway force
+    capture_tolerance: float = connectors.DEFAULT_GEOMETRY.capture_tolerance  # [m]
+    yaw_tolerance: float = np.deg2rad(5.0)  # [rad]
+    jam_offset: float = 0.003  # [m] centre-of-pressure offset that still inserts
+    knock_distance: float = 0.005  # [m] how far a jammed part is displaced
+
+
+@dataclass
+class PushEvent:
+    """What a push on a part did."""
+
+    t: float
+    part: int  # 0-based
+    success: bool
+    force: float  # [N] normal force when decided
+    cop_offset: float  # [m] centre of pressure from the part's axis
+    misalignment: float  # [m] lateral offset of the part from its socket
+
+
+def quat_yaw(q: np.ndarray) -> float:
+    """Yaw [rad] of a wxyz quaternion."""
+    w, x, y, z = q
+    return float(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+
+
+class InsertionModel:
+    """Tracks the four connector pairs and applies the insertion rules."""
+
+    def __init__(self, model: mujoco.MjModel, params: InsertionParams | None = None,
+                 geometry: connectors.ConnectorGeometry = connectors.DEFAULT_GEOMETRY) -> None:
+        self.model = model
+        self.params = params or InsertionParams()
+        self.geometry = geometry
+        n = C.NUM_PARTS
+        self.male_body = np.array([model.body(b).id for b in C.MALE_BODIES])
+        self.female_body = np.array([model.body(b).id for b in C.FEMALE_BODIES])
+        self.male_qpos = np.array([model.jnt_qposadr[model.body_jntadr[b]] for b in self.male_body])
+        self.male_qvel = np.array([model.jnt_dofadr[model.body_jntadr[b]] for b in self.male_body])
+        self.seal_geom = np.array([model.geom(f"female_{i + 1}_seal").id for i in range(n)])
+        self.latch_eq = np.array([model.equality(f"latch_{i + 1}").id for i in range(n)])
+        self.carry_eq = np.array([model.equality(f"carry_{i + 1}").id for i in range(n)])
+        gripper_bodies = {model.body(C.GRIPPER_BODY).id, model.body("left_finger").id,
+                          model.body("right_finger").id}
+        self.gripper_geom = np.array([g for g in range(model.ngeom) if model.geom_bodyid[g] in gripper_bodies
+                                      and model.geom_contype[g]])
+        self._geom_part = np.full(model.ngeom, -1)
+        for i, b in enumerate(self.male_body):
+            self._geom_part[model.geom_bodyid == b] = i
+        self._is_gripper = np.zeros(model.ngeom, bool)
+        self._is_gripper[self.gripper_geom] = True
+        self.aligned_offset = connectors.aligned_offset(geometry)
+        self.seated_offset = connectors.seated_offset(geometry)
+        self._seal_contype = model.geom_contype[self.seal_geom].copy()
+        self.state = [PartState.PREP] * n
+        self.events: list[PushEvent] = []
+        self._force = np.zeros(6)
+
+    def reset(self) -> None:
+        self.model.geom_contype[self.seal_geom] = self._seal_contype
+        self.state = [PartState.PREP] * C.NUM_PARTS
+        self.events = []
+
+    # -- geometry ----------------------------------------------------------------
+    def female_pos(self, data: mujoco.MjData, i: int) -> np.ndarray:
+        return data.xpos[self.female_body[i]]
+
+    def male_pos(self, data: mujoco.MjData, i: int) -> np.ndarray:
+        return data.xpos[self.male_body[i]]
+
+    def aligned_pose(self, data: mujoco.MjData, i: int) -> np.ndarray:
+        """World position (3,) of male ``i``'s frame when aligned on its female."""
+        return self.female_pos(data, i) + self.aligned_offset
+
+    def part_top(self, data: mujoco.MjData, i: int) -> np.ndarray:
+        """World position (3,) of the top centre of male ``i``."""
+        return self.male_pos(data, i) + np.array([0.0, 0.0, self.geometry.male_height])
+
+    def seated_top_z(self, data: mujoco.MjData, i: int) -> float:
+        """Height [m] of male ``i``'s top when fully seated."""
+        return float(self.female_pos(data, i)[2] + self.seated_offset[2] + self.geometry.male_height)
+
+    def misalignment(self, data: mujoco.MjData, i: int) -> tuple[float, float, float]:
+        """(lateral [m], |yaw| [rad], height error [m]) of male ``i`` against its aligned pose."""
+        d = self.male_pos(data, i) - self.aligned_pose(data, i)
+        yaw = abs(quat_yaw(data.xquat[self.male_body[i]]))
+        return float(np.hypot(d[0], d[1])), yaw, float(d[2])
+
+    def is_seated(self, data: mujoco.MjData, i: int) -> bool:
+        """Male ``i`` rests aligned on its female within the capture tolerance."""
+        lateral, yaw, dz = self.misalignment(data, i)
+        p = self.params
+        return lateral <= p.capture_tolerance and yaw <= p.yaw_tolerance and abs(dz) < 0.003
+
+    # -- human actions ----------------------------------------------------------
+    def place(self, data: mujoco.MjData, i: int, error_xy: np.ndarray, yaw: float = 0.0) -> None:
+        """Put male ``i`` on its female with lateral error ``error_xy`` (2,) [m] and ``yaw`` [rad]."""
+        data.eq_active[self.carry_eq[i]] = 0
+        pos = self.aligned_pose(data, i) + np.array([error_xy[0], error_xy[1], 0.0005])
+        qa, va = self.male_qpos[i], self.male_qvel[i]
+        data.qpos[qa:qa + 3] = pos
+        data.qpos[qa + 3:qa + 7] = (np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2))
+        data.qvel[va:va + 6] = 0.0
+        if self.state[i] != PartState.ASSEMBLED:
+            self.state[i] = PartState.PLACED
+
+    def pick(self, data: mujoco.MjData, i: int, hand_body: int) -> None:
+        """Weld male ``i`` to the human's hand at their current relative pose."""
+        eq = self.carry_eq[i]
+        b = self.male_body[i]
+        # relpose of body2 (male) in body1 (hand): eq_data[3:6] pos, [6:10] quat.
+        R1 = data.xmat[hand_body].reshape(3, 3)
+        rel_pos = R1.T @ (data.xpos[b] - data.xpos[hand_body])
+        q1_inv = np.empty(4)
+        mujoco.mju_negQuat(q1_inv, data.xquat[hand_body])
+        rel_quat = np.empty(4)
+        mujoco.mju_mulQuat(rel_quat, q1_inv, data.xquat[b])
+        self.model.eq_data[eq, 0:3] = 0.0
+        self.model.eq_data[eq, 3:6] = rel_pos
+        self.model.eq_data[eq, 6:10] = rel_quat
+        self.model.eq_data[eq, 10] = 1.0
+        data.eq_active[eq] = 1
+        self.state[i] = PartState.CARRIED
+
+    # -- the push ----------------------------------------------------------------
+    def push_contact(self, data: mujoco.MjData, i: int) -> tuple[float, np.ndarray]:
+        """Gripper-on-male ``i`` contact: total normal force [N] along -z and centre of pressure (3,) world."""
+        n = data.ncon
+        if n == 0:
+            return 0.0, np.zeros(3)
+        g = data.contact.geom[:n]
+        part = self._geom_part[g]
+        grip = self._is_gripper[g]
+        sel = np.flatnonzero(((part[:, 0] == i) & grip[:, 1]) | ((part[:, 1] == i) & grip[:, 0]))
+        total = 0.0
+        cop = np.zeros(3)
+        for k in sel:
+            mujoco.mj_contactForce(self.model, data, int(k), self._force)
+            frame = data.contact.frame[k].reshape(3, 3)
+            f_world = frame.T @ self._force[:3]
+            fz = abs(f_world[2])
+            total += fz
+            cop += fz * data.contact.pos[k]
+        if total > 0.0:
+            cop /= total
+        return total, cop
+
+    def step(self, data: mujoco.MjData) -> list[PushEvent]:
+        """Apply the rules once (call every physics step while the robot may touch a part)."""
+        new: list[PushEvent] = []
+        p = self.params
+        for i, state in enumerate(self.state):
+            if state == PartState.PLACED:
+                force, cop = self.push_contact(data, i)
+                if force < p.insertion_force:
+                    continue
+                axis = self.male_pos(data, i)
+                offset_vec = cop[:2] - axis[:2]
+                cop_offset = float(np.hypot(*offset_vec))
+                lateral = self.misalignment(data, i)[0]
+                ok = self.is_seated(data, i) and cop_offset <= p.jam_offset
+                ev = PushEvent(float(data.time), i, ok, force, cop_offset, lateral)
+                new.append(ev)
+                if ok:
+                    self.model.geom_contype[self.seal_geom[i]] = 0
+                    self.state[i] = PartState.INSERTING
+                else:
+                    self._knock(data, i, offset_vec)
+            elif state == PartState.INSERTING:
+                z = self.male_pos(data, i)[2]
+                seated_z = self.female_pos(data, i)[2] + self.seated_offset[2]
+                if z <= seated_z + 0.0005:
+                    self._latch(data, i)
+        self.events.extend(new)
+        return new
+
+    def _knock(self, data: mujoco.MjData, i: int, offset_vec: np.ndarray) -> None:
+        d = self.male_pos(data, i)[:2] - self.aligned_pose(data, i)[:2]
+        direction = d if np.hypot(*d) > np.hypot(*offset_vec) else -offset_vec
+        norm = float(np.hypot(*direction))
+        direction = np.array([1.0, 0.0]) if norm < 1e-9 else direction / norm
+        qa = self.male_qpos[i]
+        data.qpos[qa:qa + 2] += self.params.knock_distance * direction
+        data.qvel[self.male_qvel[i]:self.male_qvel[i] + 6] = 0.0
+
+    def _latch(self, data: mujoco.MjData, i: int) -> None:
+        eq = self.latch_eq[i]
+        self.model.eq_data[eq, 0:3] = 0.0
+        self.model.eq_data[eq, 3:6] = self.seated_offset
+        self.model.eq_data[eq, 6:10] = (1.0, 0.0, 0.0, 0.0)
+        self.model.eq_data[eq, 10] = 1.0
+        data.eq_active[eq] = 1
+        self.state[i] = PartState.ASSEMBLED
+
+    @property
+    def assembled(self) -> list[bool]:
+        return [s == PartState.ASSEMBLED for s in self.state]

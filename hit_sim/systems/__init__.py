@@ -1,0 +1,175 @@
+"""The three systems of the ablation study (paper §V), each a small composition of the shared modules.
+
+A system maps the robot's :class:`~hit_sim.control.modules.Observation` to a
+TCP command every 30 Hz tick and says which module is active (``mode``: 0
+coexistence, 1 cooperation). ``guidance`` tells the simulated human how it may
+use the robot. A user's own system implements the same interface (see
+:class:`System`) and is named in a scenario by import path.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hit_sim.config import ControlConfig
+from hit_sim.control.modules import (
+    CoexistenceModule,
+    CoexState,
+    CooperationModule,
+    CoopState,
+    Observation,
+    TcpCommand,
+)
+from hit_sim.registry import SYSTEMS
+
+COEXISTENCE_MODE, COOPERATION_MODE = 0, 1
+
+
+@dataclass(frozen=True)
+class SystemContext:
+    """What a system is built from."""
+
+    cfg: ControlConfig
+    part_tops: np.ndarray  # (4, 3) aligned male tops [m]
+    seated_tops_z: np.ndarray  # (4,) [m]
+    home: np.ndarray  # (3,) TCP waiting pose [m]
+    rng: np.random.Generator
+
+
+class System:
+    """Base interface: ``step`` per tick, ``end_push`` from the force loop."""
+
+    name = "base"
+    guidance = "none"  # how the human may use the robot: none | recovery | always
+    has_coexistence = True
+    has_cooperation = False
+
+    def __init__(self, ctx: SystemContext) -> None:
+        self.ctx = ctx
+        self.mode = COEXISTENCE_MODE
+        self.coex: CoexistenceModule | None = None
+        self.coop: CooperationModule | None = None
+
+    def step(self, obs: Observation, dt: float) -> TcpCommand:
+        raise NotImplementedError
+
+    @property
+    def busy(self) -> bool:
+        """The robot moves on its own toward or on a part."""
+        return self.coex is not None and self.mode == COEXISTENCE_MODE and self.coex.state != CoexState.IDLE
+
+    def end_push(self, t: float, tcp_z: float) -> None:
+        if self.coex is not None:
+            self.coex.end_push(t, tcp_z)
+
+    def mark_assembled(self, part: int) -> None:
+        if self.coex is not None:
+            self.coex.mark_done(part)
+
+
+def _coex(ctx: SystemContext) -> CoexistenceModule:
+    return CoexistenceModule(ctx.cfg, ctx.part_tops, ctx.seated_tops_z, ctx.home, ctx.rng)
+
+
+@SYSTEMS.register("coexistence")
+class CoexistenceSystem(System):
+    """Coexistence baseline: low-level tracking, task queues, APF, force-controlled push; no recovery."""
+
+    name = "coexistence"
+    guidance = "none"
+
+    def __init__(self, ctx: SystemContext) -> None:
+        super().__init__(ctx)
+        self.coex = _coex(ctx)
+
+    def step(self, obs: Observation, dt: float) -> TcpCommand:
+        assert self.coex is not None
+        self.coex.update_queues(obs.t, obs.p_parts)
+        return self.coex.command(obs)
+
+
+@SYSTEMS.register("cooperation")
+class CooperationSystem(System):
+    """Cooperation baseline: admittance all the time; the human moves the robot for every reach and push."""
+
+    name = "cooperation"
+    guidance = "always"
+    has_coexistence = False
+    has_cooperation = True
+
+    def __init__(self, ctx: SystemContext) -> None:
+        super().__init__(ctx)
+        self.mode = COOPERATION_MODE
+        self.coop = CooperationModule(ctx.cfg, approach=False)
+        self.coop.reset()
+
+    def step(self, obs: Observation, dt: float) -> TcpCommand:
+        assert self.coop is not None
+        cmd = self.coop.command(obs, dt)
+        if self.coop.state == CoopState.RELEASED:
+            self.coop.reset()
+        return cmd
+
+
+@SYSTEMS.register("hit")
+class HitSystem(System):
+    """HIT: both tracking levels; coexistence module, switched to cooperation on P(CO) > 0.9 for 0.5 s."""
+
+    name = "hit"
+    guidance = "recovery"
+    has_cooperation = True
+
+    def __init__(self, ctx: SystemContext) -> None:
+        super().__init__(ctx)
+        self.coex = _coex(ctx)
+        self.coop = CooperationModule(ctx.cfg, approach=True)
+        self._co_since: float | None = None
+
+    def step(self, obs: Observation, dt: float) -> TcpCommand:
+        assert self.coex is not None and self.coop is not None
+        cfg = self.ctx.cfg
+        self.coex.update_queues(obs.t, obs.p_parts)
+        if self.mode == COEXISTENCE_MODE:
+            if obs.p_cooperation > cfg.coop_prob:
+                self._co_since = obs.t if self._co_since is None else self._co_since
+            else:
+                self._co_since = None
+            if (self._co_since is not None and obs.t - self._co_since >= cfg.coop_hold
+                    and self.coex.state != CoexState.PUSH):
+                self._switch_to_cooperation()
+            else:
+                return self.coex.command(obs)
+        cmd = self.coop.command(obs, dt)
+        if self.coop.state == CoopState.RELEASED:
+            self._switch_to_coexistence(obs)
+            return self.coex.command(obs)
+        if self.coop.state == CoopState.APPROACH and obs.p_cooperation < 1.0 - cfg.coop_prob:
+            self._switch_to_coexistence(obs)  # the human did not want the robot after all
+            return self.coex.command(obs)
+        return cmd
+
+    def _switch_to_cooperation(self) -> None:
+        assert self.coex is not None and self.coop is not None
+        if self.coex.state == CoexState.REACH and self.coex.target_part is not None:
+            self.coex.ready.appendleft(self.coex.target_part)
+        self.coex.state = CoexState.IDLE
+        self.coop.reset()
+        self.mode = COOPERATION_MODE
+        self._co_since = None
+
+    def _switch_to_coexistence(self, obs: Observation) -> None:
+        """End of the intervention: push at once at the guided position, on the part below the TCP."""
+        assert self.coex is not None and self.coop is not None
+        self.mode = COEXISTENCE_MODE
+        touched = self.coop.touched
+        self.coop.reset()
+        if not touched:
+            return
+        tops = self.ctx.part_tops
+        d = np.linalg.norm(tops[:, :2] - obs.tcp[:2], axis=1)
+        for i in np.argsort(d):
+            if d[i] < 0.03 and int(i) not in self.coex.done:
+                self.coex.start_push_at(obs.t, int(i), obs.tcp[:2])
+                break
