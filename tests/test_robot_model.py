@@ -52,13 +52,20 @@ def _no_warnings(data: mujoco.MjData) -> list[int]:
 
 def _step_random_velocities(model: mujoco.MjModel, data: mujoco.MjData, rng: np.random.Generator,
                             seconds: float = 2.0, speed: float = 0.3) -> None:
-    """Step ``seconds`` with small random joint-velocity commands [rad/s], new every 0.1 s."""
-    arm = np.array([model.actuator(a).id for a in C.ARM_ACTUATORS])
-    grip = model.actuator(C.GRIPPER_ACTUATOR).id
+    """Step ``seconds`` with small random joint-velocity commands [rad/s], new every 0.1 s.
+
+    Models without the arm's actuators get random controls inside their ctrlrange.
+    """
+    names = {model.actuator(i).name for i in range(model.nu)}
+    has_arm = set(C.ARM_ACTUATORS + (C.GRIPPER_ACTUATOR,)) <= names
     per_hold = round(0.1 / model.opt.timestep)
     for _ in range(round(seconds / 0.1)):
-        data.ctrl[arm] = rng.uniform(-speed, speed, size=6)
-        data.ctrl[grip] = rng.uniform(0.0, C.HANDE_FINGER_TRAVEL)
+        if has_arm:
+            data.ctrl[[model.actuator(a).id for a in C.ARM_ACTUATORS]] = rng.uniform(-speed, speed, size=6)
+            data.ctrl[model.actuator(C.GRIPPER_ACTUATOR).id] = rng.uniform(0.0, C.HANDE_FINGER_TRAVEL)
+        elif model.nu:
+            lo, hi = model.actuator_ctrlrange.T
+            data.ctrl[:] = np.where(model.actuator_ctrllimited, rng.uniform(lo, hi), 0.0)
         mujoco.mj_step(model, data, nstep=per_hold)
         assert np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))
 
@@ -76,7 +83,9 @@ def test_asset_xml_steps_2s_under_random_velocities_without_warnings(xml: Path) 
     model = mujoco.MjModel.from_xml_path(str(xml))
     assert model.opt.timestep == pytest.approx(C.PHYSICS_DT)
     data = mujoco.MjData(model)
-    mujoco.mj_resetDataKeyframe(model, data, model.key(C.HOME_KEY).id)
+    keys = {model.key(i).name for i in range(model.nkey)}
+    if C.HOME_KEY in keys:
+        mujoco.mj_resetDataKeyframe(model, data, model.key(C.HOME_KEY).id)
     _step_random_velocities(model, data, np.random.default_rng(7))
     assert data.time == pytest.approx(2.0)
     assert _no_warnings(data) == [0] * len(data.warning)
