@@ -37,6 +37,8 @@ import numpy as np
 from hit_sim import connectors
 from hit_sim import constants as C
 
+SEAL_BITS = 16  # hit_sim.scene's collision bit of seal, seat and socket walls
+
 
 class PartState(IntEnum):
     PREP = 0  # in the preparation area
@@ -89,6 +91,9 @@ class InsertionModel:
         self.male_qpos = np.array([model.jnt_qposadr[model.body_jntadr[b]] for b in self.male_body])
         self.male_qvel = np.array([model.jnt_dofadr[model.body_jntadr[b]] for b in self.male_body])
         self.seal_geom = np.array([model.geom(f"female_{i + 1}_seal").id for i in range(n)])
+        self.cavity_geoms = [np.array([g for g in range(model.ngeom)
+                                       if (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or "")
+                                       .startswith(f"female_{i + 1}_cavity_")]) for i in range(n)]
         self.latch_eq = np.array([model.equality(f"latch_{i + 1}").id for i in range(n)])
         self.carry_eq = np.array([model.equality(f"carry_{i + 1}").id for i in range(n)])
         gripper_bodies = {model.body(C.GRIPPER_BODY).id, model.body("left_finger").id,
@@ -109,6 +114,8 @@ class InsertionModel:
 
     def reset(self) -> None:
         self.model.geom_contype[self.seal_geom] = self._seal_contype
+        for geoms in self.cavity_geoms:
+            self.model.geom_contype[geoms] = 0
         self.state = [PartState.PREP] * C.NUM_PARTS
         self.events = []
 
@@ -213,8 +220,7 @@ class InsertionModel:
                 ev = PushEvent(float(data.time), i, ok, force, cop_offset, lateral)
                 new.append(ev)
                 if ok:
-                    self.model.geom_contype[self.seal_geom[i]] = 0
-                    self.state[i] = PartState.INSERTING
+                    self._open_seal(data, i)
                 else:
                     self._knock(data, i, offset_vec)
             elif state == PartState.INSERTING:
@@ -224,6 +230,16 @@ class InsertionModel:
                     self._latch(data, i)
         self.events.extend(new)
         return new
+
+    def _open_seal(self, data: mujoco.MjData, i: int) -> None:
+        """The seal gives way; the chamfer centres the plug on the socket axis and the walls guide it."""
+        qa = self.male_qpos[i]
+        data.qpos[qa:qa + 2] = self.aligned_pose(data, i)[:2]
+        data.qpos[qa + 3:qa + 7] = (1.0, 0.0, 0.0, 0.0)
+        data.qvel[self.male_qvel[i]:self.male_qvel[i] + 6] = 0.0
+        self.model.geom_contype[self.seal_geom[i]] = 0
+        self.model.geom_contype[self.cavity_geoms[i]] = SEAL_BITS
+        self.state[i] = PartState.INSERTING
 
     def _knock(self, data: mujoco.MjData, i: int, offset_vec: np.ndarray) -> None:
         d = self.male_pos(data, i)[:2] - self.aligned_pose(data, i)[:2]

@@ -185,7 +185,9 @@ def run_scenario(
         if write_figures is not None:
             write_figures(result.trace, result.metrics, tmp)
         if write_video is not None:
-            write_video(scenario, result.trace, tmp / "video.mp4")
+            from hit_sim.scene import build_model
+
+            write_video(build_model(scenario.scene), result.trace, tmp / "video.mp4", cfg=scenario.output)
         atomic_write_json(tmp / "version.json", _versions(argv, started, time.perf_counter() - t0))
     return result, out
 

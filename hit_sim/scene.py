@@ -43,6 +43,8 @@ ROBOT_BITS = 2
 MALE_BITS = 4
 HUMAN_BITS = 8
 SEAL_BITS = 16
+# Contacts that carry the push through a few-gram part must be stiff (chosen): impedance close to 1.
+STIFF_SOLIMP = [0.99, 0.9999, 0.0005, 0.5, 2]
 FEMALE_BITS = 32
 
 TABLE_HALF = (0.6, 0.6, 0.02)  # [m] table top half sizes (chosen)
@@ -51,7 +53,6 @@ TABLE_CENTER_Y = 0.35  # [m] table spans y in [-0.25, 0.95]
 HAND_HALF = (0.045, 0.04, 0.012)  # [m] palm + fingers, adult hand (chosen)
 HAND_OFFSET = (0.05, 0.0, -0.012)  # [m]
 FOREARM = ((0.0, 0.0, 0.0), (-0.26, 0.0, 0.0), 0.03)  # from, to [m], radius [m]
-SEAL_THICKNESS = 0.001  # [m]
 
 
 def look_at_xyaxes(pos: np.ndarray, target: np.ndarray, up: tuple[float, float, float] = (0, 0, 1)) -> np.ndarray:
@@ -173,12 +174,20 @@ def build_spec(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
         # push opens it; seat: where the male's plug bottom rests when fully inserted.
         margin = 0.004
         fem.add_geom(name=f"female_{i + 1}_seal", type=mujoco.mjtGeom.mjGEOM_BOX,
-                     size=[fx / 2 + margin, fy / 2 + margin, SEAL_THICKNESS / 2],
-                     pos=[0, 0, aligned_z - SEAL_THICKNESS / 2], contype=SEAL_BITS, conaffinity=MALE_BITS,
-                     group=3, rgba=[0.2, 0.8, 0.2, 0.2])
+                     size=[fx / 2 + margin, fy / 2 + margin, (aligned_z - seated_z) / 2],
+                     pos=[0, 0, (aligned_z + seated_z) / 2], contype=SEAL_BITS, conaffinity=0,
+                     group=3, rgba=[0.2, 0.8, 0.2, 0.2], solref=[0.004, 1.0], solimp=STIFF_SOLIMP)
         fem.add_geom(name=f"female_{i + 1}_seat", type=mujoco.mjtGeom.mjGEOM_BOX,
-                     size=[fx / 2, fy / 2, SEAL_THICKNESS / 2], pos=[0, 0, seated_z - SEAL_THICKNESS / 2],
-                     contype=SEAL_BITS, conaffinity=MALE_BITS, group=3, rgba=[0.8, 0.2, 0.2, 0.2])
+                     size=[fx / 2, fy / 2, seated_z / 2], pos=[0, 0, seated_z / 2],
+                     contype=SEAL_BITS, conaffinity=0, group=3, rgba=[0.8, 0.2, 0.2, 0.2],
+                     solref=[0.004, 1.0], solimp=STIFF_SOLIMP)
+        # Socket walls: guide the plug once the seal opens (switched on by the insertion model).
+        for box in connectors.female_collision_boxes(geo):
+            if box.name == "floor":
+                continue
+            fem.add_geom(name=f"female_{i + 1}_cavity_{box.name}", type=mujoco.mjtGeom.mjGEOM_BOX,
+                         size=box.half_size, pos=box.pos, contype=0, conaffinity=0, group=3,
+                         rgba=[0.5, 0.5, 0.9, 0.2], solref=[0.004, 1.0], solimp=STIFF_SOLIMP)
         fem.add_site(name=f"female_{i + 1}_axis", pos=[0, 0, fz], size=[0.002, 0, 0], group=4)
 
     colors = ([0.85, 0.2, 0.2, 1], [0.2, 0.65, 0.25, 1], [0.2, 0.35, 0.85, 1], [0.9, 0.6, 0.1, 1])
@@ -193,6 +202,7 @@ def build_spec(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
         for g in male.geoms:
             if g.name.endswith(("_housing", "_plug", "_key_rib")):
                 g.friction = [0.8, 0.005, 0.0001]
+                g.solimp = STIFF_SOLIMP
         male.add_site(name=f"male_{i + 1}_top", pos=[0, 0, geo.male_height], size=[0.002, 0, 0], group=4)
         # Inertia from the collision boxes at the part's total mass.
         total_volume = sum(float(np.prod(2 * b.half_size)) for b in male_boxes)

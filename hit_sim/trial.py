@@ -277,7 +277,7 @@ class Trial:
                     if pushing:
                         ft = self.perception.read_ft(d)
                         fz = self.external_force(ft.force_filtered)
-                        if -fz[2] > sc.control.push_force or self.system.coex is not None and \
+                        if fz[2] > sc.control.push_force or self.system.coex is not None and \
                                 self.system.coex.push_timed_out(d.time):
                             d.ctrl[self.arm.actuators] = 0.0
                             self.system.end_push(d.time, float(d.site_xpos[self.tcp_site][2]))

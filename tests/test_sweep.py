@@ -22,7 +22,8 @@ from hit_sim.sweep import expand, load_sweep, run_sweep, sweep_from_dict
 REPO = Path(__file__).resolve().parents[1]
 SMALL = REPO / "tests" / "data" / "small_sweep.yaml"
 HIT = REPO / "scenarios" / "hit.yaml"
-RUNNER = "tests.data.fake_trial:run_trial"
+RUNNER = "hit_sim.trial:run_trial"  # the real trial, 3 s simulated per trial (small_sweep.yaml)
+FAKE = "tests.data.fake_trial:run_trial"  # a stand-in that can raise or report divergence on request
 
 
 @pytest.fixture(autouse=True)
@@ -136,7 +137,7 @@ def test_error_rows_do_not_stop_the_sweep(tmp_path: Path) -> None:
     spec = sweep_from_dict({"base": {"base": str(HIT), "time_limit": 3.0}, "grid": {"system": ["hit"]},
                             "list": [{"control.push_force": 13.0}, {"control.push_force": 14.0},
                                      {"control.push_force": 20.0}]})
-    rows = run_sweep(spec, tmp_path / "e", workers=2, runner=RUNNER)
+    rows = run_sweep(spec, tmp_path / "e", workers=2, runner=FAKE)
     assert rows[0]["error"].startswith("RuntimeError: fake trial asked to fail [at fake_trial.py:")
     assert rows[0]["system"] == "hit" and rows[0].get("completion_time") is None
     assert rows[1]["error"] == "diverged" and rows[1]["completion_time"] is not None
@@ -209,7 +210,7 @@ def test_ray_executor_same_rows(tmp_path: Path, reference: Path) -> None:
 def test_missing_ray_is_a_clear_error(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setitem(sys.modules, "ray", None)  # import ray -> ImportError
     with pytest.raises(ConfigError, match=r"Ray is not installed .*pip install hit_sim\[ray\]"):
-        run_sweep(load_sweep(SMALL), tmp_path / "r", executor="ray", runner=RUNNER)
+        run_sweep(load_sweep(SMALL), tmp_path / "r", executor="ray", runner=FAKE)
 
 
 def test_cli_bad_sweep_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

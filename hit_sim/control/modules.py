@@ -158,7 +158,10 @@ class CoexistenceModule:
         if self.state == CoexState.PUSH:
             assert self._goal is not None
             xy_err = self._goal[:2] - obs.tcp[:2]
-            v = np.array([3.0 * xy_err[0], 3.0 * xy_err[1], -cfg.push_speed])
+            # Descend briskly to 1 cm above the part, then at the push speed until the force criterion.
+            above = obs.tcp[2] - (self._goal[2] - cfg.approach_height + 0.01)
+            vz = max(cfg.push_speed, min(0.15, 3.0 * above))
+            v = np.array([3.0 * xy_err[0], 3.0 * xy_err[1], -vz])
             return TcpCommand(velocity=v, pushing=True)
         # RETRACT
         assert self._goal is not None
