@@ -42,7 +42,7 @@ class SceneConfig:
     prep_center: tuple[float, float] = _f((0.0, 0.72), "xy centre of the preparation area [m]")
     prep_half_size: tuple[float, float] = _f((0.16, 0.05), "half sizes of the preparation area [m]")
     human_shoulder: tuple[float, float, float] = _f(
-        (0.15, 1.05, 1.30), "the human's right shoulder, world frame [m] (chosen)"
+        (0.0, 1.0, 1.30), "the human's right shoulder, world frame [m] (chosen)"
     )
 
 

@@ -365,6 +365,7 @@ class Trial:
             "tracking_accuracy_high": acc_high,
             "min_separation": float(min_sep),
             "unintended_contacts": int(contacts),
+            "ik_failures": int(self.controller.ik_failures),
             "termination": termination,
             "sim_time": duration,
             "ticks": ticks,

@@ -24,7 +24,7 @@ scene:
   # half sizes of the preparation area [m] [[float, float]]
   prep_half_size: [0.16, 0.05]
   # the human's right shoulder, world frame [m] (chosen) [[float, float, float]]
-  human_shoulder: [0.15, 1.05, 1.3]
+  human_shoulder: [0.0, 1.0, 1.3]
 # The simulated human: a named subject profile plus per-trial variation.
 human:
   # subject profile name (s1..s5) or import path module:Class [string]

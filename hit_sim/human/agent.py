@@ -44,7 +44,8 @@ FAILURE_RECOVERY = 5
 COEXISTENCE, COOPERATION = 0, 1
 
 PALM_ABOVE_PART = 0.012  # [m] palm centre above the top of a held part (chosen)
-GRIP_DISTANCE = 0.03  # [m] the hand closes on the gripper handle within this (chosen)
+GRIP_DISTANCE = 0.02  # [m] the hand closes on the gripper within this of its hold point (chosen)
+HOLD_OFFSET = 0.08  # [m] palm centre from the gripper's handle site when holding it, toward the human (chosen)
 READY_TOLERANCE = 0.004  # [m] the human is content with the guided TCP within this of the part axis (chosen)
 
 
@@ -91,7 +92,7 @@ class HumanAgent:
     def __init__(self, model: mujoco.MjModel, insertion: InsertionModel, subject: SubjectProfile,
                  task_sequence: tuple[int, ...], rng: np.random.Generator, *, guidance: Guidance = "recovery",
                  react_to_robot: bool = True, max_adjustments: int = 3,
-                 shoulder: tuple[float, float, float] = (0.15, 1.05, 1.30)) -> None:
+                 shoulder: tuple[float, float, float] = (0.0, 1.0, 1.30)) -> None:
         if sorted(task_sequence) != list(range(1, C.NUM_PARTS + 1)):
             raise ValueError(f"task_sequence must be a permutation of 1..{C.NUM_PARTS}, got {task_sequence}")
         if guidance not in ("none", "recovery", "always"):
@@ -110,8 +111,10 @@ class HumanAgent:
         self.guide_act = model.actuator(C.GUIDE_ACTUATOR).id
         self.palm_site = model.site("human_palm").id
         self.palm_offset = model.site_pos[self.palm_site].copy()
-        model.actuator_gainprm[self.guide_act, :3] = (0.0, -subject.guide_stiffness, -subject.guide_damping)
-        model.actuator_forcerange[self.guide_act] = (-subject.guide_force_limit, 0.0)
+        # Spring-damper with rest length HOLD_OFFSET: force = k (L0 - L) - d dL/dt, within +-limit.
+        k = subject.guide_stiffness
+        model.actuator_gainprm[self.guide_act, :3] = (k * HOLD_OFFSET, -k, -subject.guide_damping)
+        model.actuator_forcerange[self.guide_act] = (-subject.guide_force_limit, subject.guide_force_limit)
         self.tremor = subject.make_tremor(rng)
         self.state = HumanState()
         self.events: list[HumanEvent] = []
@@ -327,11 +330,11 @@ class HumanAgent:
         # Reach for the handle; the robot may come toward the hand, so re-aim while closing in.
         t_limit = self._t + 3.0 * self.subject.patience
         while self._t < t_limit:
-            grasp = self._view.grasp
+            hold = self._hold_point(self._view.grasp)
             palm = data.site_xpos[self.palm_site]
-            if np.linalg.norm(palm - grasp) < GRIP_DISTANCE:
+            if np.linalg.norm(palm - hold) < GRIP_DISTANCE:
                 break
-            target = self._wrist_for_palm(grasp)
+            target = self._wrist_for_palm(hold)
             dist = float(np.linalg.norm(target - self.traj.end_position))
             if self._t >= self.traj.end_time - 0.05 or dist > 0.02:
                 self._sync()
@@ -341,7 +344,7 @@ class HumanAgent:
         data.ctrl[self.guide_act] = 1.0
         self.state.guiding = True
         self.events.append(HumanEvent(self._t, "grip", i))
-        grasp_above_tcp = self._view.grasp - self._view.tcp
+        grasp_above_tcp = self._hold_point(self._view.grasp) - self._view.tcp
         ready_tcp = self.insertion.part_top(data, i) + [0, 0, 0.06]
         # Guide: move the hand so that the spring pulls the TCP to the ready pose; correct the residual.
         t_limit = self._t + 8.0
@@ -351,7 +354,8 @@ class HumanAgent:
                 break
             if self._t >= self.traj.end_time - 1e-9:
                 target = self.traj.end_position + np.clip(err, -0.15, 0.15) * 1.0
-                if np.linalg.norm(self._wrist_for_palm(self._view.tcp + grasp_above_tcp) - self.traj.end_position) > 0.2:
+                if np.linalg.norm(self._wrist_for_palm(self._view.tcp + grasp_above_tcp)
+                                  - self.traj.end_position) > 0.2:
                     target = self._wrist_for_palm(ready_tcp + grasp_above_tcp)
                 dist = float(np.linalg.norm(target - self.traj.end_position))
                 self._sync()
@@ -368,6 +372,12 @@ class HumanAgent:
                                self.traj.end_position + [0, 0.08, 0.06]))
         yield from self._wait_until(self.traj.end_time)
         self.state.low, self.state.high = PREP, COEXISTENCE
+
+    def _hold_point(self, grasp: np.ndarray) -> np.ndarray:
+        """Where the palm holds the gripper: HOLD_OFFSET from its handle, horizontally toward the human."""
+        u = self.shoulder[:2] - grasp[:2]
+        u = u / max(float(np.linalg.norm(u)), 1e-9)
+        return grasp + HOLD_OFFSET * np.array([u[0], u[1], 0.0])
 
     def _push_through_robot(self, i: int) -> Generator[None, None, None]:
         """Cooperation baseline: press the gripper down onto part ``i`` until it is home."""

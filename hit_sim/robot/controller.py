@@ -95,6 +95,7 @@ class ArmController:
         self.home_q = self.configuration.q[self._arm_q].copy()
         self._q = self.configuration.q.copy()
         self.speed_scale = speed_scale
+        self.ik_failures = 0
         self.set_speed_scale(speed_scale)
 
     def set_speed_scale(self, speed_scale: float) -> None:
@@ -139,14 +140,20 @@ class ArmController:
             goal = pos + step * (max_step / dist)
         target = mink.SE3.from_rotation_and_translation(mink.SO3(np.asarray(target_quat, float)), goal)
         self.tcp_task.set_target(target)
-        v = mink.solve_ik(
-            self.configuration,
-            [self.tcp_task, self.posture_task],
-            self.dt,
-            solver="daqp",
-            damping=1e-3,
-            limits=self.limits,
-        )
+        try:
+            v = mink.solve_ik(
+                self.configuration,
+                [self.tcp_task, self.posture_task],
+                self.dt,
+                solver="daqp",
+                damping=1e-3,
+                limits=self.limits,
+            )
+        except mink.NoSolutionFound:
+            # Infeasible under the limits (e.g. a joint pressed against its range): stop the arm
+            # for this tick rather than command something unsafe; counted in ``ik_failures``.
+            self.ik_failures += 1
+            return np.zeros(len(self._arm_v))
         return v[self._arm_v]
 
     def velocities_for_tcp_velocity(
