@@ -38,6 +38,7 @@ from hit_sim import connectors
 from hit_sim import constants as C
 
 SEAL_BITS = 16  # hit_sim.scene's collision bit of seal, seat and socket walls
+RELEASE_FORCE = 1.0  # [N] below this the gripper has let go of a part (chosen)
 
 
 class PartState(IntEnum):
@@ -110,6 +111,9 @@ class InsertionModel:
         self._seal_contype = model.geom_contype[self.seal_geom].copy()
         self.state = [PartState.PREP] * n
         self.events: list[PushEvent] = []
+        # A push is decided once per contact episode: after a decision the part is "pressed"
+        # until the gripper's force on it falls below RELEASE_FORCE.
+        self._pressed = [False] * n
         self._force = np.zeros(6)
 
     def reset(self) -> None:
@@ -118,6 +122,7 @@ class InsertionModel:
             self.model.geom_contype[geoms] = 0
         self.state = [PartState.PREP] * C.NUM_PARTS
         self.events = []
+        self._pressed = [False] * C.NUM_PARTS
 
     # -- geometry ----------------------------------------------------------------
     def female_pos(self, data: mujoco.MjData, i: int) -> np.ndarray:
@@ -210,8 +215,12 @@ class InsertionModel:
         for i, state in enumerate(self.state):
             if state == PartState.PLACED:
                 force, cop = self.push_contact(data, i)
+                if self._pressed[i]:
+                    self._pressed[i] = force >= RELEASE_FORCE
+                    continue
                 if force < p.insertion_force:
                     continue
+                self._pressed[i] = True
                 axis = self.male_pos(data, i)
                 offset_vec = cop[:2] - axis[:2]
                 cop_offset = float(np.hypot(*offset_vec))

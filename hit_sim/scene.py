@@ -203,6 +203,8 @@ def build_spec(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
             if g.name.endswith(("_housing", "_plug", "_key_rib")):
                 g.friction = [0.8, 0.005, 0.0001]
                 g.solimp = STIFF_SOLIMP
+                g.solref = [0.004, 1.0]
+                g.solmix = 100.0  # the part's stiff contact parameters win over the robot's
         male.add_site(name=f"male_{i + 1}_top", pos=[0, 0, geo.male_height], size=[0.002, 0, 0], group=4)
         # Inertia from the collision boxes at the part's total mass.
         total_volume = sum(float(np.prod(2 * b.half_size)) for b in male_boxes)

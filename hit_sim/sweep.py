@@ -432,6 +432,8 @@ def run_sweep(
     if workers is not None and workers < 0:
         raise ConfigError(f"--workers: must be >= 0 (got {workers}; expected a worker count, 0 = in-process)")
     (out / TRIALS_DIR).mkdir(parents=True, exist_ok=True)
+    for stray in (out / TRIALS_DIR).glob(".*.json.*.tmp"):  # a write cut short by a kill
+        stray.unlink(missing_ok=True)
     atomic_write_json(out / "sweep.json", {
         "name": spec.name, "source": spec.source, "runner": runner,
         "trials": [{"trial_id": t.trial_id, "overrides": dict(t.overrides)} for t in trials],

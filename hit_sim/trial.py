@@ -38,6 +38,7 @@ from hit_sim.intention.two_level import HIGH_LABELS, LOW_LABELS, TwoLevelTracker
 from hit_sim.perception import Perception
 from hit_sim.registry import SUBJECTS, SYSTEMS, import_object
 from hit_sim.robot.controller import ArmController, ArmIndices
+from hit_sim.robot.ur5e_model import TCP_TO_FINGERTIP
 from hit_sim.scene import Layout, build_model
 from hit_sim.systems import COOPERATION_MODE, System, SystemContext
 
@@ -95,7 +96,9 @@ class Trial:
         system_cls = _resolve_system(scenario.system)
         part_tops = np.array([self.insertion.aligned_pose(self.data, i) + [0, 0, self.insertion.geometry.male_height]
                               for i in range(C.NUM_PARTS)])
-        seated_z = np.array([self.insertion.seated_top_z(self.data, i) for i in range(C.NUM_PARTS)])
+        # TCP heights when the fingertips rest on a part's top (aligned / seated).
+        part_tops[:, 2] += TCP_TO_FINGERTIP
+        seated_z = np.array([self.insertion.seated_top_z(self.data, i) for i in range(C.NUM_PARTS)]) + TCP_TO_FINGERTIP
         self.arm = ArmIndices.from_model(self.model)
         self.controller = ArmController(self.layout.base_pos, speed_scale=scenario.control.speed_scale)
         home_tcp = self.data.site(C.TCP_SITE).xpos.copy()
@@ -276,11 +279,13 @@ class Trial:
                     del events
                     if pushing:
                         ft = self.perception.read_ft(d)
-                        fz = self.external_force(ft.force_filtered)
-                        if fz[2] > sc.control.push_force or self.system.coex is not None and \
-                                self.system.coex.push_timed_out(d.time):
+                        f_now = self.external_force(ft.force_filtered)
+                        tcp_z = float(d.site_xpos[self.tcp_site][2])
+                        reached = f_now[2] > sc.control.push_force
+                        coex = self.system.coex
+                        if reached or (coex is not None and coex.push_overrun(d.time, tcp_z)):
                             d.ctrl[self.arm.actuators] = 0.0
-                            self.system.end_push(d.time, float(d.site_xpos[self.tcp_site][2]))
+                            self.system.end_push(d.time, tcp_z, reached)
                             pushing = False
                 if self.human.guiding or d.actuator_force[self.guide_act] != 0.0:
                     tension = float(d.actuator_force[self.guide_act])

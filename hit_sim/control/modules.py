@@ -17,6 +17,9 @@ import numpy as np
 from hit_sim import constants as C
 from hit_sim.config import ControlConfig
 
+SEATED_DEPTH_TOL = 0.0025  # [m] TCP height tolerance that counts as "seated" (chosen)
+PUSH_TIMEOUT = 6.0  # [s] a push gives up after this long (chosen)
+
 
 @dataclass(frozen=True)
 class Observation:
@@ -170,12 +173,17 @@ class CoexistenceModule:
             return self._move(obs, self.home, rep)
         return TcpCommand(target=np.array([obs.tcp[0], obs.tcp[1], self._goal[2]]))
 
-    def end_push(self, t: float, tcp_z: float) -> PushRecord:
-        """The force loop saw the push force: retract, and judge the push by depth (proprioception)."""
+    def end_push(self, t: float, tcp_z: float, force_reached: bool = True) -> PushRecord:
+        """End of a push: retract, and judge it by proprioception.
+
+        The push seated the part when the force criterion fired with the TCP at
+        the seated height (within ``SEATED_DEPTH_TOL``); firing higher means the
+        part jammed, and going deeper without force means it was not there.
+        """
         rec = self.pushes[-1]
         rec.t_end = t
         part = rec.part
-        rec.depth_reached = tcp_z <= self.seated_tops_z[part] + 0.0025
+        rec.depth_reached = force_reached and abs(tcp_z - self.seated_tops_z[part]) <= SEATED_DEPTH_TOL
         if rec.depth_reached:
             self.mark_done(part)
         else:
@@ -183,8 +191,12 @@ class CoexistenceModule:
         self.state = CoexState.RETRACT
         return rec
 
-    def push_timed_out(self, t: float) -> bool:
-        return self.state == CoexState.PUSH and t - self._push_start_t > 6.0
+    def push_overrun(self, t: float, tcp_z: float) -> bool:
+        """The push went past the seated depth or took too long without reaching the force."""
+        if self.state != CoexState.PUSH or self.target_part is None:
+            return False
+        too_deep = tcp_z < self.seated_tops_z[self.target_part] - 2 * SEATED_DEPTH_TOL
+        return too_deep or t - self._push_start_t > PUSH_TIMEOUT
 
     def _move(self, obs: Observation, goal: np.ndarray, rep: np.ndarray) -> TcpCommand:
         """Goal attraction plus repulsion from the wrist (the APF; local minima are possible)."""

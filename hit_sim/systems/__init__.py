@@ -60,9 +60,9 @@ class System:
         """The robot moves on its own toward or on a part."""
         return self.coex is not None and self.mode == COEXISTENCE_MODE and self.coex.state != CoexState.IDLE
 
-    def end_push(self, t: float, tcp_z: float) -> None:
+    def end_push(self, t: float, tcp_z: float, force_reached: bool = True) -> None:
         if self.coex is not None:
-            self.coex.end_push(t, tcp_z)
+            self.coex.end_push(t, tcp_z, force_reached)
 
     def mark_assembled(self, part: int) -> None:
         if self.coex is not None:
