@@ -136,3 +136,28 @@ def test_default_out_dir_is_fresh(tmp_path: Path) -> None:
     assert a.parent == tmp_path and a.name.startswith("my_scenario_x-") and a.name.endswith("-seed3")
     a.mkdir()
     assert run_mod.default_out_dir("my scenario/x", 3, tmp_path) != a
+
+
+def test_real_trial_cli_and_rerun(tmp_path: Path) -> None:
+    """The real trial through the command line; its resolved scenario reruns to the same metrics."""
+    out = tmp_path / "real"
+    proc = subprocess.run(
+        [sys.executable, "-m", "hit_sim.run", str(HIT), "--out", str(out), "--seed", "2",
+         "--set", "time_limit=2.0", "--set", "system=coexistence"],
+        cwd=tmp_path, env=_env(), capture_output=True, text=True, timeout=120,
+    )
+    assert proc.returncode == 0, proc.stderr
+    names = {p.name for p in out.iterdir()}
+    assert {"metrics.json", "trace.npz", "scenario.resolved.yaml", "version.json"} <= names
+    assert any(n.endswith(".png") for n in names)
+    assert "coexistence / s1 / seed 2" in proc.stdout
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["system"] == "coexistence" and metrics["seed"] == 2 and metrics["completion_time"] <= 2.0
+    with np.load(out / "trace.npz") as trace:
+        assert trace["t"].ndim == 1 and trace["qpos"].shape[0] == trace["t"].shape[0]
+
+    from hit_sim.results import to_jsonable
+    from hit_sim.trial import run_trial
+
+    again = run_trial(load_scenario(out / "scenario.resolved.yaml"))
+    assert to_jsonable(dict(again.metrics)) == metrics
