@@ -45,8 +45,20 @@ COEXISTENCE, COOPERATION = 0, 1
 
 PALM_ABOVE_PART = 0.012  # [m] palm centre above the top of a held part (chosen)
 GRIP_DISTANCE = 0.02  # [m] the hand closes on the gripper within this of its hold point (chosen)
-HOLD_OFFSET = 0.08  # [m] palm centre from the gripper's handle site when holding it, toward the human (chosen)
+# [m] palm centre from the gripper's handle site when holding it, toward the human; also the guide
+# spring's rest length. 14 cm keeps the hand (4.5 cm to the fingertips) clear of the Hand-E housing
+# (4.4 cm from the handle axis) beside it, and clear of the fingers when held from below (chosen).
+HOLD_OFFSET = 0.14
 READY_TOLERANCE = 0.004  # [m] the human is content with the guided TCP within this of the part axis (chosen)
+READY_HEIGHT = 0.06  # [m] ready-to-push TCP height above the part's top (chosen)
+GUIDE_FORCE_SHARE = 0.6  # share of the force limit the human pulls with while guiding far from the goal (chosen)
+GUIDE_MIN_FORCE = 2.5  # [N] the human pulls at least this hard while the TCP is off the goal (chosen)
+GUIDE_GAIN = 150.0  # [N/m] guiding force per metre of TCP error (chosen)
+GUIDE_RETARGET_TIME = 0.15  # [s] the hand re-aims every tick with reaches this long (chosen)
+GUIDE_TIME_LIMIT = 8.0  # [s] the human gives up fine-positioning after this long (chosen)
+PUSH_EFFORT = 1.3  # the human stretches the spring to this times its force limit when pushing (saturates) (chosen)
+PUSH_TIME_LIMIT = 3.0  # [s] longest press before the human gives up on a push (chosen)
+LIFT_HEIGHT = 0.04  # [m] the human guides the TCP up this much after a push before letting go (chosen)
 
 
 @dataclass(frozen=True)
@@ -322,7 +334,17 @@ class HumanAgent:
         yield from self._reach(self.rest, PREP)
 
     def _guide(self, i: int, *, push: bool) -> Generator[None, None, None]:
-        """Take hold of the gripper and guide the TCP above part ``i`` (and push it, if ``push``)."""
+        """Take hold of the gripper and guide the TCP above part ``i`` (and push it, if ``push``).
+
+        The hand holds the gripper from the side at the spring's rest length
+        (no force). To guide, it moves along a minimum-jerk path that would
+        carry the TCP to the ready-to-push pose ``READY_HEIGHT`` above the part
+        if the robot followed rigidly; the robot lags (admittance), the spring
+        stretches and pulls it along. Then short corrective moves shift the
+        hand by the remaining TCP error until the TCP is within
+        ``READY_TOLERANCE`` of the part's axis. With ``push`` the human then
+        presses the part home through the robot (:meth:`_push_through_robot`).
+        """
         assert self._data is not None and self.traj is not None and self._view is not None
         data = self._data
         self.state.low, self.state.high = FAILURE_RECOVERY, COOPERATION
@@ -341,59 +363,128 @@ class HumanAgent:
                 duration = self.subject.reach_time(float(np.linalg.norm(target - self.traj.position(self._t))))
                 self.traj.retarget(self._t, target, max(duration, 0.3))
             yield
+        # Close the hand exactly at the rest length: gripping does not jerk the robot.
+        self._sync()
+        self.traj.append(Reach(self.traj.end_time, 0.2, self.traj.end_position,
+                               self._wrist_for_palm(self._hold_point(self._view.grasp))))
+        yield from self._wait_until(self.traj.end_time)
         data.ctrl[self.guide_act] = 1.0
         self.state.guiding = True
         self.events.append(HumanEvent(self._t, "grip", i))
-        grasp_above_tcp = self._hold_point(self._view.grasp) - self._view.tcp
-        ready_tcp = self.insertion.part_top(data, i) + [0, 0, 0.06]
-        # Guide: move the hand so that the spring pulls the TCP to the ready pose; correct the residual.
-        t_limit = self._t + 8.0
+        ready_tcp = self.insertion.part_top(data, i) + [0, 0, READY_HEIGHT]
+        # Guide. The spring acts along the palm-handle line only, so to pull the TCP along the error
+        # direction d the palm goes to the handle + (L0 + F/k) d (pull, palm on d's side) or to the
+        # handle - (L0 - F/k) d (push from behind); the human keeps the palm on its own side of the
+        # gripper (hysteresis on the choice). F grows with the error, between GUIDE_MIN_FORCE and
+        # GUIDE_FORCE_SHARE of the subject's force limit.
+        k = self.subject.guide_stiffness
+        f_max = GUIDE_FORCE_SHARE * self.subject.guide_force_limit
+        pull = True
+        t_limit = self._t + GUIDE_TIME_LIMIT
         while self._t < t_limit:
             err = ready_tcp - self._view.tcp
+            dist = float(np.linalg.norm(err))
             if np.linalg.norm(err[:2]) < READY_TOLERANCE and abs(err[2]) < 0.01:
                 break
-            if self._t >= self.traj.end_time - 1e-9:
-                target = self.traj.end_position + np.clip(err, -0.15, 0.15) * 1.0
-                if np.linalg.norm(self._wrist_for_palm(self._view.tcp + grasp_above_tcp)
-                                  - self.traj.end_position) > 0.2:
-                    target = self._wrist_for_palm(ready_tcp + grasp_above_tcp)
-                dist = float(np.linalg.norm(target - self.traj.end_position))
-                self._sync()
-                self.traj.append(Reach(self.traj.end_time, max(0.25, 1.5 * self.subject.reach_time(dist)),
-                                       self.traj.end_position, target))
+            force = float(np.clip(GUIDE_GAIN * dist, GUIDE_MIN_FORCE, f_max))
+            direction = err / max(dist, 1e-9)
+            u = np.append(self._toward_human(self._view.grasp), 0.0)
+            side = float(direction @ u)
+            if pull and side < -0.3:
+                pull = False
+            elif not pull and side > 0.3:
+                pull = True
+            if pull:
+                palm = self._view.grasp + (HOLD_OFFSET + force / k) * direction
+            else:
+                palm = self._view.grasp - (HOLD_OFFSET - force / k) * direction
+            self._sync()
+            self.traj.retarget(self._t, self._wrist_for_palm(palm), GUIDE_RETARGET_TIME)
             yield
+        # Settle: back to the rest length where the TCP now is.
+        self._sync()
+        self.traj.retarget(self._t, self._wrist_for_palm(self._hold_point(self._view.grasp)), 0.2)
+        yield from self._wait_until(self.traj.end_time)
         if push:
             yield from self._push_through_robot(i)
-        data.ctrl[self.guide_act] = 0.0
-        self.state.guiding = False
-        self.events.append(HumanEvent(self._t, "release", i))
-        self._sync()
-        self.traj.append(Reach(self.traj.end_time, 0.4, self.traj.end_position,
-                               self.traj.end_position + [0, 0.08, 0.06]))
-        yield from self._wait_until(self.traj.end_time)
+            self._sync()
+            # Let go from below the gripper, then move the hand out sideways and up.
+            data.ctrl[self.guide_act] = 0.0
+            self.state.guiding = False
+            self.events.append(HumanEvent(self._t, "release", i))
+            u = self._toward_human(self._view.grasp)
+            self.traj.append(Reach(self.traj.end_time, 0.3, self.traj.end_position,
+                                   self.traj.end_position + [0, 0, -0.03]))
+            self.traj.append(Reach(self.traj.end_time, 0.5, self.traj.end_position,
+                                   self.traj.end_position + 0.15 * np.append(u, 0.0) + [0, 0, 0.05]))
+            yield from self._wait_until(self.traj.end_time)
+        else:
+            data.ctrl[self.guide_act] = 0.0
+            self.state.guiding = False
+            self.events.append(HumanEvent(self._t, "release", i))
+            self._sync()
+            u = self._toward_human(self._view.grasp)
+            self.traj.append(Reach(self.traj.end_time, 0.4, self.traj.end_position,
+                                   self.traj.end_position + 0.08 * np.append(u, 0.0) + [0, 0, 0.06]))
+            yield from self._wait_until(self.traj.end_time)
         self.state.low, self.state.high = PREP, COEXISTENCE
+
+    def _toward_human(self, grasp: np.ndarray) -> np.ndarray:
+        """Horizontal unit vector (2,) from the gripper's handle toward the human's shoulder."""
+        u = self.shoulder[:2] - grasp[:2]
+        return u / max(float(np.linalg.norm(u)), 1e-9)
 
     def _hold_point(self, grasp: np.ndarray) -> np.ndarray:
         """Where the palm holds the gripper: HOLD_OFFSET from its handle, horizontally toward the human."""
-        u = self.shoulder[:2] - grasp[:2]
-        u = u / max(float(np.linalg.norm(u)), 1e-9)
+        u = self._toward_human(grasp)
         return grasp + HOLD_OFFSET * np.array([u[0], u[1], 0.0])
 
     def _push_through_robot(self, i: int) -> Generator[None, None, None]:
-        """Cooperation baseline: press the gripper down onto part ``i`` until it is home."""
-        assert self._data is not None and self.traj is not None
+        """Cooperation baseline: press the gripper down onto part ``i`` until it is home.
+
+        The palm swings at the spring's rest length (no force) from the side
+        of the handle to below it, so the spring's line of action is vertical:
+        then moving the hand down pulls the gripper straight down, without a
+        sideways component that the admittance would follow. The hand goes on
+        down to ``PUSH_EFFORT`` times the subject's force limit of stretch (the
+        tendon force saturates at the limit: the human pushes as hard as it
+        can) and holds until the part is in (or knocked out, or
+        ``PUSH_TIME_LIMIT``); then it raises the TCP by ``LIFT_HEIGHT``.
+        """
+        assert self._data is not None and self.traj is not None and self._view is not None
+        data = self._data
         self._sync()
-        down = self.traj.end_position + [0, 0, -0.10]
-        self.traj.append(Reach(self.traj.end_time, 0.8, self.traj.end_position, down))
-        t_limit = self._t + 3.0
-        while self._t < t_limit and self.insertion.state[i] not in (PartState.ASSEMBLED, PartState.PLACED) \
-                or (self._t < t_limit and self.insertion.state[i] == PartState.PLACED
-                    and self.insertion.is_seated(self._data, i)):
-            yield
-        self._sync()
-        self.traj.append(Reach(self.traj.end_time, 0.5, self.traj.end_position,
-                               self.traj.end_position + [0, 0, 0.10]))
+        grasp = self._view.grasp.copy()
+        u = np.append(self._toward_human(grasp), 0.0)
+        ez = np.array([0.0, 0.0, 1.0])
+        for angle in np.deg2rad([-30.0, -60.0, -90.0]):
+            palm = grasp + HOLD_OFFSET * (np.cos(angle) * u + np.sin(angle) * ez)
+            self.traj.append(Reach(self.traj.end_time, 0.25, self.traj.end_position, self._wrist_for_palm(palm)))
         yield from self._wait_until(self.traj.end_time)
+        # Down: the TCP to the part's top, then the spring stretched to the human's full force.
+        top = self.insertion.part_top(data, i)
+        grasp_above_tcp = self._view.grasp - self._view.tcp
+        stretch = PUSH_EFFORT * self.subject.guide_force_limit / self.subject.guide_stiffness
+        palm_contact = np.array([top[0], top[1], top[2]]) + grasp_above_tcp - HOLD_OFFSET * ez
+        self._sync()
+        self.traj.append(Reach(self.traj.end_time, 0.8, self.traj.end_position,
+                               self._wrist_for_palm(palm_contact)))
+        self.traj.append(Reach(self.traj.end_time, 0.4, self.traj.end_position,
+                               self._wrist_for_palm(palm_contact - stretch * ez)))
+        t_limit = self._t + PUSH_TIME_LIMIT
+        while self._t < t_limit:
+            state = self.insertion.state[i]
+            if state == PartState.ASSEMBLED:
+                break
+            if state == PartState.PLACED and not self.insertion.is_seated(data, i):
+                break  # knocked out of alignment: the push failed
+            yield
+        # Up: the palm rises until the spring pushes the gripper up by LIFT_HEIGHT.
+        self._sync()
+        lift_palm = self._view.grasp + [0, 0, LIFT_HEIGHT] - HOLD_OFFSET * ez
+        self.traj.append(Reach(self.traj.end_time, 0.8, self.traj.end_position, self._wrist_for_palm(lift_palm)))
+        yield from self._wait_until(self.traj.end_time)
+        yield from self._hold(0.3)
 
     def _needs_attention(self) -> int | None:
         """A part the human should fix: pushed but not assembled, or knocked off its seat."""
