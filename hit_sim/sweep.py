@@ -514,6 +514,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except HitSimError as exc:
         print(f"{PROG}: error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted; finished trials are in {out / TRIALS_DIR}, continue with "
+              f"--resume --out {out}", file=sys.stderr)
+        return 130
     finally:
         if bar is not None:
             bar.close()
