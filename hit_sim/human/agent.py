@@ -51,8 +51,9 @@ GRIP_DISTANCE = 0.02  # [m] the hand closes on the gripper within this of its ho
 HOLD_OFFSET = 0.14
 READY_TOLERANCE = 0.004  # [m] the human is content with the guided TCP within this of the part axis (chosen)
 READY_HEIGHT = 0.06  # [m] ready-to-push TCP height above the part's top (chosen)
-GUIDE_FORCE_SHARE = 0.6  # share of the force limit the human pulls with while guiding far from the goal (chosen)
-GUIDE_MIN_FORCE = 2.5  # [N] the human pulls at least this hard while the TCP is off the goal (chosen)
+GUIDE_FORCE_SHARE = 0.8  # share of the force limit the human pulls with while guiding far from the goal (chosen)
+GUIDE_MIN_FORCE = 4.0  # [N] the human pulls at least this hard while the TCP is off the goal: above the
+# cooperation module's contact force, so the robot stays in admittance (chosen)
 GUIDE_GAIN = 150.0  # [N/m] guiding force per metre of TCP error (chosen)
 GUIDE_RETARGET_TIME = 0.15  # [s] the hand re-aims every tick with reaches this long (chosen)
 GUIDE_TIME_LIMIT = 8.0  # [s] the human gives up fine-positioning after this long (chosen)
@@ -461,15 +462,15 @@ class HumanAgent:
             palm = grasp + HOLD_OFFSET * (np.cos(angle) * u + np.sin(angle) * ez)
             self.traj.append(Reach(self.traj.end_time, 0.25, self.traj.end_position, self._wrist_for_palm(palm)))
         yield from self._wait_until(self.traj.end_time)
-        # Down: the TCP to the part's top, then the spring stretched to the human's full force.
+        # Down: slowly bring the TCP onto the part's top, then ramp the spring up to the human's full force.
         top = self.insertion.part_top(data, i)
         grasp_above_tcp = self._view.grasp - self._view.tcp
         stretch = PUSH_EFFORT * self.subject.guide_force_limit / self.subject.guide_stiffness
         palm_contact = np.array([top[0], top[1], top[2]]) + grasp_above_tcp - HOLD_OFFSET * ez
         self._sync()
-        self.traj.append(Reach(self.traj.end_time, 0.8, self.traj.end_position,
-                               self._wrist_for_palm(palm_contact)))
-        self.traj.append(Reach(self.traj.end_time, 0.4, self.traj.end_position,
+        self.traj.append(Reach(self.traj.end_time, 1.2, self.traj.end_position,
+                               self._wrist_for_palm(palm_contact - 0.004 * ez)))
+        self.traj.append(Reach(self.traj.end_time, 1.0, self.traj.end_position,
                                self._wrist_for_palm(palm_contact - stretch * ez)))
         t_limit = self._t + PUSH_TIME_LIMIT
         while self._t < t_limit:
