@@ -43,6 +43,11 @@ from hit_sim.scene import Layout, build_model
 from hit_sim.systems import COOPERATION_MODE, System, SystemContext
 
 
+# MuJoCo flags an unstable state with these warnings (and resets the data); the trial ends "diverged".
+_INSTABILITY_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
+                         mujoco.mjtWarning.mjWARN_BADQACC)
+
+
 @dataclass(frozen=True)
 class TrialResult:
     """``metrics`` (JSON-serialisable, DESIGN.md metrics.json) and ``trace`` (trace.npz arrays)."""
@@ -317,8 +322,8 @@ class Trial:
             rows["_n_done"].append(n_done)
             if progress is not None:
                 progress(d.time)
-            if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))) or \
-                    d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
+            if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))) or any(
+                    d.warning[w].number > 0 for w in _INSTABILITY_WARNINGS):
                 termination = "diverged"
                 break
             if n_done == C.NUM_PARTS:

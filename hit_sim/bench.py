@@ -1,0 +1,214 @@
+"""``python -m hit_sim.bench [--json]``: how fast the testbed runs, against the physics it is built on.
+
+Measured in one run on the machine at hand, each figure a median over
+repeats with its spread (min..max):
+
+* bare physics of the default work cell (``mj_step`` alone): steps/s and real-time factor;
+* a closed-loop trial of each system: real-time factor, and the ratio of its
+  wall time to the bare physics time of the same number of steps;
+* where a trial's time goes (physics, control, trackers, human, perception, logging);
+* one low-level and one high-level tracker update;
+* rendering (frames/s, both views, default size) through the GL backend in use;
+* sweep throughput (trials/min) with 1 worker and with every core, and the speed-up.
+
+Targets (issue "The benchmark"): a HIT trial >= 30x real time on one core,
+its wall time <= 2x its bare physics, the 150-trial ablation in < 5 min on 2
+cores, and a 1 -> 2 worker speed-up >= 1.8. The report names the loop part
+that costs most when a target is missed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+
+def _stats(values: Sequence[float]) -> dict[str, float]:
+    return {"median": float(statistics.median(values)), "min": float(min(values)), "max": float(max(values)),
+            "n": len(values)}
+
+
+def bench_physics(repeats: int = 5, steps: int = 5000) -> dict[str, Any]:
+    """Bare ``mj_step`` rate of the default work cell from the home keyframe."""
+    import mujoco
+
+    from hit_sim import constants as C
+    from hit_sim.scene import build_model
+
+    model = build_model()
+    data = mujoco.MjData(model)
+    rates = []
+    for _ in range(repeats):
+        mujoco.mj_resetDataKeyframe(model, data, model.key(C.HOME_KEY).id)
+        mujoco.mj_step(model, data, nstep=200)  # settle the parts first
+        t0 = time.perf_counter()
+        mujoco.mj_step(model, data, nstep=steps)
+        rates.append(steps / (time.perf_counter() - t0))
+    s = _stats(rates)
+    return {"steps_per_s": s, "realtime_factor": float(s["median"] * model.opt.timestep),
+            "timestep": model.opt.timestep}
+
+
+def bench_trials(physics_rate: float, repeats: int = 3, time_limit: float = 60.0,
+                 systems: Sequence[str] = ("hit", "coexistence", "cooperation")) -> dict[str, Any]:
+    """Closed-loop trials: real-time factor, wall / bare-physics ratio, and the time per loop part."""
+    from hit_sim.config import Scenario
+    from hit_sim.trial import run_trial
+
+    out: dict[str, Any] = {}
+    for system in systems:
+        rtf, ratio, parts = [], [], []
+        for seed in range(repeats):
+            r = run_trial(Scenario(system=system, seed=seed, time_limit=time_limit))
+            wall = r.timings["wall"]
+            steps = r.metrics["sim_time"] / 0.002
+            rtf.append(r.metrics["sim_time"] / wall)
+            ratio.append(wall / (steps / physics_rate))
+            parts.append({k: v / wall for k, v in r.timings.items() if k not in ("wall", "setup")})
+        share = {k: float(np.median([p.get(k, 0.0) for p in parts])) for k in parts[0]}
+        out[system] = {"realtime_factor": _stats(rtf), "wall_over_bare_physics": _stats(ratio),
+                       "time_share": share, "costliest": max(share, key=share.get)}
+    return out
+
+
+def bench_trackers() -> dict[str, Any]:
+    from hit_sim.intention.bench import benchmark_updates
+
+    return benchmark_updates()
+
+
+def bench_render(frames: int = 60) -> dict[str, Any]:
+    from hit_sim.config import OutputConfig
+    from hit_sim.render import benchmark_render, ensure_gl_backend
+    from hit_sim.scene import build_model
+
+    try:
+        backend = ensure_gl_backend()
+        result = benchmark_render(build_model(), OutputConfig(), frames=frames)
+        result["backend"] = backend
+        return result
+    except Exception as exc:  # a missing GL stack is a finding, not a crash of the benchmark
+        return {"error": f"{type(exc).__name__}: {exc}"}
+
+
+def bench_sweep(trials: int = 6, time_limit: float = 20.0) -> dict[str, Any]:
+    """Trials per minute with 1 worker and with every core, on the same small sweep."""
+    from hit_sim.sweep import run_sweep, sweep_from_dict
+
+    spec_dict = {"name": "bench", "base": {"system": "hit", "time_limit": time_limit,
+                                           "output": {"figures": False}},
+                 "grid": {"system": ["hit", "coexistence", "cooperation"]},
+                 "seeds": {"start": 0, "count": max(1, trials // 3)}}
+    cores = os.cpu_count() or 1
+    result: dict[str, Any] = {"cores": cores}
+    with tempfile.TemporaryDirectory() as tmp:
+        for workers in sorted({1, cores}):
+            spec = sweep_from_dict(spec_dict, "<bench>")
+            t0 = time.perf_counter()
+            rows = run_sweep(spec, os.path.join(tmp, f"w{workers}"), workers=workers)
+            wall = time.perf_counter() - t0
+            result[f"trials_per_min_{workers}w"] = 60.0 * len(rows) / wall
+        result["speedup"] = result[f"trials_per_min_{cores}w"] / result["trials_per_min_1w"]
+    return result
+
+
+def run_all(quick: bool = False, progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+    say = progress or (lambda _msg: None)
+    report: dict[str, Any] = {"machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0]}}
+    import mujoco
+
+    from hit_sim import __version__
+
+    report["machine"].update({"mujoco": mujoco.__version__, "hit_sim": __version__})
+    say("physics")
+    report["physics"] = bench_physics(repeats=3 if quick else 5)
+    rate = report["physics"]["steps_per_s"]["median"]
+    say("trials")
+    report["trials"] = bench_trials(rate, repeats=1 if quick else 3, time_limit=20.0 if quick else 60.0)
+    say("trackers")
+    report["trackers"] = bench_trackers()
+    say("render")
+    report["render"] = bench_render(frames=20 if quick else 60)
+    say("sweep")
+    report["sweep"] = bench_sweep(trials=3 if quick else 6, time_limit=10.0 if quick else 20.0)
+    report["targets"] = _targets(report)
+    return report
+
+
+def _targets(report: dict[str, Any]) -> dict[str, Any]:
+    hit = report["trials"].get("hit")
+    t: dict[str, Any] = {}
+    if hit:
+        rtf = hit["realtime_factor"]["median"]
+        ratio = hit["wall_over_bare_physics"]["median"]
+        t["hit_realtime_30x"] = {"value": rtf, "met": rtf >= 30.0}
+        t["hit_wall_le_2x_physics"] = {"value": ratio, "met": ratio <= 2.0}
+        if not (rtf >= 30.0 and ratio <= 2.0):
+            t["costliest_part"] = hit["costliest"]
+        # The ablation: 150 trials of the three systems' mean simulated length on every core.
+        mean_rtf = float(np.mean([v["realtime_factor"]["median"] for v in report["trials"].values()]))
+        sweep = report.get("sweep", {})
+        speedup = sweep.get("speedup", 1.0)
+        est_trial_s = 60.0  # [s] typical simulated trial length (the README's table)
+        est = 150 * est_trial_s / mean_rtf / max(speedup, 1e-9)
+        t["ablation_under_5_min_estimate"] = {"value_s": est, "met": est < 300.0}
+    if "speedup" in report.get("sweep", {}):
+        sp = report["sweep"]["speedup"]
+        t["sweep_speedup_1_to_2"] = {"value": sp, "met": sp >= 1.8}
+    return t
+
+
+def format_report(r: dict[str, Any]) -> str:
+    lines = [f"hit_sim {r['machine']['hit_sim']} benchmark on {r['machine']['cpus']} CPUs, "
+             f"MuJoCo {r['machine']['mujoco']}, Python {r['machine']['python']}"]
+    ph = r["physics"]
+    s = ph["steps_per_s"]
+    lines.append(f"bare physics: {s['median']:.0f} steps/s ({s['min']:.0f}..{s['max']:.0f}), "
+                 f"{ph['realtime_factor']:.1f}x real time")
+    for system, v in r["trials"].items():
+        rt, ra = v["realtime_factor"], v["wall_over_bare_physics"]
+        share = ", ".join(f"{k} {100 * x:.0f}%" for k, x in sorted(v["time_share"].items(), key=lambda kv: -kv[1]))
+        lines.append(f"trial {system}: {rt['median']:.1f}x real time ({rt['min']:.1f}..{rt['max']:.1f}); "
+                     f"wall/bare physics {ra['median']:.2f}; time: {share}")
+    tr = r["trackers"]
+    lines.append(f"tracker updates: low {tr['low_update_ms']:.3f} ms, high {tr['high_update_ms']:.3f} ms (median)")
+    rd = r["render"]
+    if "error" in rd:
+        lines.append(f"render: unavailable ({rd['error']})")
+    else:
+        lines.append(f"render: {rd['render_fps']:.1f} frames/s, {rd['views']} views of "
+                     f"{rd['width']}x{rd['height']} ({rd.get('backend', '?')})")
+    sw = r["sweep"]
+    per = ", ".join(f"{k.split('_')[-1]} {v:.1f}" for k, v in sw.items() if k.startswith("trials_per_min"))
+    lines.append(f"sweep: trials/min {per}; speed-up {sw['speedup']:.2f}")
+    for name, v in r["targets"].items():
+        if isinstance(v, dict):
+            val = v.get("value", v.get("value_s"))
+            lines.append(f"target {name}: {'met' if v['met'] else 'MISSED'} ({val:.2f})")
+        else:
+            lines.append(f"target missed; costliest part of the loop: {v}")
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    parser = argparse.ArgumentParser(prog="python -m hit_sim.bench", description=__doc__.splitlines()[0])
+    parser.add_argument("--json", action="store_true", help="print the figures as JSON")
+    parser.add_argument("--quick", action="store_true", help="fewer repeats and shorter trials")
+    args = parser.parse_args(argv)
+    report = run_all(quick=args.quick, progress=lambda m: print(f"[bench] {m}", file=sys.stderr))
+    print(json.dumps(report, indent=2) if args.json else format_report(report))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
