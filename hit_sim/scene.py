@@ -118,6 +118,9 @@ def build_spec(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
     spec.meshdir = str(C.ROBOT_DIR / "assets")
     spec.option.timestep = C.PHYSICS_DT
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    # Parts at rest sleep (MuJoCo's island sleeping): a resting connector costs nothing until the
+    # hand, the robot or a change of its state wakes it. Trials stay deterministic.
+    spec.option.enableflags |= mujoco.mjtEnableBit.mjENBL_SLEEP
     spec.visual.global_.offwidth = 1920
     spec.visual.global_.offheight = 1080
     spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
