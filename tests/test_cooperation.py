@@ -1,0 +1,63 @@
+"""Closed-loop guidance: the cooperation baseline's guide-and-push, and HIT's failure recovery."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hit_sim.config import ControlConfig, Scenario
+from hit_sim.trial import Trial
+
+
+@pytest.fixture(scope="module")
+def coop_trial() -> tuple[Trial, dict, dict]:
+    # seed 1: sequence (1, 4, 2, 3); the human guides the robot to part 1 and pushes it home by ~13 s.
+    trial = Trial(Scenario(system="cooperation", seed=1, time_limit=16.0))
+    result = trial.run()
+    return trial, result.metrics, result.trace
+
+
+def test_cooperation_guides_and_pushes_the_first_part_home(coop_trial: tuple[Trial, dict, dict]) -> None:
+    trial, metrics, trace = coop_trial
+    first = trial.task_sequence[0] - 1
+    assert trial.insertion.assembled[first]
+    assert any(e.part == first and e.success for e in trial.insertion.events)
+    assert metrics["human_force"] > 0.5
+    assert metrics["human_energy"] > 0.5
+    assert metrics["guided_path"] > 0.2
+    assert np.all(trace["mode"] == 1)  # the cooperation baseline is always in cooperation
+
+
+def test_guide_force_is_bounded_by_the_subject_limit(coop_trial: tuple[Trial, dict, dict]) -> None:
+    trial, _, trace = coop_trial
+    magnitude = np.linalg.norm(trace["human_force"], axis=1)
+    limit = trial.subject.guide_force_limit
+    assert magnitude.max() <= limit + 1e-6
+    assert magnitude.max() > 0.9 * limit  # the human pushes as hard as it can when pressing the part
+
+
+def test_ft_sensor_sees_the_guiding_force(coop_trial: tuple[Trial, dict, dict]) -> None:
+    _, _, trace = coop_trial
+    hf, ft = trace["human_force"], trace["ft_force"]
+    # Guiding in free space (TCP well above the parts): the F/T force points along the human's pull.
+    free = (np.linalg.norm(hf, axis=1) > 3.0) & (trace["tcp"][:, 2] > 0.83)
+    assert free.sum() > 30
+    cos = np.sum(hf[free] * ft[free], axis=1) / (np.linalg.norm(hf[free], axis=1)
+                                                  * np.maximum(np.linalg.norm(ft[free], axis=1), 1e-9))
+    assert np.median(cos) > 0.6
+    not_guiding = np.linalg.norm(hf, axis=1) == 0.0
+    assert np.median(np.linalg.norm(ft[not_guiding], axis=1)) < 2.0  # sensor noise only
+
+
+def test_hit_recovers_failed_pushes_by_guidance() -> None:
+    # High goal noise makes pushes land off the part's axis; the human re-aligns, guides, the robot pushes
+    # (seed 3: four failed pushes, the last pair in at ~92 s).
+    sc = Scenario(system="hit", seed=3, time_limit=100.0, control=ControlConfig(push_goal_noise=0.012))
+    trial = Trial(sc)
+    result = trial.run()
+    trace = result.trace
+    assert np.any(trace["mode"] == 1)
+    assert any(not e.success for e in trial.insertion.events)
+    assert result.metrics["completed"]
+    assert all(trial.insertion.assembled)
+    assert result.metrics["guided_path"] > 0.0
