@@ -42,7 +42,6 @@ from hit_sim.robot.ur5e_model import TCP_TO_FINGERTIP
 from hit_sim.scene import Layout, build_model
 from hit_sim.systems import COOPERATION_MODE, System, SystemContext
 
-
 # MuJoCo flags an unstable state with these warnings (and resets the data); the trial ends "diverged".
 _INSTABILITY_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
                          mujoco.mjtWarning.mjWARN_BADQACC)
@@ -139,6 +138,7 @@ class Trial:
         self._is_human[self.human_geoms] = True
         self._is_robot = np.zeros(self.model.ngeom, bool)
         self._is_robot[self.robot_geoms] = True
+        self._fromto = np.zeros(6)
         self._qdot_hist: list[np.ndarray] = []
         self._last_mode = self.system.mode
         self._switch_tick = -10**9
@@ -164,12 +164,24 @@ class Trial:
                            | (self._is_human[g[:, 1]] & self._is_robot[g[:, 0]])))
 
     def _separation(self) -> float:
-        fromto = np.zeros(6)
+        """Smallest distance [m] between the human's hand/forearm and the robot (capped at 1 m).
+
+        Pairs whose bounding spheres are farther apart than the best distance so far are skipped.
+        """
+        d = self.data
+        hx = d.geom_xpos[self.human_geoms]
+        rx = d.geom_xpos[self.robot_geoms]
+        rb = self.model.geom_rbound
+        lower = (np.linalg.norm(hx[:, None, :] - rx[None, :, :], axis=2)
+                 - rb[self.human_geoms][:, None] - rb[self.robot_geoms][None, :])
         best = 1.0
-        for h in self.human_geoms:
-            for r in self.robot_geoms:
-                d = mujoco.mj_geomDistance(self.model, self.data, h, r, best, fromto)
-                best = min(best, d)
+        for flat in np.argsort(lower, axis=None):
+            i, j = divmod(int(flat), len(self.robot_geoms))
+            if lower[i, j] >= best:
+                break
+            dist = mujoco.mj_geomDistance(self.model, d, self.human_geoms[i], self.robot_geoms[j], best,
+                                          self._fromto)
+            best = min(best, dist)
         return best
 
     def _near_part(self, tcp: np.ndarray) -> bool:

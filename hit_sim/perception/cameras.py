@@ -152,6 +152,9 @@ class SkeletonDetector:
         self._tan_half_fovy = np.tan(half_fovy)
         self._tan_half_fovx = aspect * self._tan_half_fovy
         self._geomid = np.zeros(1, dtype=np.int32)
+        # Rays test only collision geometry (group 0: table, floor, human; group 3: robot and
+        # parts), not the visual meshes, which have the same outline and cost far more.
+        self._geomgroup = np.array([1, 0, 0, 1, 0, 0], dtype=np.uint8)
 
     def _id(self, kind: mujoco.mjtObj, name: str, label: str) -> int:
         i = mujoco.mj_name2id(self.model, kind, name)
@@ -183,7 +186,8 @@ class SkeletonDetector:
         travelled = 0.0
         reach = dist - self.margin
         for _ in range(_MAX_RAY_HOPS):
-            hit = mujoco.mj_ray(self.model, data, origin, unit, None, 1, self.wrist_id, self._geomid)
+            hit = mujoco.mj_ray(self.model, data, origin, unit, self._geomgroup, 1, self.wrist_id,
+                               self._geomid)
             if hit < 0.0 or travelled + hit >= reach:
                 return True
             if int(self._geomid[0]) not in self.ignore_geom_ids:

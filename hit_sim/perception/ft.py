@@ -67,6 +67,9 @@ class LowPassFilter:
         return self._y.copy()
 
 
+_NOISE_BLOCK = 512  # normals drawn at once
+
+
 class FTNoiseModel:
     """Additive Gaussian noise and per-axis saturation of force/torque readings.
 
@@ -92,17 +95,28 @@ class FTNoiseModel:
         self.force_range = float(force_range)
         self.torque_range = float(torque_range)
         self.noise = bool(noise)
+        self._block = np.empty((0, 6))
+        self._next = 0
+
+    def _draw(self) -> FloatArray:
+        # Normals are drawn in blocks (the same stream as one draw per call, far cheaper at 500 Hz).
+        if self._next >= len(self._block):
+            self._block = self.rng.standard_normal((_NOISE_BLOCK, 6))
+            self._next = 0
+        row = self._block[self._next]
+        self._next += 1
+        return row
 
     def apply(self, force: ArrayLike, torque: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """Measured ``(force (3,) [N], torque (3,) [N m])`` for the true ones."""
         f = np.asarray(force, dtype=float).reshape(3)
         tau = np.asarray(torque, dtype=float).reshape(3)
         if self.noise:
-            n = self.rng.standard_normal(6)
+            n = self._draw()
             f = f + self.force_std * n[:3]
             tau = tau + self.torque_std * n[3:]
-        return (np.clip(f, -self.force_range, self.force_range),
-                np.clip(tau, -self.torque_range, self.torque_range))
+        fr, tr = self.force_range, self.torque_range
+        return np.minimum(np.maximum(f, -fr), fr), np.minimum(np.maximum(tau, -tr), tr)
 
 
 @dataclass(frozen=True)

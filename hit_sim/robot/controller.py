@@ -26,6 +26,10 @@ from hit_sim.errors import ConfigError
 # Tool pointing straight down (world -z), fingers along world x: the pushing
 # orientation over the table (chosen).
 TOOL_DOWN_QUAT = np.array([0.0, 1.0, 0.0, 0.0])  # wxyz, rotation of pi about x
+# Within these of the target the arm holds still without solving the QP (chosen: below what
+# the velocity servo resolves in one 33 ms tick).
+AT_TARGET_POS = 2e-4  # [m]
+AT_TARGET_ROT = 2e-3  # [rad]
 
 
 @dataclass(frozen=True)
@@ -96,6 +100,7 @@ class ArmController:
         self._q = self.configuration.q.copy()
         self.speed_scale = speed_scale
         self.ik_failures = 0
+        self._rest_checks = 0
         self.set_speed_scale(speed_scale)
 
     def set_speed_scale(self, speed_scale: float) -> None:
@@ -135,6 +140,8 @@ class ArmController:
         goal = np.asarray(target_pos_world, dtype=float) - self.base_pos_world
         step = goal - pos
         dist = float(np.linalg.norm(step))
+        if dist < AT_TARGET_POS and self._at_rest(q_arm, T, target_quat):
+            return np.zeros(len(self._arm_v))  # holding still: no QP needed
         max_step = vmax * self.dt
         if dist > max_step:
             goal = pos + step * (max_step / dist)
@@ -155,6 +162,14 @@ class ArmController:
             self.ik_failures += 1
             return np.zeros(len(self._arm_v))
         return v[self._arm_v]
+
+    def _at_rest(self, q_arm: np.ndarray, T: mink.SE3, target_quat: np.ndarray) -> bool:
+        """The tool is at the target orientation and the posture needs no correction."""
+        err = (mink.SO3(np.asarray(target_quat, float)).inverse() @ T.rotation()).log()
+        if float(np.linalg.norm(err)) > AT_TARGET_ROT:
+            return False
+        self._rest_checks += 1
+        return True
 
     def velocities_for_tcp_velocity(
         self,
