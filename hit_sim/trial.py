@@ -18,6 +18,7 @@ shifts the human's draws.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections import defaultdict
 from collections.abc import Callable
@@ -29,14 +30,14 @@ import numpy as np
 
 from hit_sim import __version__
 from hit_sim import constants as C
-from hit_sim.config import Scenario
+from hit_sim.config import LowTrackerConfig, Scenario
 from hit_sim.control.modules import Observation, TcpCommand
 from hit_sim.human.agent import HumanAgent, RobotView
 from hit_sim.human.subjects import draw_task_sequence, get_subject, sample_trial_subject
 from hit_sim.insertion import InsertionModel, InsertionParams, PartState
 from hit_sim.intention.two_level import HIGH_LABELS, LOW_LABELS, TwoLevelTracker
 from hit_sim.perception import Perception
-from hit_sim.registry import SUBJECTS, SYSTEMS, import_object
+from hit_sim.registry import LOW_TRACKERS, SUBJECTS, SYSTEMS, import_object
 from hit_sim.robot.controller import ArmController, ArmIndices
 from hit_sim.robot.ur5e_model import TCP_TO_FINGERTIP
 from hit_sim.scene import Layout, build_model
@@ -67,6 +68,12 @@ class _Timer:
         now = time.perf_counter()
         self.totals[name] += now - self._t
         self._t = now
+
+
+def low_tracker_params(cfg: LowTrackerConfig) -> dict[str, Any]:
+    """Keyword parameters every low-level tracker class receives (the MIF's; see LowTrackerConfig)."""
+    return {"mutation_prob": cfg.mutation_prob, "particles_per_intention": cfg.particles_per_intention,
+            "window": cfg.window, "update_every": cfg.update_every, "tau": cfg.tau}
 
 
 def _resolve_subject(name: str):  # noqa: ANN202 - SubjectProfile or user's object
@@ -118,10 +125,14 @@ class Trial:
         halfs = np.array([[self.layout.region_half_size] * 2 + [0.05]] * C.NUM_PARTS
                          + [[*self.layout.prep_half_size, 0.05]])
         low_cfg = scenario.tracking.low
-        if low_cfg.kind != "mif":  # a user's tracker replaces the MIF inside the two-level tracker
-            raise NotImplementedError
-        self.tracker = TwoLevelTracker.from_config(low_cfg, scenario.tracking.high, goals, halfs,
-                                                   np.random.default_rng(track_ss))
+        track_rng = np.random.default_rng(track_ss)
+        self.tracker = TwoLevelTracker.from_config(dataclasses.replace(low_cfg, kind="mif"),
+                                                   scenario.tracking.high, goals, halfs, track_rng)
+        if low_cfg.kind != "mif":
+            # A user's low-level tracker (registered name or import path) takes the MIF's place
+            # inside the hierarchy; it gets the same goals, generator and parameters.
+            cls = LOW_TRACKERS.get(low_cfg.kind)
+            self.tracker.mif = cls(goals, halfs, rng=track_rng, **low_tracker_params(low_cfg))
         self.hande_mass = float(self.model.body_subtreemass[self.model.body(C.GRIPPER_BODY).id])
         self.tcp_site = self.model.site(C.TCP_SITE).id
         self.grasp_site = self.model.site(C.GRASP_SITE).id

@@ -15,6 +15,10 @@ from hit_sim.intention.hierarchy import HierarchicalTracker, Level
 from hit_sim.intention.mif import MutableIntentionFilter
 from hit_sim.intention.transition import transition_matrix
 from hit_sim.intention.two_level import HIGH_LABELS, LOW_LABELS, MIF_LABELS, TwoLevelTracker
+from hit_sim.registry import LOW_TRACKERS
+
+# The low-level tracker a scenario names with ``tracking.low.kind: mif``.
+LOW_TRACKERS.register("mif")(MutableIntentionFilter)
 
 __all__ = [
     "HIGH_LABELS",

@@ -1,0 +1,74 @@
+"""Plug-in points: a tracker defined here, named by import path, runs inside a real trial."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hit_sim.errors import ConfigError
+from hit_sim.registry import LOW_TRACKERS, SYSTEMS, import_object
+from hit_sim.scenario import scenario_from_dict
+from hit_sim.trial import run_trial
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+class NearestGoalTracker:
+    """A deliberately simple low-level tracker: softmax of the negative distance to each goal."""
+
+    instances: list[NearestGoalTracker] = []
+
+    def __init__(self, goal_centers, goal_half_sizes=0.02, *, rng=None, scale=0.05, **params):  # noqa: ANN001
+        self.goals = np.asarray(goal_centers, float)
+        self.scale = scale
+        self.calls = 0
+        self.reset()
+        NearestGoalTracker.instances.append(self)
+
+    def reset(self) -> None:
+        self.probabilities = np.full(len(self.goals), 1.0 / len(self.goals))
+
+    def update(self, position: np.ndarray) -> np.ndarray:
+        self.calls += 1
+        logits = -np.linalg.norm(self.goals - np.asarray(position), axis=1) / self.scale
+        p = np.exp(logits - logits.max())
+        self.probabilities = p / p.sum()
+        return self.probabilities
+
+
+@pytest.fixture(autouse=True)
+def _importable(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.syspath_prepend(str(REPO))
+
+
+def test_mif_is_the_registered_default() -> None:
+    from hit_sim.intention import MutableIntentionFilter
+
+    assert LOW_TRACKERS.get("mif") is MutableIntentionFilter
+    assert set(SYSTEMS.names()) >= {"hit", "coexistence", "cooperation"}
+
+
+def test_trial_runs_with_a_tracker_defined_in_this_file() -> None:
+    # Named by import path, the class is imported as ``tests.test_plugins`` (pytest's own import
+    # of this file may be a different module object), so look at that module's class.
+    cls = import_object("tests.test_plugins:NearestGoalTracker")
+    cls.instances.clear()
+    scenario = scenario_from_dict({
+        "system": "coexistence", "seed": 4, "time_limit": 6.0,
+        "tracking": {"low": {"kind": "tests.test_plugins:NearestGoalTracker"}},
+    })
+    result = run_trial(scenario)
+    (tracker,) = cls.instances
+    assert tracker.calls > 100  # one update per 30 Hz tick once the wrist is tracked
+    # The trace's low-level posterior is built from this tracker's probabilities (Eq. 8),
+    # so its argmax over parts/prep is the nearest goal to the tracked wrist.
+    wrist = result.trace["wrist_tracked"][-1]
+    nearest = int(np.argmin(np.linalg.norm(tracker.goals - wrist, axis=1)))
+    assert int(np.argmax(result.trace["p_low"][-1][:5])) == nearest
+
+
+def test_unknown_tracker_path_is_a_config_error() -> None:
+    with pytest.raises(ConfigError, match="tracking.low.kind"):
+        scenario_from_dict({"tracking": {"low": {"kind": "no_such_module:Tracker"}}})
