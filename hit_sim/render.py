@@ -367,7 +367,7 @@ def _resolve_model(model_or_scenario: mujoco.MjModel | Scenario) -> mujoco.MjMod
         return model_or_scenario
     from hit_sim import scene  # imported lazily: the scene module is built elsewhere
 
-    return scene.build_model(model_or_scenario)
+    return scene.build_model(model_or_scenario.scene)
 
 
 def write_video(model_or_scenario: mujoco.MjModel | Scenario,
@@ -458,3 +458,39 @@ def benchmark_render(model: mujoco.MjModel, cfg: OutputConfig | None = None,
         "seconds": seconds,
         "backend": os.environ.get("MUJOCO_GL", ""),
     }
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m hit_sim.render RUN_DIR [--out FILE]``: render a finished run's video from its trace.
+
+    Reads ``RUN_DIR/scenario.resolved.yaml`` and ``RUN_DIR/trace.npz``; the physics is not rerun.
+    """
+    import argparse
+    import sys
+
+    from hit_sim.errors import HitSimError
+
+    parser = argparse.ArgumentParser(prog="python -m hit_sim.render", description=main.__doc__.splitlines()[0])
+    parser.add_argument("run_dir", type=Path, help="a folder written by python -m hit_sim.run")
+    parser.add_argument("--out", type=Path, default=None, help="video path (default RUN_DIR/video.mp4)")
+    args = parser.parse_args(argv)
+    try:
+        ensure_gl_backend()
+        from hit_sim.scenario import load_scenario
+
+        scenario_path = args.run_dir / "scenario.resolved.yaml"
+        trace_path = args.run_dir / "trace.npz"
+        for p in (scenario_path, trace_path):
+            if not p.is_file():
+                raise HitSimError(f"{p}: missing (expected a run folder written by python -m hit_sim.run)")
+        scenario = load_scenario(scenario_path)
+        out = write_video(scenario, trace_path, args.out or args.run_dir / "video.mp4")
+    except HitSimError as exc:
+        print(f"hit_sim: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
