@@ -45,17 +45,13 @@ SIDE_CAMERA = "side"
 CAMERAS: tuple[str, ...] = (TOP_CAMERA, SIDE_CAMERA)
 HUMAN_WRIST_BODY = "human_wrist"
 HUMAN_WRIST_SITE = "human_wrist_site"
+HUMAN_GRIP_SITE = "human_grip"  # the front of the fingers, where the hand holds a part or the gripper
 HUMAN_GEOMS: tuple[str, ...] = ("human_hand", "human_forearm")
 NUM_PARTS = 4
 REGION_SITES: tuple[str, ...] = tuple(f"region_{i}" for i in range(1, NUM_PARTS + 1))
 PREP_SITE = "prep_area"
 MALE_BODIES: tuple[str, ...] = tuple(f"male_{i}" for i in range(1, NUM_PARTS + 1))
 FEMALE_BODIES: tuple[str, ...] = tuple(f"female_{i}" for i in range(1, NUM_PARTS + 1))
-# The human's pull on the gripper: a spatial tendon from the hand to the grasp
-# handle, driven by a force-limited spring-damper actuator (DESIGN.md "Human force").
-GUIDE_TENDON = "human_guide"
-GUIDE_ACTUATOR = "human_guide"
-
 # --- Physics ------------------------------------------------------------------
 PHYSICS_DT = 0.002  # [s] F/T sensor at 500 Hz (paper §IV-B)
 TRACKING_HZ = 30.0  # [Hz] skeleton tracking and low-level tracker (paper §IV-B, §IV-C)

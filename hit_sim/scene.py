@@ -6,7 +6,7 @@ rectangular preparation area (``prep_area``) holding the four male connectors
 as free bodies; the ``top`` and ``side`` cameras of the paper; and the human's
 right wrist as a mocap body (``human_wrist``) with a hand and forearm that can
 touch the robot, carry a part (weld ``carry_i``) and pull the gripper through a
-force-limited spring-damper (tendon and actuator ``human_guide``).
+force-limited spring-damper (``hit_sim.human.agent.HandCoupling``).
 
 Collision groups (bit masks; a pair collides when ``contype`` of one meets
 ``conaffinity`` of the other):
@@ -219,7 +219,9 @@ def build_spec(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
     start = lay.prep_center + np.array([0.0, 0.12, 0.25])
     wrist = world.add_body(name=C.HUMAN_WRIST_BODY, pos=start, mocap=True)
     wrist.add_site(name=C.HUMAN_WRIST_SITE, size=[0.008, 0, 0], rgba=[1, 0.2, 0.2, 1], group=4)
-    wrist.add_site(name="human_palm", pos=HAND_OFFSET, size=[0.006, 0, 0], group=4)
+    # Where the hand holds things (a part, the gripper): the middle of the fingers' front.
+    wrist.add_site(name=C.HUMAN_GRIP_SITE, pos=[HAND_OFFSET[0] + HAND_HALF[0], 0.0, HAND_OFFSET[2]],
+                   size=[0.006, 0, 0], group=4)
     skin = [0.86, 0.68, 0.56, 1]
     wrist.add_geom(name=C.HUMAN_GEOMS[0], type=mujoco.mjtGeom.mjGEOM_BOX, size=HAND_HALF, pos=HAND_OFFSET,
                    rgba=skin, contype=HUMAN_BITS, conaffinity=ROBOT_BITS, solref=[0.02, 1.0])
@@ -234,18 +236,6 @@ def build_spec(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
         spec.add_equality(name=f"latch_{i + 1}", type=mujoco.mjtEq.mjEQ_WELD, name1=C.FEMALE_BODIES[i],
                           name2=C.MALE_BODIES[i], objtype=mujoco.mjtObj.mjOBJ_BODY, active=False,
                           solref=[0.01, 1.0])
-
-    tendon = spec.add_tendon(name=C.GUIDE_TENDON)
-    tendon.group = 5  # hidden in renders
-    tendon.rgba = [0, 0, 0, 0]
-    tendon.wrap_site("human_palm")
-    tendon.wrap_site(C.GRASP_SITE)
-    # force = ctrl * (-k * length - d * velocity), limited to [-f_max, 0]; k, d, f_max are
-    # set per subject at run time (hit_sim.human), ctrl in {0, 1} grips and releases.
-    spec.add_actuator(name=C.GUIDE_ACTUATOR, target=C.GUIDE_TENDON, trntype=mujoco.mjtTrn.mjTRN_TENDON,
-                      gaintype=mujoco.mjtGain.mjGAIN_AFFINE, gainprm=[0, -300.0, -20.0] + [0] * 7,
-                      biastype=mujoco.mjtBias.mjBIAS_NONE, ctrlrange=[0, 1], ctrllimited=True,
-                      forcerange=[-20.0, 0.0], forcelimited=True)
 
     cam_target = np.array([0.0, 0.45, lay.table_z])
     top_pos = np.array([0.0, 0.45, lay.table_z + 1.25])

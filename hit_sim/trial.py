@@ -137,8 +137,6 @@ class Trial:
         self.tcp_site = self.model.site(C.TCP_SITE).id
         self.grasp_site = self.model.site(C.GRASP_SITE).id
         self.flange_site = self.model.site(C.FLANGE_SITE).id
-        self.guide_act = self.model.actuator(C.GUIDE_ACTUATOR).id
-        self.guide_tendon = self.model.tendon(C.GUIDE_TENDON).id
         self.human_geoms = [self.model.geom(g).id for g in C.HUMAN_GEOMS]
         robot_bodies = {self.model.body(b).id for b in
                         ("shoulder_link", "upper_arm_link", "forearm_link", "wrist_1_link", "wrist_2_link",
@@ -283,8 +281,8 @@ class Trial:
             rows["qpos"].append(d.qpos.copy())
             rows["mocap_pos"].append(d.mocap_pos.copy())
             rows["mocap_quat"].append(d.mocap_quat.copy())
-            sep = self._separation()
-            min_sep = min(min_sep, sep)
+            if not self.human.guiding:  # holding the gripper is contact by design
+                min_sep = min(min_sep, self._separation())
             touching = self._human_robot_contact()
             if touching and not in_contact and not self.human.guiding:
                 contacts += 1
@@ -293,18 +291,18 @@ class Trial:
             # Physics until the next tick.
             t_next = (tick + 1) * dt_tick
             fine = pushing or self.human.guiding or self._near_part(tcp)
-            f_h = np.zeros(3)
+            coupling = self.human.coupling
             if fine:
                 while d.time < t_next - 1e-9:
-                    if self.human.guiding:
+                    guiding = self.human.guiding
+                    if guiding:
                         self.human.apply(d, d.time)
+                        f = coupling.apply(d)
                     mujoco.mj_step(m, d)
-                    if self.human.guiding:
-                        tension = float(d.actuator_force[self.guide_act])
-                        force_int += abs(tension) * m.opt.timestep
-                        energy += abs(tension * d.ten_velocity[self.guide_tendon]) * m.opt.timestep
-                    events = self.insertion.step(d)
-                    del events
+                    if guiding:
+                        force_int += float(np.linalg.norm(f)) * m.opt.timestep
+                        energy += abs(float(f @ coupling.hold_velocity(d))) * m.opt.timestep
+                    self.insertion.step(d)
                     if pushing:
                         ft = self.perception.read_ft(d)
                         f_now = self.external_force(ft.force_filtered)
@@ -315,16 +313,11 @@ class Trial:
                             d.ctrl[self.arm.actuators] = 0.0
                             self.system.end_push(d.time, tcp_z, reached)
                             pushing = False
-                if self.human.guiding or d.actuator_force[self.guide_act] != 0.0:
-                    tension = float(d.actuator_force[self.guide_act])
-                    p0 = d.site_xpos[self.grasp_site]
-                    p1 = d.site_xpos[m.site("human_palm").id]
-                    u = p1 - p0
-                    f_h = abs(tension) * u / max(np.linalg.norm(u), 1e-9)
             else:
                 nstep = int(round((t_next - d.time) / m.opt.timestep))
                 mujoco.mj_step(m, d, nstep=nstep)
                 self.insertion.step(d)
+            f_h = coupling.force.copy() if self.human.guiding else np.zeros(3)
             rows["human_force"].append(f_h)
             timer.lap("physics")
             # Bookkeeping after the step.

@@ -18,9 +18,9 @@ alignment, is re-aligned; then, depending on the system,
 
 The ground truth (low level: parts 1–4, preparation area, failure recovery;
 high level: coexistence, cooperation) is the state of this script, so every
-tick has an exact label. Guiding uses the ``human_guide`` tendon actuator: a
-spring–damper from the palm to the gripper's handle, force-limited to the
-subject's limit, that MuJoCo applies to the robot (the wrist F/T sensor sees it).
+tick has an exact label. Guiding uses :class:`HandCoupling`: a force-limited
+spring-damper between the palm and a hold point on the gripper, applied to the
+robot every physics step (the wrist F/T sensor sees it).
 """
 
 from __future__ import annotations
@@ -45,21 +45,81 @@ COEXISTENCE, COOPERATION = 0, 1
 
 PALM_ABOVE_PART = 0.012  # [m] palm centre above the top of a held part (chosen)
 GRIP_DISTANCE = 0.02  # [m] the hand closes on the gripper within this of its hold point (chosen)
-# [m] palm centre from the gripper's handle site when holding it, toward the human; also the guide
-# spring's rest length. 14 cm keeps the hand (4.5 cm to the fingertips) clear of the Hand-E housing
-# (4.4 cm from the handle axis) beside it, and clear of the fingers when held from below (chosen).
-HOLD_OFFSET = 0.14
-READY_TOLERANCE = 0.004  # [m] the human is content with the guided TCP within this of the part axis (chosen)
+READY_TOLERANCE = 0.002  # [m] the human is content with the guided TCP within this of the part axis (chosen)
 READY_HEIGHT = 0.06  # [m] ready-to-push TCP height above the part's top (chosen)
-GUIDE_FORCE_SHARE = 0.8  # share of the force limit the human pulls with while guiding far from the goal (chosen)
-GUIDE_MIN_FORCE = 4.0  # [N] the human pulls at least this hard while the TCP is off the goal: above the
-# cooperation module's contact force, so the robot stays in admittance (chosen)
-GUIDE_GAIN = 150.0  # [N/m] guiding force per metre of TCP error (chosen)
-GUIDE_RETARGET_TIME = 0.15  # [s] the hand re-aims every tick with reaches this long (chosen)
-GUIDE_TIME_LIMIT = 8.0  # [s] the human gives up fine-positioning after this long (chosen)
-PUSH_EFFORT = 1.3  # the human stretches the spring to this times its force limit when pushing (saturates) (chosen)
+GUIDE_SLOWDOWN = 1.3  # guiding reaches take this much longer than free reaches (chosen)
+GUIDE_CORRECTION = 0.8  # share of the remaining TCP error the hand corrects per move (chosen)
+GUIDE_SETTLE_TIME = 0.3  # [s] the human waits this long for the robot before each correction (chosen)
+GUIDE_TIME_LIMIT = 6.0  # [s] the human stops fine-positioning after this long (chosen)
+PUSH_EFFORT = 1.5  # the hand goes this many limit-stretches past the part: the force saturates (chosen)
+PUSH_DESCENT_TIME = 1.0  # [s] (chosen)
 PUSH_TIME_LIMIT = 3.0  # [s] longest press before the human gives up on a push (chosen)
 LIFT_HEIGHT = 0.04  # [m] the human guides the TCP up this much after a push before letting go (chosen)
+HOLD_OFFSET = 0.045  # [m] hold point on the gripper's side, from the handle site toward the human (chosen)
+
+
+class HandCoupling:
+    """The hand holding the gripper: a force-limited 3-D spring-damper (DESIGN.md, "Human force").
+
+    While engaged, the force ``F = k (palm - hold) - d v_hold``, clipped to the
+    subject's force limit, acts at the hold point on the gripper's side (via
+    ``xfrc_applied`` on the Hand-E body, with its moment), so the wrist F/T
+    sensor measures it; it is recomputed every 2 ms physics step. The hand's own
+    collision geoms are switched off while it holds on: the coupling is the
+    hand-gripper contact.
+    """
+
+    def __init__(self, model: mujoco.MjModel, subject: SubjectProfile) -> None:
+        self.model = model
+        self.body = model.body(C.GRIPPER_BODY).id
+        self.palm_site = model.site(C.HUMAN_GRIP_SITE).id
+        self.grasp_site = model.site(C.GRASP_SITE).id
+        self.stiffness = subject.guide_stiffness
+        self.damping = subject.guide_damping
+        self.force_limit = subject.guide_force_limit
+        # The handle site sits on the gripper's axis; the hold point is on the side that faces the
+        # human when the tool points down (body -y is world +y then).
+        self.hold_local = np.array([0.0, -HOLD_OFFSET, 0.0])
+        self.human_geoms = np.array([model.geom(g).id for g in C.HUMAN_GEOMS])
+        self._contype = model.geom_contype[self.human_geoms].copy()
+        self._conaffinity = model.geom_conaffinity[self.human_geoms].copy()
+        self.engaged = False
+        self.force = np.zeros(3)
+        self._vel = np.zeros(6)
+
+    def hold_point(self, data: mujoco.MjData) -> np.ndarray:
+        R = data.site_xmat[self.grasp_site].reshape(3, 3)
+        return data.site_xpos[self.grasp_site] + R @ self.hold_local
+
+    def hold_velocity(self, data: mujoco.MjData) -> np.ndarray:
+        mujoco.mj_objectVelocity(self.model, data, mujoco.mjtObj.mjOBJ_SITE, self.grasp_site, self._vel, 0)
+        return self._vel[3:].copy()
+
+    def engage(self, data: mujoco.MjData) -> None:
+        self.engaged = True
+        self.model.geom_contype[self.human_geoms] = 0
+        self.model.geom_conaffinity[self.human_geoms] = 0
+
+    def disengage(self, data: mujoco.MjData) -> None:
+        self.engaged = False
+        self.force = np.zeros(3)
+        data.xfrc_applied[self.body] = 0.0
+        self.model.geom_contype[self.human_geoms] = self._contype
+        self.model.geom_conaffinity[self.human_geoms] = self._conaffinity
+
+    def apply(self, data: mujoco.MjData) -> np.ndarray:
+        """Compute the force for the current state and write it into ``xfrc_applied``; returns it (3,) [N]."""
+        if not self.engaged:
+            return self.force
+        hold = self.hold_point(data)
+        f = self.stiffness * (data.site_xpos[self.palm_site] - hold) - self.damping * self.hold_velocity(data)
+        norm = float(np.linalg.norm(f))
+        if norm > self.force_limit:
+            f *= self.force_limit / norm
+        self.force = f
+        data.xfrc_applied[self.body, :3] = f
+        data.xfrc_applied[self.body, 3:] = np.cross(hold - data.xipos[self.body], f)
+        return f
 
 
 @dataclass(frozen=True)
@@ -121,13 +181,9 @@ class HumanAgent:
         self.shoulder = np.asarray(shoulder, float)
         self.hand_body = model.body(C.HUMAN_WRIST_BODY).id
         self.mocap = int(model.body_mocapid[self.hand_body])
-        self.guide_act = model.actuator(C.GUIDE_ACTUATOR).id
-        self.palm_site = model.site("human_palm").id
+        self.palm_site = model.site(C.HUMAN_GRIP_SITE).id
         self.palm_offset = model.site_pos[self.palm_site].copy()
-        # Spring-damper with rest length HOLD_OFFSET: force = k (L0 - L) - d dL/dt, within +-limit.
-        k = subject.guide_stiffness
-        model.actuator_gainprm[self.guide_act, :3] = (k * HOLD_OFFSET, -k, -subject.guide_damping)
-        model.actuator_forcerange[self.guide_act] = (-subject.guide_force_limit, subject.guide_force_limit)
+        self.coupling = HandCoupling(model, subject)
         self.tremor = subject.make_tremor(rng)
         self.state = HumanState()
         self.events: list[HumanEvent] = []
@@ -146,7 +202,7 @@ class HumanAgent:
         self.rest = start.copy()
         self._data = data
         self._script = self._main()
-        data.ctrl[self.guide_act] = 0.0
+        self.coupling.disengage(data)
 
     def tick(self, t: float, data: mujoco.MjData, view: RobotView) -> None:
         """Advance the script to time ``t`` [s] (30 Hz)."""
@@ -337,142 +393,97 @@ class HumanAgent:
     def _guide(self, i: int, *, push: bool) -> Generator[None, None, None]:
         """Take hold of the gripper and guide the TCP above part ``i`` (and push it, if ``push``).
 
-        The hand holds the gripper from the side at the spring's rest length
-        (no force). To guide, it moves along a minimum-jerk path that would
-        carry the TCP to the ready-to-push pose ``READY_HEIGHT`` above the part
-        if the robot followed rigidly; the robot lags (admittance), the spring
-        stretches and pulls it along. Then short corrective moves shift the
-        hand by the remaining TCP error until the TCP is within
-        ``READY_TOLERANCE`` of the part's axis. With ``push`` the human then
-        presses the part home through the robot (:meth:`_push_through_robot`).
+        The hand reaches for the hold point on the gripper's side (it moves with
+        the robot, so the reach is re-aimed), closes on it (the coupling spring
+        switches on at zero stretch) and moves the hold point along a
+        minimum-jerk path to where it would be with the TCP at the ready-to-push
+        pose ``READY_HEIGHT`` above the part; the robot's admittance follows the
+        spring. Short corrective moves then shift the hand by the remaining TCP
+        error until the TCP is within ``READY_TOLERANCE`` of the part's axis.
+        With ``push`` the human then presses the part home through the robot.
         """
         assert self._data is not None and self.traj is not None and self._view is not None
         data = self._data
         self.state.low, self.state.high = FAILURE_RECOVERY, COOPERATION
         self._sync()
-        # Reach for the handle; the robot may come toward the hand, so re-aim while closing in.
         t_limit = self._t + 3.0 * self.subject.patience
         while self._t < t_limit:
-            hold = self._hold_point(self._view.grasp)
+            hold = self.coupling.hold_point(data)
             palm = data.site_xpos[self.palm_site]
             if np.linalg.norm(palm - hold) < GRIP_DISTANCE:
                 break
             target = self._wrist_for_palm(hold)
-            dist = float(np.linalg.norm(target - self.traj.end_position))
-            if self._t >= self.traj.end_time - 0.05 or dist > 0.02:
+            if self._t >= self.traj.end_time - 0.05 or np.linalg.norm(target - self.traj.end_position) > 0.02:
                 self._sync()
-                duration = self.subject.reach_time(float(np.linalg.norm(target - self.traj.position(self._t))))
-                self.traj.retarget(self._t, target, max(duration, 0.3))
+                dist = float(np.linalg.norm(target - self.traj.position(self._t)))
+                self.traj.retarget(self._t, target, max(self.subject.reach_time(dist), 0.3))
             yield
-        # Close the hand exactly at the rest length: gripping does not jerk the robot.
+        else:
+            self.state.low, self.state.high = PREP, COEXISTENCE
+            return  # the robot never came within reach: the human gives up on guiding
         self._sync()
-        self.traj.append(Reach(self.traj.end_time, 0.2, self.traj.end_position,
-                               self._wrist_for_palm(self._hold_point(self._view.grasp))))
-        yield from self._wait_until(self.traj.end_time)
-        data.ctrl[self.guide_act] = 1.0
-        self.state.guiding = True
-        self.events.append(HumanEvent(self._t, "grip", i))
+        self._grip(data, i)
         ready_tcp = self.insertion.part_top(data, i) + [0, 0, READY_HEIGHT]
-        # Guide. The spring acts along the palm-handle line only, so to pull the TCP along the error
-        # direction d the palm goes to the handle + (L0 + F/k) d (pull, palm on d's side) or to the
-        # handle - (L0 - F/k) d (push from behind); the human keeps the palm on its own side of the
-        # gripper (hysteresis on the choice). F grows with the error, between GUIDE_MIN_FORCE and
-        # GUIDE_FORCE_SHARE of the subject's force limit.
-        k = self.subject.guide_stiffness
-        f_max = GUIDE_FORCE_SHARE * self.subject.guide_force_limit
-        pull = True
+        hold_minus_tcp = self.coupling.hold_point(data) - self._view.tcp
+        palm_goal = ready_tcp + hold_minus_tcp
+        dist = float(np.linalg.norm(palm_goal - self.traj.end_position))
+        self.traj.append(Reach(self.traj.end_time, max(0.4, GUIDE_SLOWDOWN * self.subject.reach_time(dist)),
+                               self.traj.end_position, self._wrist_for_palm(palm_goal)))
+        yield from self._wait_until(self.traj.end_time)
         t_limit = self._t + GUIDE_TIME_LIMIT
         while self._t < t_limit:
+            yield from self._hold(GUIDE_SETTLE_TIME)  # let the robot catch up before judging
             err = ready_tcp - self._view.tcp
-            dist = float(np.linalg.norm(err))
             if np.linalg.norm(err[:2]) < READY_TOLERANCE and abs(err[2]) < 0.01:
                 break
-            force = float(np.clip(GUIDE_GAIN * dist, GUIDE_MIN_FORCE, f_max))
-            direction = err / max(dist, 1e-9)
-            u = np.append(self._toward_human(self._view.grasp), 0.0)
-            side = float(direction @ u)
-            if pull and side < -0.3:
-                pull = False
-            elif not pull and side > 0.3:
-                pull = True
-            if pull:
-                palm = self._view.grasp + (HOLD_OFFSET + force / k) * direction
-            else:
-                palm = self._view.grasp - (HOLD_OFFSET - force / k) * direction
-            self._sync()
-            self.traj.retarget(self._t, self._wrist_for_palm(palm), GUIDE_RETARGET_TIME)
-            yield
-        # Settle: back to the rest length where the TCP now is.
-        self._sync()
-        self.traj.retarget(self._t, self._wrist_for_palm(self._hold_point(self._view.grasp)), 0.2)
-        yield from self._wait_until(self.traj.end_time)
-        if push:
-            yield from self._push_through_robot(i)
-            self._sync()
-            # Let go from below the gripper, then move the hand out sideways and up.
-            data.ctrl[self.guide_act] = 0.0
-            self.state.guiding = False
-            self.events.append(HumanEvent(self._t, "release", i))
-            u = self._toward_human(self._view.grasp)
+            # Correct by (part of) the remaining error: the hand leads the TCP by the spring's stretch.
+            palm_goal = palm_goal + GUIDE_CORRECTION * err
             self.traj.append(Reach(self.traj.end_time, 0.3, self.traj.end_position,
-                                   self.traj.end_position + [0, 0, -0.03]))
-            self.traj.append(Reach(self.traj.end_time, 0.5, self.traj.end_position,
-                                   self.traj.end_position + 0.15 * np.append(u, 0.0) + [0, 0, 0.05]))
+                                   self._wrist_for_palm(palm_goal)))
             yield from self._wait_until(self.traj.end_time)
-        else:
-            data.ctrl[self.guide_act] = 0.0
-            self.state.guiding = False
-            self.events.append(HumanEvent(self._t, "release", i))
-            self._sync()
-            u = self._toward_human(self._view.grasp)
-            self.traj.append(Reach(self.traj.end_time, 0.4, self.traj.end_position,
-                                   self.traj.end_position + 0.08 * np.append(u, 0.0) + [0, 0, 0.06]))
-            yield from self._wait_until(self.traj.end_time)
+        if push:
+            yield from self._push_through_robot(i, palm_goal)
+        self._release(data, i)
+        u = self._toward_human(self._view.grasp)
+        self.traj.append(Reach(self.traj.end_time, 0.4, self.traj.end_position,
+                               self.traj.end_position + 0.10 * np.append(u, 0.0) + [0, 0, 0.06]))
+        yield from self._wait_until(self.traj.end_time)
         self.state.low, self.state.high = PREP, COEXISTENCE
+
+    def _grip(self, data: mujoco.MjData, i: int) -> None:
+        self.coupling.engage(data)
+        self.state.guiding = True
+        self.events.append(HumanEvent(self._t, "grip", i))
+
+    def _release(self, data: mujoco.MjData, i: int) -> None:
+        self._sync()
+        self.coupling.disengage(data)
+        self.state.guiding = False
+        self.events.append(HumanEvent(self._t, "release", i))
 
     def _toward_human(self, grasp: np.ndarray) -> np.ndarray:
         """Horizontal unit vector (2,) from the gripper's handle toward the human's shoulder."""
         u = self.shoulder[:2] - grasp[:2]
         return u / max(float(np.linalg.norm(u)), 1e-9)
 
-    def _hold_point(self, grasp: np.ndarray) -> np.ndarray:
-        """Where the palm holds the gripper: HOLD_OFFSET from its handle, horizontally toward the human."""
-        u = self._toward_human(grasp)
-        return grasp + HOLD_OFFSET * np.array([u[0], u[1], 0.0])
-
-    def _push_through_robot(self, i: int) -> Generator[None, None, None]:
+    def _push_through_robot(self, i: int, palm_ready: np.ndarray) -> Generator[None, None, None]:
         """Cooperation baseline: press the gripper down onto part ``i`` until it is home.
 
-        The palm swings at the spring's rest length (no force) from the side
-        of the handle to below it, so the spring's line of action is vertical:
-        then moving the hand down pulls the gripper straight down, without a
-        sideways component that the admittance would follow. The hand goes on
-        down to ``PUSH_EFFORT`` times the subject's force limit of stretch (the
-        tendon force saturates at the limit: the human pushes as hard as it
-        can) and holds until the part is in (or knocked out, or
-        ``PUSH_TIME_LIMIT``); then it raises the TCP by ``LIFT_HEIGHT``.
+        From the ready pose the hand moves straight down past the point where
+        the fingertips meet the part, by ``PUSH_EFFORT`` times the stretch at
+        which the coupling reaches the subject's force limit: the human pushes
+        as hard as it can, the force saturating at the limit. It holds until the
+        part is in (or knocked out, or ``PUSH_TIME_LIMIT``), then raises the TCP
+        by ``LIFT_HEIGHT``.
         """
-        assert self._data is not None and self.traj is not None and self._view is not None
+        assert self._data is not None and self.traj is not None
         data = self._data
-        self._sync()
-        grasp = self._view.grasp.copy()
-        u = np.append(self._toward_human(grasp), 0.0)
-        ez = np.array([0.0, 0.0, 1.0])
-        for angle in np.deg2rad([-30.0, -60.0, -90.0]):
-            palm = grasp + HOLD_OFFSET * (np.cos(angle) * u + np.sin(angle) * ez)
-            self.traj.append(Reach(self.traj.end_time, 0.25, self.traj.end_position, self._wrist_for_palm(palm)))
-        yield from self._wait_until(self.traj.end_time)
-        # Down: slowly bring the TCP onto the part's top, then ramp the spring up to the human's full force.
-        top = self.insertion.part_top(data, i)
-        grasp_above_tcp = self._view.grasp - self._view.tcp
         stretch = PUSH_EFFORT * self.subject.guide_force_limit / self.subject.guide_stiffness
-        palm_contact = np.array([top[0], top[1], top[2]]) + grasp_above_tcp - HOLD_OFFSET * ez
+        down = palm_ready - np.array([0.0, 0.0, READY_HEIGHT + stretch])
         self._sync()
-        self.traj.append(Reach(self.traj.end_time, 1.2, self.traj.end_position,
-                               self._wrist_for_palm(palm_contact - 0.004 * ez)))
-        self.traj.append(Reach(self.traj.end_time, 1.0, self.traj.end_position,
-                               self._wrist_for_palm(palm_contact - stretch * ez)))
-        t_limit = self._t + PUSH_TIME_LIMIT
+        self.traj.append(Reach(self.traj.end_time, PUSH_DESCENT_TIME, self.traj.end_position,
+                               self._wrist_for_palm(down)))
+        t_limit = self._t + PUSH_DESCENT_TIME + PUSH_TIME_LIMIT
         while self._t < t_limit:
             state = self.insertion.state[i]
             if state == PartState.ASSEMBLED:
@@ -480,12 +491,10 @@ class HumanAgent:
             if state == PartState.PLACED and not self.insertion.is_seated(data, i):
                 break  # knocked out of alignment: the push failed
             yield
-        # Up: the palm rises until the spring pushes the gripper up by LIFT_HEIGHT.
         self._sync()
-        lift_palm = self._view.grasp + [0, 0, LIFT_HEIGHT] - HOLD_OFFSET * ez
-        self.traj.append(Reach(self.traj.end_time, 0.8, self.traj.end_position, self._wrist_for_palm(lift_palm)))
+        self.traj.retarget(self._t, self._wrist_for_palm(palm_ready - [0, 0, READY_HEIGHT - LIFT_HEIGHT]), 0.6)
         yield from self._wait_until(self.traj.end_time)
-        yield from self._hold(0.3)
+        yield from self._hold(0.2)
 
     def _needs_attention(self) -> int | None:
         """A part the human should fix: pushed but not assembled, or knocked off its seat."""
