@@ -56,6 +56,8 @@ class HumanConfig:
     )
     variation: float = _f(0.1, "relative per-trial spread of the subject's parameters", 0.0, 0.5)
     react_to_robot: bool = _f(True, "slow down / wait when the robot is in the way")
+    max_adjustments: int = _f(2, "re-alignments of one part before the human gives up on it (chosen: with the "
+                                 "push failure rate this gives the paper's 4.6 adjustments per trial)", 0, 100)
 
 
 @dataclass(frozen=True)
@@ -92,8 +94,10 @@ class HighTrackerConfig:
     rate_hz: float = _f(5.0, "high-level tracking rate [Hz] (paper §IV-D)", 0.1, 30.0)
     alpha_low: float = _f(0.9, "alpha of the low level in the hierarchy (Eq. 2) (chosen)", 0.0, 1.0)
     alpha_high: float = _f(0.97, "alpha of the high level (Eq. 2), larger than alpha_low (chosen)", 0.0, 1.0)
-    sigma: float = _f(0.02, "Gaussian ILM process noise std per 30 Hz step [m] (chosen)", 1e-4, 1.0)
-    fr_radius: float = _f(0.08, "failure-recovery goal: neighbourhood radius around the TCP [m] (chosen)", 0.0, 1.0)
+    sigma: float = _f(0.01, "Gaussian ILM process noise std per 30 Hz step [m] (chosen)", 1e-4, 1.0)
+    min_speed: float = _f(0.1, "Gaussian ILM: a hand heads for a goal it is not at at least this fast [m/s] (chosen)",
+                          0.0, 2.0)
+    fr_radius: float = _f(0.18, "failure-recovery goal: neighbourhood radius around the end effector [m] (chosen)", 0.0, 1.0)
 
 
 @dataclass(frozen=True)
@@ -119,10 +123,11 @@ class ControlConfig:
     push_force: float = _f(30.0, "push ends when the F/T force exceeds this [N] (chosen)", 1.0, 50.0)
     push_speed: float = _f(0.03, "downward speed of the force-controlled push [m/s] (chosen)", 0.001, 0.5)
     push_goal_noise: float = _f(0.004, "half width of the uniform noise on the push goal [m] (paper §IV-E)", 0.0, 0.1)
-    admittance_mass: float = _f(4.0, "admittance virtual mass [kg] (chosen)", 0.01, 100.0)
-    admittance_damping: float = _f(40.0, "admittance virtual damping [N s/m] (chosen)", 0.1, 1000.0)
+    admittance_mass: float = _f(2.0, "admittance virtual mass [kg] (chosen)", 0.01, 100.0)
+    admittance_damping: float = _f(30.0, "admittance virtual damping [N s/m] (chosen)", 0.1, 1000.0)
     contact_force: float = _f(3.0, "guidance contact detected above this F/T force [N] (chosen)", 0.1, 50.0)
     release_time: float = _f(0.6, "guidance ends after the force stays below contact_force this long [s] (chosen)", 0.0, 10.0)
+    contact_switch: bool = _f(True, "HIT: a hand on the gripper outside a push switches to cooperation (chosen)")
     smoothing_window: int = _f(5, "running mean of joint velocities over this many ticks (paper §IV-E)", 1, 100)
 
 

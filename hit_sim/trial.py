@@ -117,6 +117,7 @@ class Trial:
                                                        np.random.default_rng(ctrl_ss)))
         self.human = HumanAgent(self.model, self.insertion, self.subject, self.task_sequence, human_rng,
                                 guidance=self.system.guidance, react_to_robot=scenario.human.react_to_robot,
+                                max_adjustments=scenario.human.max_adjustments,
                                 shoulder=scenario.scene.human_shoulder)
         self.human.reset(self.data)
         self.perception = Perception(self.model, scenario.perception, np.random.default_rng(perc_ss))
@@ -257,7 +258,9 @@ class Trial:
             timer.lap("perception")
             wrist = est.position if est.valid else np.full(3, np.nan)
             if est.valid:
-                self.tracker.step(wrist, tcp)
+                # The failure-recovery goal is a neighbourhood of the end effector (paper §IV-D): the
+                # Hand-E body, which the hand takes hold of, is its centre.
+                self.tracker.step(wrist, d.site_xpos[self.grasp_site])
             timer.lap("tracking")
             p_mif = self.tracker.mif_probabilities
             p_high = self.tracker.high_posterior

@@ -35,6 +35,8 @@ human:
   variation: 0.1
   # slow down / wait when the robot is in the way [true/false]
   react_to_robot: true
+  # re-alignments of one part before the human gives up on it (chosen: with the push failure rate this gives the paper's 4.6 adjustments per trial) [int; 0 <= value <= 100]
+  max_adjustments: 2
 # Skeleton detection from the two cameras, fused and Kalman-filtered (paper §IV-B).
 perception:
   # skeleton tracking rate [Hz] (paper §IV-B) [float; 1.0 <= value <= 500.0]
@@ -79,9 +81,11 @@ tracking:
     # alpha of the high level (Eq. 2), larger than alpha_low (chosen) [float; 0.0 <= value <= 1.0]
     alpha_high: 0.97
     # Gaussian ILM process noise std per 30 Hz step [m] (chosen) [float; 0.0001 <= value <= 1.0]
-    sigma: 0.02
-    # failure-recovery goal: neighbourhood radius around the TCP [m] (chosen) [float; 0.0 <= value <= 1.0]
-    fr_radius: 0.08
+    sigma: 0.01
+    # Gaussian ILM: a hand heads for a goal it is not at at least this fast [m/s] (chosen) [float; 0.0 <= value <= 2.0]
+    min_speed: 0.1
+    # failure-recovery goal: neighbourhood radius around the end effector [m] (chosen) [float; 0.0 <= value <= 1.0]
+    fr_radius: 0.18
 # Coexistence and cooperation modules (paper §IV-E). Gains are chosen.
 control:
   # robot speed in coexistence, share of maximum (paper §IV-B) [float; 0.01 <= value <= 1.0]
@@ -111,13 +115,15 @@ control:
   # half width of the uniform noise on the push goal [m] (paper §IV-E) [float; 0.0 <= value <= 0.1]
   push_goal_noise: 0.004
   # admittance virtual mass [kg] (chosen) [float; 0.01 <= value <= 100.0]
-  admittance_mass: 4.0
+  admittance_mass: 2.0
   # admittance virtual damping [N s/m] (chosen) [float; 0.1 <= value <= 1000.0]
-  admittance_damping: 40.0
+  admittance_damping: 30.0
   # guidance contact detected above this F/T force [N] (chosen) [float; 0.1 <= value <= 50.0]
   contact_force: 3.0
   # guidance ends after the force stays below contact_force this long [s] (chosen) [float; 0.0 <= value <= 10.0]
   release_time: 0.6
+  # HIT: a hand on the gripper outside a push switches to cooperation (chosen) [true/false]
+  contact_switch: true
   # running mean of joint velocities over this many ticks (paper §IV-E) [int; 1 <= value <= 100]
   smoothing_window: 5
 # What a run writes besides metrics.json and trace.npz.

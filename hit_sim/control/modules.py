@@ -229,12 +229,14 @@ class CooperationModule:
     _v: np.ndarray = field(default_factory=lambda: np.zeros(3))
     _quiet_since: float | None = None
     touched: bool = False
+    release_pos: np.ndarray | None = None  # TCP [m] where the human let go (start of the quiet force)
 
     def reset(self) -> None:
         self.state = CoopState.APPROACH if self.approach else CoopState.WAIT
         self._v = np.zeros(3)
         self._quiet_since = None
         self.touched = False
+        self.release_pos = None
 
     def command(self, obs: Observation, dt: float) -> TcpCommand:
         cfg = self.cfg
@@ -259,9 +261,11 @@ class CooperationModule:
         if fmag < cfg.contact_force:
             if self._quiet_since is None:
                 self._quiet_since = obs.t
+                self.release_pos = obs.tcp.copy()
             elif obs.t - self._quiet_since >= cfg.release_time:
                 self.state = CoopState.RELEASED
                 self._v = np.zeros(3)
         else:
             self._quiet_since = None
+            self.release_pos = None
         return TcpCommand(velocity=self._v.copy(), speed_scale=cfg.guided_speed_scale)

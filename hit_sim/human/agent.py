@@ -55,6 +55,7 @@ PUSH_EFFORT = 1.5  # the hand goes this many limit-stretches past the part: the 
 PUSH_DESCENT_TIME = 1.0  # [s] (chosen)
 PUSH_TIME_LIMIT = 3.0  # [s] longest press before the human gives up on a push (chosen)
 LIFT_HEIGHT = 0.04  # [m] the human guides the TCP up this much after a push before letting go (chosen)
+UNNOTICED_WAIT = 0.5  # share of patience the human waits for the robot to come to an aligned part (chosen)
 HOLD_OFFSET = 0.045  # [m] hold point on the gripper's side, from the handle site toward the human (chosen)
 
 
@@ -189,6 +190,7 @@ class HumanAgent:
         self.events: list[HumanEvent] = []
         self.adjustments = [0] * C.NUM_PARTS
         self.pushes_seen = [0] * C.NUM_PARTS
+        self.placed_at = [np.inf] * C.NUM_PARTS  # when each part was last aligned [s]
         self.traj: Trajectory | None = None
         self._script: Generator[None, None, None] | None = None
         self._t = 0.0
@@ -381,6 +383,7 @@ class HumanAgent:
         error = self.subject.draw_alignment_error(self.rng)[:2]
         yaw = float(self.rng.normal(0.0, np.deg2rad(1.0)))
         self.insertion.place(self._data, i, error, yaw)
+        self.placed_at[i] = self._t
         self.events.append(HumanEvent(self._t, "place" if carried else "realign", i))
         self.traj.append(Reach(self.traj.end_time, 0.3, self.traj.end_position,
                                self.traj.end_position + [0, 0, 0.06]))
@@ -508,6 +511,11 @@ class HumanAgent:
             if i in self.state.gave_up or ins.state[i] != PartState.PLACED:
                 continue
             if pushes[i] > self.pushes_seen[i] or not ins.is_seated(self._data, i):
+                return i
+            # The robot has not come for an aligned part: the human aligns it again, so that the
+            # robot notices (the paper's "adjustments").
+            robot_idle = self._view is not None and not self._view.busy
+            if robot_idle and self._t - self.placed_at[i] > UNNOTICED_WAIT * self.subject.patience:
                 return i
         return None
 

@@ -34,6 +34,7 @@ class GaussianILM:
         fr_radius: radius [m] of the failure-recovery goal around the TCP; None = no FR goal.
             When given, the FR goal is appended last (index k).
         n_predict: number of most recent transitions scored (T_p); None = all in the history.
+        min_step: floor on the average step d̃ [m per sample].
         goal_point: ``"nearest"`` (nearest box point) or ``"center"``.
     """
 
@@ -46,6 +47,7 @@ class GaussianILM:
         fr_radius: float | None = None,
         n_predict: int | None = None,
         goal_point: str = "nearest",
+        min_step: float = 0.0,
     ) -> None:
         self._centers = as_points(goal_centers, "goal_centers")
         k = self._centers.shape[0]
@@ -56,6 +58,7 @@ class GaussianILM:
         if goal_point not in GOAL_POINTS:
             raise ConfigError(f"goal_point must be one of {GOAL_POINTS}, got {goal_point!r}")
         self.goal_point = goal_point
+        self.min_step = check_range(min_step, "min_step", 0.0, np.inf)
         self._k = k
 
     @property
@@ -85,7 +88,9 @@ class GaussianILM:
         if n > n_tr:
             raise ValueError(f"history_human has {n_tr} transitions, fewer than n_predict = {n}")
         steps = np.diff(hist, axis=0)
-        d_mean = float(np.mean(np.linalg.norm(steps, axis=1)))
+        # d̃ of Eq. 12, floored at min_step: a hand that intends a goal it is not at moves toward
+        # it, so a resting hand is evidence for the goal it rests in (chosen; 0 = Eq. 12 as written).
+        d_mean = max(float(np.mean(np.linalg.norm(steps, axis=1))), self.min_step)
         prev = hist[-n - 1:-1]  # (n, 3)
         nxt = hist[-n:]
         if self.goal_point == "nearest":
@@ -94,25 +99,38 @@ class GaussianILM:
         else:
             goals = np.broadcast_to(self._centers[:, None], (self._k, n, 3))
         if self.fr_radius is not None:
-            goals = np.concatenate([goals, self._fr_goal(prev, robot_state, hist.shape[0])[None]], axis=0)
+            fr_goal, inside, ee_step = self._fr_goal(prev, robot_state, hist.shape[0])
+            goals = np.concatenate([goals, fr_goal[None]], axis=0)
         vec = goals - prev[None]
         dist = np.linalg.norm(vec, axis=2, keepdims=True)
         step_len = np.minimum(d_mean, dist)
         with np.errstate(invalid="ignore", divide="ignore"):
             unit = np.where(dist > 0.0, vec / dist, 0.0)
         mean = prev[None] + step_len * unit
+        if self.fr_radius is not None:
+            # Inside the moving FR region the goal moves with the end effector, and so does the hand
+            # that holds on to it: the predicted step is the end effector's step.
+            mean[-1] = np.where(inside, prev + ee_step, mean[-1])
         sq = np.sum((nxt[None] - mean) ** 2, axis=(1, 2))
         return -0.5 * sq / self.sigma**2 - 3 * n * np.log(self.sigma * np.sqrt(2.0 * np.pi))
 
-    def _fr_goal(self, prev: np.ndarray, robot_state: np.ndarray | None, t: int) -> np.ndarray:
-        """Nearest point of the ball around the TCP to each previous wrist sample, (n, 3)."""
+    def _fr_goal(self, prev: np.ndarray, robot_state: np.ndarray | None, t: int
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The FR goal for each previous wrist sample.
+
+        Returns the nearest point of the ball around the end effector (n, 3), whether the
+        sample lies inside the ball (n, 1) and the end effector's step over each transition
+        (n, 3) (zero when only its current position is known).
+        """
         if robot_state is None:
             raise ValueError("robot_state (TCP position [m]) is required when fr_radius is set")
         tcp = np.asarray(robot_state, dtype=float)
         n = prev.shape[0]
         if tcp.shape == (3,):
+            ee_step = np.zeros((n, 3))
             tcp = np.broadcast_to(tcp, (n, 3))
         elif tcp.shape == (t, 3):
+            ee_step = tcp[-n:] - tcp[-n - 1:-1]
             tcp = tcp[-n - 1:-1]
         else:
             raise ValueError(f"robot_state must have shape (3,) or ({t}, 3), got {tcp.shape}")
@@ -122,4 +140,5 @@ class GaussianILM:
         r = np.linalg.norm(off, axis=1, keepdims=True)
         with np.errstate(invalid="ignore", divide="ignore"):
             surface = tcp + self.fr_radius * np.where(r > 0.0, off / r, 0.0)
-        return np.where(r > self.fr_radius, surface, prev)
+        inside = r <= self.fr_radius
+        return np.where(inside, prev, surface), inside, ee_step

@@ -68,6 +68,7 @@ class TwoLevelTracker:
         alpha_low, alpha_high: Eq. 2 parameters of the two levels (HighTrackerConfig).
         sigma: Gaussian ILM noise std per 30 Hz sample [m].
         fr_radius: radius of the failure-recovery ball around the TCP [m].
+        min_speed: floor on the Gaussian ILM's average speed d̃ [m/s] (see GaussianILM.min_step).
         rate_hz: high-level rate [Hz]; low_rate_hz: wrist sample rate [Hz]. The high level
             scores the last T_p = round(low_rate_hz / rate_hz) transitions.
         high_prior: (2,) initial P(CE), P(CO); uniform when None.
@@ -85,6 +86,7 @@ class TwoLevelTracker:
         alpha_high: float = 0.97,
         sigma: float = 0.02,
         fr_radius: float = 0.08,
+        min_speed: float = 0.0,
         rate_hz: float = 5.0,
         low_rate_hz: float = 30.0,
         high_prior: np.ndarray | None = None,
@@ -103,7 +105,7 @@ class TwoLevelTracker:
             centers, halfs, rng=rng, mutation_prob=mutation_prob,
             particles_per_intention=particles_per_intention, window=window,
             update_every=update_every, tau=tau)
-        self.gilm = GaussianILM(centers, halfs, sigma=sigma, fr_radius=fr_radius,
+        self.gilm = GaussianILM(centers, halfs, sigma=sigma, fr_radius=fr_radius, min_step=min_speed / low_rate_hz,
                                 n_predict=self.period_ticks)
         self.alpha_low = check_range(alpha_low, "alpha_low", 0.0, 1.0)
         self.alpha_high = check_range(alpha_high, "alpha_high", 0.0, 1.0)
@@ -129,7 +131,7 @@ class TwoLevelTracker:
             low_cfg.goal_half_size if goal_half_sizes is None else goal_half_sizes,
             rng=rng,
             alpha_low=high_cfg.alpha_low, alpha_high=high_cfg.alpha_high, sigma=high_cfg.sigma,
-            fr_radius=high_cfg.fr_radius, rate_hz=high_cfg.rate_hz,
+            fr_radius=high_cfg.fr_radius, min_speed=high_cfg.min_speed, rate_hz=high_cfg.rate_hz,
             mutation_prob=low_cfg.mutation_prob,
             particles_per_intention=low_cfg.particles_per_intention,
             window=low_cfg.window, update_every=low_cfg.update_every, tau=low_cfg.tau,

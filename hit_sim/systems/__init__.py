@@ -25,6 +25,7 @@ from hit_sim.control.modules import (
 from hit_sim.registry import SYSTEMS
 
 COEXISTENCE_MODE, COOPERATION_MODE = 0, 1
+GRAB_HOLD = 0.2  # [s] a contact force held this long outside a push is a hand on the gripper (chosen)
 
 
 @dataclass(frozen=True)
@@ -126,6 +127,7 @@ class HitSystem(System):
         self.coex = _coex(ctx)
         self.coop = CooperationModule(ctx.cfg, approach=True)
         self._co_since: float | None = None
+        self._touch_since: float | None = None
 
     def step(self, obs: Observation, dt: float) -> TcpCommand:
         assert self.coex is not None and self.coop is not None
@@ -136,8 +138,16 @@ class HitSystem(System):
                 self._co_since = obs.t if self._co_since is None else self._co_since
             else:
                 self._co_since = None
-            if (self._co_since is not None and obs.t - self._co_since >= cfg.coop_hold
-                    and self.coex.state != CoexState.PUSH):
+            held = self._co_since is not None and obs.t - self._co_since >= cfg.coop_hold
+            # Fallback (chosen, ``control.contact_switch``): a hand on the gripper outside a push
+            # means cooperation even when the tracker has not seen it coming.
+            free = self.coex.state in (CoexState.IDLE, CoexState.REACH)  # not pushing or retracting
+            if cfg.contact_switch and free and float(np.linalg.norm(obs.force_ext)) > cfg.contact_force:
+                self._touch_since = obs.t if self._touch_since is None else self._touch_since
+            else:
+                self._touch_since = None
+            grabbed = self._touch_since is not None and obs.t - self._touch_since >= GRAB_HOLD
+            if (held or grabbed) and self.coex.state != CoexState.PUSH:
                 self._switch_to_cooperation()
             else:
                 return self.coex.command(obs)
@@ -163,13 +173,15 @@ class HitSystem(System):
         """End of the intervention: push at once at the guided position, on the part below the TCP."""
         assert self.coex is not None and self.coop is not None
         self.mode = COEXISTENCE_MODE
-        touched = self.coop.touched
-        self.coop.reset()
-        if not touched:
+        if not self.coop.touched:
+            self.coop.reset()
             return
+        # Where the human let go, not where the robot drifted during the release wait.
+        where = self.coop.release_pos if self.coop.release_pos is not None else obs.tcp
+        self.coop.reset()
         tops = self.ctx.part_tops
-        d = np.linalg.norm(tops[:, :2] - obs.tcp[:2], axis=1)
+        d = np.linalg.norm(tops[:, :2] - where[:2], axis=1)
         for i in np.argsort(d):
             if d[i] < 0.03 and int(i) not in self.coex.done:
-                self.coex.start_push_at(obs.t, int(i), obs.tcp[:2])
+                self.coex.start_push_at(obs.t, int(i), where[:2])
                 break
