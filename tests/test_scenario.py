@@ -90,7 +90,7 @@ def _msg(data: object) -> str:
 BAD_DICTS = [
     ({"human": {"subjekt": "s1"}},
      "f.yaml: human.subjekt: unknown key; did you mean 'subject'? (got 'subjekt'; expected one of "
-     "subject, task_sequence, variation, react_to_robot)"),
+     "subject, task_sequence, variation, react_to_robot, max_adjustments)"),
     ({"seed": True}, "f.yaml: seed: wrong type (got true; expected an integer)"),
     ({"seed": 1.5}, "f.yaml: seed: wrong type (got 1.5; expected an integer)"),
     ({"time_limit": -3}, "f.yaml: time_limit: out of range (got -3.0; expected 0.1 <= value <= 3600.0)"),

@@ -26,6 +26,7 @@ from hit_sim.registry import SYSTEMS
 
 COEXISTENCE_MODE, COOPERATION_MODE = 0, 1
 GRAB_HOLD = 0.2  # [s] a contact force held this long outside a push is a hand on the gripper (chosen)
+GRAB_SETTLE = 0.5  # [s] after a push the F/T reaction must die out before a contact counts as a grab (chosen)
 
 
 @dataclass(frozen=True)
@@ -128,6 +129,7 @@ class HitSystem(System):
         self.coop = CooperationModule(ctx.cfg, approach=True)
         self._co_since: float | None = None
         self._touch_since: float | None = None
+        self._pushed_at = -np.inf
 
     def step(self, obs: Observation, dt: float) -> TcpCommand:
         assert self.coex is not None and self.coop is not None
@@ -141,7 +143,10 @@ class HitSystem(System):
             held = self._co_since is not None and obs.t - self._co_since >= cfg.coop_hold
             # Fallback (chosen, ``control.contact_switch``): a hand on the gripper outside a push
             # means cooperation even when the tracker has not seen it coming.
-            free = self.coex.state in (CoexState.IDLE, CoexState.REACH)  # not pushing or retracting
+            if self.coex.state in (CoexState.PUSH, CoexState.RETRACT):
+                self._pushed_at = obs.t
+            # Not pushing, and the push's reaction has died out of the filtered F/T signal.
+            free = obs.t - self._pushed_at > GRAB_SETTLE
             if cfg.contact_switch and free and float(np.linalg.norm(obs.force_ext)) > cfg.contact_force:
                 self._touch_since = obs.t if self._touch_since is None else self._touch_since
             else:
