@@ -134,7 +134,9 @@ class Trial:
             # inside the hierarchy; it gets the same goals, generator and parameters.
             cls = LOW_TRACKERS.get(low_cfg.kind)
             self.tracker.mif = cls(goals, halfs, rng=track_rng, **low_tracker_params(low_cfg))
-        self.hande_mass = float(self.model.body_subtreemass[self.model.body(C.GRIPPER_BODY).id])
+        self.hande_body = self.model.body(C.GRIPPER_BODY).id
+        self.hande_mass = float(self.model.body_subtreemass[self.hande_body])
+        self._acc = np.zeros(6)
         self.tcp_site = self.model.site(C.TCP_SITE).id
         self.grasp_site = self.model.site(C.GRASP_SITE).id
         self.flange_site = self.model.site(C.FLANGE_SITE).id
@@ -158,12 +160,16 @@ class Trial:
     def external_force(self, force_flange: np.ndarray) -> np.ndarray:
         """External force on the gripper, world frame [N], from an F/T reading in the flange frame.
 
-        The sensor reads the force the flange exerts on the gripper: at rest
-        ``R^T (m g e_z)``; an external force ``F`` adds ``-R^T F``. The
-        gripper's weight is compensated (as the UR controller's payload does).
+        The sensor reads the force the flange exerts on the gripper, ``m (a - g) - F_ext``
+        (world frame, ``R`` the flange rotation). The gripper's weight and inertia are
+        compensated, as the UR controller's payload model does: ``F_ext = m (a - g) - R f``,
+        with ``a`` the gripper's acceleration from the robot's own state (MuJoCo's
+        ``mj_objectAcceleration`` reports ``a - g`` directly: its accelerations include gravity).
         """
         R = self.data.site_xmat[self.flange_site].reshape(3, 3)
-        return np.array([0.0, 0.0, self.hande_mass * C.GRAVITY]) - R @ force_flange
+        mujoco.mj_objectAcceleration(self.model, self.data, mujoco.mjtObj.mjOBJ_BODY, self.hande_body,
+                                     self._acc, 0)
+        return self.hande_mass * self._acc[3:] - R @ force_flange
 
     def _human_robot_contact(self) -> bool:
         n = self.data.ncon
@@ -284,10 +290,13 @@ class Trial:
             rows["qpos"].append(d.qpos.copy())
             rows["mocap_pos"].append(d.mocap_pos.copy())
             rows["mocap_quat"].append(d.mocap_quat.copy())
-            if not self.human.guiding:  # holding the gripper is contact by design
+            # Separation and unintended contacts count while the human means to coexist: reaching
+            # for and holding the gripper is contact by design.
+            coexisting = self.human.gt_high == 0
+            if coexisting:
                 min_sep = min(min_sep, self._separation())
             touching = self._human_robot_contact()
-            if touching and not in_contact and not self.human.guiding:
+            if touching and not in_contact and coexisting:
                 contacts += 1
             in_contact = touching
             timer.lap("logging")

@@ -254,11 +254,14 @@ class CooperationModule:
                 return TcpCommand(velocity=np.zeros(3))
             else:
                 return TcpCommand(velocity=np.zeros(3))
-        # Admittance: M dv/dt + D v = F_ext.
+        # Admittance M dv/dt + D v = F_ext, with a soft dead band: the force's magnitude is
+        # reduced by release_force, so the sensor's noise never moves the arm and the response
+        # stays continuous above it. The intervention ends when the force stays below
+        # release_force for release_time.
         m, b = cfg.admittance_mass, cfg.admittance_damping
-        force = f if fmag > 0.5 * cfg.contact_force else np.zeros(3)
-        self._v = self._v + dt * (force - b * self._v) / m
-        if fmag < cfg.contact_force:
+        f_eff = f * max(0.0, 1.0 - cfg.release_force / max(fmag, 1e-9))
+        self._v = self._v + dt * (f_eff - b * self._v) / m
+        if fmag < cfg.release_force:
             if self._quiet_since is None:
                 self._quiet_since = obs.t
                 self.release_pos = obs.tcp.copy()

@@ -102,9 +102,12 @@ class HandCoupling:
         self.model.geom_conaffinity[self.human_geoms] = 0
 
     def disengage(self, data: mujoco.MjData) -> None:
+        """Let go. The hand's collisions stay off until :meth:`restore_collisions` (once clear)."""
         self.engaged = False
         self.force = np.zeros(3)
         data.xfrc_applied[self.body] = 0.0
+
+    def restore_collisions(self) -> None:
         self.model.geom_contype[self.human_geoms] = self._contype
         self.model.geom_conaffinity[self.human_geoms] = self._conaffinity
 
@@ -205,6 +208,7 @@ class HumanAgent:
         self._data = data
         self._script = self._main()
         self.coupling.disengage(data)
+        self.coupling.restore_collisions()
 
     def tick(self, t: float, data: mujoco.MjData, view: RobotView) -> None:
         """Advance the script to time ``t`` [s] (30 Hz)."""
@@ -451,6 +455,7 @@ class HumanAgent:
         self.traj.append(Reach(self.traj.end_time, 0.4, self.traj.end_position,
                                self.traj.end_position + 0.10 * np.append(u, 0.0) + [0, 0, 0.06]))
         yield from self._wait_until(self.traj.end_time)
+        self.coupling.restore_collisions()  # the hand is clear of the gripper now
         self.state.low, self.state.high = PREP, COEXISTENCE
 
     def _grip(self, data: mujoco.MjData, i: int) -> None:
