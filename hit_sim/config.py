@@ -126,6 +126,7 @@ class ControlConfig:
     admittance_mass: float = _f(2.0, "admittance virtual mass [kg] (chosen)", 0.01, 100.0)
     admittance_damping: float = _f(30.0, "admittance virtual damping [N s/m] (chosen)", 0.1, 1000.0)
     contact_force: float = _f(3.0, "guidance contact detected above this F/T force [N] (chosen)", 0.1, 50.0)
+    admittance_deadband: float = _f(1.5, "admittance ignores this much of the F/T force [N] (chosen)", 0.0, 20.0)
     release_force: float = _f(1.0, "guidance ends when the F/T force stays below this [N] ... (chosen)", 0.0, 50.0)
     release_time: float = _f(0.6, "... this long [s] (chosen)", 0.0, 10.0)
     contact_switch: bool = _f(True, "HIT: a hand on the gripper outside a push switches to cooperation (chosen)")

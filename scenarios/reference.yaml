@@ -120,7 +120,11 @@ control:
   admittance_damping: 30.0
   # guidance contact detected above this F/T force [N] (chosen) [float; 0.1 <= value <= 50.0]
   contact_force: 3.0
-  # guidance ends after the force stays below contact_force this long [s] (chosen) [float; 0.0 <= value <= 10.0]
+  # admittance ignores this much of the F/T force [N] (chosen) [float; 0.0 <= value <= 20.0]
+  admittance_deadband: 1.5
+  # guidance ends when the F/T force stays below this [N] ... (chosen) [float; 0.0 <= value <= 50.0]
+  release_force: 1.0
+  # ... this long [s] (chosen) [float; 0.0 <= value <= 10.0]
   release_time: 0.6
   # HIT: a hand on the gripper outside a push switches to cooperation (chosen) [true/false]
   contact_switch: true

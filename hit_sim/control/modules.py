@@ -19,6 +19,7 @@ from hit_sim.config import ControlConfig
 
 SEATED_DEPTH_TOL = 0.0025  # [m] TCP height tolerance that counts as "seated" (chosen)
 PUSH_TIMEOUT = 6.0  # [s] a push gives up after this long (chosen)
+RELEASE_FILTER_TAU = 0.1  # [s] low-pass of the force the release detection looks at (chosen)
 
 
 @dataclass(frozen=True)
@@ -230,6 +231,7 @@ class CooperationModule:
     _quiet_since: float | None = None
     touched: bool = False
     release_pos: np.ndarray | None = None  # TCP [m] where the human let go (start of the quiet force)
+    _f_slow: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
     def reset(self) -> None:
         self.state = CoopState.APPROACH if self.approach else CoopState.WAIT
@@ -237,6 +239,7 @@ class CooperationModule:
         self._quiet_since = None
         self.touched = False
         self.release_pos = None
+        self._f_slow = np.zeros(3)
 
     def command(self, obs: Observation, dt: float) -> TcpCommand:
         cfg = self.cfg
@@ -255,13 +258,15 @@ class CooperationModule:
             else:
                 return TcpCommand(velocity=np.zeros(3))
         # Admittance M dv/dt + D v = F_ext, with a soft dead band: the force's magnitude is
-        # reduced by release_force, so the sensor's noise never moves the arm and the response
-        # stays continuous above it. The intervention ends when the force stays below
-        # release_force for release_time.
+        # reduced by admittance_deadband, so the sensor's noise never moves the arm and the
+        # response stays continuous above it.
         m, b = cfg.admittance_mass, cfg.admittance_damping
-        f_eff = f * max(0.0, 1.0 - cfg.release_force / max(fmag, 1e-9))
+        f_eff = f * max(0.0, 1.0 - cfg.admittance_deadband / max(fmag, 1e-9))
         self._v = self._v + dt * (f_eff - b * self._v) / m
-        if fmag < cfg.release_force:
+        # The intervention ends when the force, low-passed further (guidance lives below a few
+        # hertz, the sensor noise does not), stays below release_force for release_time.
+        self._f_slow = self._f_slow + dt / (RELEASE_FILTER_TAU + dt) * (f - self._f_slow)
+        if float(np.linalg.norm(self._f_slow)) < cfg.release_force:
             if self._quiet_since is None:
                 self._quiet_since = obs.t
                 self.release_pos = obs.tcp.copy()
