@@ -19,6 +19,8 @@ from hit_sim.config import ControlConfig
 
 SEATED_DEPTH_TOL = 0.0025  # [m] TCP height tolerance that counts as "seated" (chosen)
 PUSH_TIMEOUT = 6.0  # [s] a push gives up after this long (chosen)
+# The push's pose target leads the TCP by one 30 Hz tick of descent (about 17 physics steps).
+PUSH_LEAD_STEPS = round(1.0 / (C.TRACKING_HZ * C.PHYSICS_DT))
 RELEASE_FILTER_TAU = 0.1  # [s] low-pass of the force the release detection looks at (chosen)
 
 
@@ -161,12 +163,12 @@ class CoexistenceModule:
                 return self._move(obs, self._goal, rep)
         if self.state == CoexState.PUSH:
             assert self._goal is not None
-            xy_err = self._goal[:2] - obs.tcp[:2]
-            # Descend briskly to 1 cm above the part, then at the push speed until the force criterion.
+            # Descend briskly to 1 cm above the part, then at the push speed until the force
+            # criterion; the pose target holds the push axis (the IK corrects any lateral error).
             above = obs.tcp[2] - (self._goal[2] - cfg.approach_height + 0.01)
             vz = max(cfg.push_speed, min(0.15, 3.0 * above))
-            v = np.array([3.0 * xy_err[0], 3.0 * xy_err[1], -vz])
-            return TcpCommand(velocity=v, pushing=True)
+            target = np.array([self._goal[0], self._goal[1], obs.tcp[2] - vz * C.PHYSICS_DT * PUSH_LEAD_STEPS])
+            return TcpCommand(target=target, pushing=True)
         # RETRACT
         assert self._goal is not None
         if obs.tcp[2] >= self._goal[2] - 0.005:
