@@ -11,17 +11,18 @@ from hit_sim.trial import Trial
 
 @pytest.fixture(scope="module")
 def coop_trial() -> tuple[Trial, dict, dict]:
-    # seed 1: sequence (1, 4, 2, 3); the human guides the robot to part 1 and pushes it home by ~13 s.
-    trial = Trial(Scenario(system="cooperation", seed=1, time_limit=16.0))
+    # A whole cooperation-baseline trial (about 50 s simulated with seed 0).
+    trial = Trial(Scenario(system="cooperation", seed=0, time_limit=120.0))
     result = trial.run()
     return trial, result.metrics, result.trace
 
 
-def test_cooperation_guides_and_pushes_the_first_part_home(coop_trial: tuple[Trial, dict, dict]) -> None:
+def test_cooperation_guides_and_pushes_every_part_home(coop_trial: tuple[Trial, dict, dict]) -> None:
     trial, metrics, trace = coop_trial
-    first = trial.task_sequence[0] - 1
-    assert trial.insertion.assembled[first]
-    assert any(e.part == first and e.success for e in trial.insertion.events)
+    assert metrics["completed"] and metrics["failures"] == 0, metrics
+    assert all(trial.insertion.assembled)
+    for part in range(4):  # each pair went in through a push the human made through the robot
+        assert any(e.part == part and e.success for e in trial.insertion.events)
     assert metrics["human_force"] > 0.5
     assert metrics["human_energy"] > 0.5
     assert metrics["guided_path"] > 0.2

@@ -43,7 +43,7 @@ def _check_consistency(r: TrialResult) -> None:
     assert sorted(m["task_sequence"]) == [1, 2, 3, 4]
 
 
-@pytest.mark.parametrize("system", ["coexistence", "hit"])
+@pytest.mark.parametrize("system", ["coexistence", "hit", "cooperation"])
 def test_short_trial_completes_with_consistent_metrics(system: str) -> None:
     r = _run(system, 1)
     _check_consistency(r)
@@ -52,6 +52,11 @@ def test_short_trial_completes_with_consistent_metrics(system: str) -> None:
     assert m["termination"] == "completed"
     assert m["failures"] == 0
     assert m["completion_time"] < 120.0
+    if system == "cooperation":
+        assert m["automated_path"] is None
+        assert m["guided_path"] > 0.5 and m["human_force"] > 0.0 and m["human_energy"] > 0.0
+        assert np.all(r.trace["mode"] == 1)
+        return
     assert m["automated_path"] > 0.5
     if system == "coexistence":
         assert m["guided_path"] is None and m["human_force"] is None and m["human_energy"] is None
@@ -75,9 +80,11 @@ def test_high_goal_noise_hit_recovers_through_cooperation() -> None:
     mode = r.trace["mode"]
     assert np.any(mode == 1), "no cooperation episode in the trace"
     assert m["guided_path"] > 0.0 and m["human_force"] > 0.0 and m["human_energy"] > 0.0
-    # In cooperation the robot comes to the wrist.
+    # In cooperation the robot comes to the wrist: the hand holds the gripper, whose TCP then
+    # lies about 0.17 m from the wrist (the hold point's offsets), far closer than in coexistence.
     gap = np.linalg.norm(r.trace["tcp"] - r.trace["wrist_true"], axis=1)
-    assert gap[mode == 1].min() < 0.15
+    assert gap[mode == 1].min() < 0.2
+    assert gap[mode == 0].min() > gap[mode == 1].min()
     # Every failed part was recovered: assembled at the end.
     assert m["failures"] == 0, m
 
