@@ -140,6 +140,7 @@ class HumanEvent:
     t: float
     kind: str  # pick, place, realign, grip, release, give_up
     part: int | None = None
+    error: np.ndarray | None = None  # place/realign: the drawn alignment error (2,) [m]
 
 
 @dataclass
@@ -388,7 +389,7 @@ class HumanAgent:
         yaw = float(self.rng.normal(0.0, np.deg2rad(1.0)))
         self.insertion.place(self._data, i, error, yaw)
         self.placed_at[i] = self._t
-        self.events.append(HumanEvent(self._t, "place" if carried else "realign", i))
+        self.events.append(HumanEvent(self._t, "place" if carried else "realign", i, error.copy()))
         self.traj.append(Reach(self.traj.end_time, 0.3, self.traj.end_position,
                                self.traj.end_position + [0, 0, 0.06]))
         yield from self._wait_until(self.traj.end_time)
