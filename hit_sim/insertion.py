@@ -4,19 +4,20 @@ The model (DESIGN.md, "Insertion and failure"). A placed male rests with its
 plug tip ``lead_in`` deep in the socket mouth on the female's *seal* geom (the
 waterproof seal that resists insertion). Every physics step while the robot
 touches the part, the contacts between the gripper and the male are read from
-MuJoCo: their total normal force along the part's axis and the centre of
-pressure in the part frame. When that force exceeds ``insertion_force``:
+MuJoCo: their total normal force along the part's axis. When that force exceeds
+``insertion_force``, with the robot's push axis (through the TCP, between the
+fingertips) at some lateral offset from the part's axis:
 
 * if the part is still seated on its female (lateral offset of its axis from
   the socket axis within ``capture_tolerance``, the chamfer's reach, and yaw
-  within ``yaw_tolerance``) and the centre of pressure lies within
-  ``jam_offset`` of the part's axis, the seal gives way: its collision is
+  within ``yaw_tolerance``) and the push axis lies within ``jam_offset`` of the
+  part's axis, the seal gives way: its collision is
   switched off and the robot's push drives the male down the insertion
   travel onto the *seat* geom; once fully seated, the latch (a weld between
   male and female) engages and the pair stays assembled;
 * otherwise the plug jams: the off-axis moment pops it out of the mouth and
-  the part is displaced sideways (by ``knock_distance``, in the direction of
-  the centre of pressure's offset, or of its own misalignment), where it
+  the part is displaced sideways (by ``knock_distance``, away from the push
+  axis, or along its own misalignment), where it
   stays for the human to re-align.
 
 So a push fails because of where and how hard the robot pushes relative to
@@ -68,7 +69,7 @@ class PushEvent:
     part: int  # 0-based
     success: bool
     force: float  # [N] normal force when decided
-    cop_offset: float  # [m] centre of pressure from the part's axis
+    cop_offset: float  # [m] push axis (TCP) from the part's axis
     misalignment: float  # [m] lateral offset of the part from its socket
 
 
@@ -104,6 +105,7 @@ class InsertionModel:
         self._geom_part = np.full(model.ngeom, -1)
         for i, b in enumerate(self.male_body):
             self._geom_part[model.geom_bodyid == b] = i
+        self.tcp_site = model.site(C.TCP_SITE).id
         self._is_gripper = np.zeros(model.ngeom, bool)
         self._is_gripper[self.gripper_geom] = True
         self.aligned_offset = connectors.aligned_offset(geometry)
@@ -221,8 +223,11 @@ class InsertionModel:
                 if force < p.insertion_force:
                     continue
                 self._pressed[i] = True
+                # Where the push acts: the robot's push axis through the TCP (between the
+                # fingertips). One finger may touch first, so the contacts' centre of pressure
+                # alone would misjudge a centred two-finger push.
                 axis = self.male_pos(data, i)
-                offset_vec = cop[:2] - axis[:2]
+                offset_vec = data.site_xpos[self.tcp_site][:2] - axis[:2]
                 cop_offset = float(np.hypot(*offset_vec))
                 lateral = self.misalignment(data, i)[0]
                 ok = self.is_seated(data, i) and cop_offset <= p.jam_offset

@@ -21,6 +21,8 @@ SEATED_DEPTH_TOL = 0.0025  # [m] TCP height tolerance that counts as "seated" (c
 PUSH_TIMEOUT = 6.0  # [s] a push gives up after this long (chosen)
 # The push's pose target leads the TCP by one 30 Hz tick of descent (about 17 physics steps).
 PUSH_LEAD_STEPS = round(1.0 / (C.TRACKING_HZ * C.PHYSICS_DT))
+REF_LEASH = 0.02  # [m] how far the admittance reference may lead the TCP (chosen)
+PRESS_LATERAL_GAIN = 0.1  # sideways admittance share while the hand presses down (chosen)
 RELEASE_FILTER_TAU = 0.1  # [s] low-pass of the force the release detection looks at (chosen)
 
 
@@ -234,6 +236,7 @@ class CooperationModule:
     touched: bool = False
     release_pos: np.ndarray | None = None  # TCP [m] where the human let go (start of the quiet force)
     _f_slow: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    _x_ref: np.ndarray | None = None
 
     def reset(self) -> None:
         self.state = CoopState.APPROACH if self.approach else CoopState.WAIT
@@ -242,6 +245,7 @@ class CooperationModule:
         self.touched = False
         self.release_pos = None
         self._f_slow = np.zeros(3)
+        self._x_ref = None
 
     def command(self, obs: Observation, dt: float) -> TcpCommand:
         cfg = self.cfg
@@ -251,6 +255,7 @@ class CooperationModule:
             if fmag > cfg.contact_force:
                 self.state = CoopState.GUIDED
                 self.touched = True
+                self._x_ref = obs.tcp.copy()
             elif self.state == CoopState.APPROACH and np.all(np.isfinite(obs.wrist)):
                 d = obs.wrist - obs.tcp
                 dist = float(np.linalg.norm(d))
@@ -264,6 +269,10 @@ class CooperationModule:
         # response stays continuous above it.
         m, b = cfg.admittance_mass, cfg.admittance_damping
         f_eff = f * max(0.0, 1.0 - cfg.admittance_deadband / max(fmag, 1e-9))
+        if f_eff[2] < -cfg.contact_force and abs(f_eff[2]) > np.hypot(f_eff[0], f_eff[1]):
+            # Press mode (chosen): while the hand presses mostly downward the robot keeps the
+            # push axis, i.e. it is PRESS_LATERAL_GAIN times as compliant sideways.
+            f_eff = f_eff * np.array([PRESS_LATERAL_GAIN, PRESS_LATERAL_GAIN, 1.0])
         self._v = self._v + dt * (f_eff - b * self._v) / m
         # The intervention ends when the force, low-passed further (guidance lives below a few
         # hertz, the sensor noise does not), stays below release_force for release_time.
@@ -278,4 +287,14 @@ class CooperationModule:
         else:
             self._quiet_since = None
             self.release_pos = None
-        return TcpCommand(velocity=self._v.copy(), speed_scale=cfg.guided_speed_scale)
+        # The admittance velocity moves a reference pose that the arm tracks (rather than being
+        # commanded as a velocity), so the servo's tracking errors do not accumulate as drift; the
+        # reference stays within REF_LEASH of the TCP when the arm is blocked (a part below).
+        if self._x_ref is None:
+            self._x_ref = obs.tcp.copy()
+        self._x_ref = self._x_ref + self._v * dt
+        lead = self._x_ref - obs.tcp
+        dist = float(np.linalg.norm(lead))
+        if dist > REF_LEASH:
+            self._x_ref = obs.tcp + lead * (REF_LEASH / dist)
+        return TcpCommand(target=self._x_ref.copy(), speed_scale=cfg.guided_speed_scale)

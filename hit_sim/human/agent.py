@@ -46,6 +46,7 @@ COEXISTENCE, COOPERATION = 0, 1
 PALM_ABOVE_PART = 0.012  # [m] palm centre above the top of a held part (chosen)
 GRIP_DISTANCE = 0.02  # [m] the hand closes on the gripper within this of its hold point (chosen)
 READY_TOLERANCE = 0.002  # [m] the human is content with the guided TCP within this of the part axis (chosen)
+READY_SPEED = 0.01  # [m/s] ... and at rest (chosen)
 READY_HEIGHT = 0.06  # [m] ready-to-push TCP height above the part's top (chosen)
 GUIDE_SLOWDOWN = 1.3  # guiding reaches take this much longer than free reaches (chosen)
 GUIDE_CORRECTION = 0.8  # share of the remaining TCP error the hand corrects per move (chosen)
@@ -199,6 +200,7 @@ class HumanAgent:
         self._script: Generator[None, None, None] | None = None
         self._t = 0.0
         self._view: RobotView | None = None
+        self._tcp_speed = 0.0  # [m/s] the TCP's speed as the human sees it
         self._data: mujoco.MjData | None = None
 
     # -- public ------------------------------------------------------------------
@@ -213,6 +215,8 @@ class HumanAgent:
 
     def tick(self, t: float, data: mujoco.MjData, view: RobotView) -> None:
         """Advance the script to time ``t`` [s] (30 Hz)."""
+        if self._view is not None and t > self._t:
+            self._tcp_speed = float(np.linalg.norm(view.tcp - self._view.tcp)) / (t - self._t)
         self._t, self._data, self._view = t, data, view
         if self._script is not None and not self.state.done:
             try:
@@ -442,8 +446,11 @@ class HumanAgent:
         while self._t < t_limit:
             yield from self._hold(GUIDE_SETTLE_TIME)  # let the robot catch up before judging
             err = ready_tcp - self._view.tcp
-            if np.linalg.norm(err[:2]) < READY_TOLERANCE and abs(err[2]) < 0.01:
+            if (np.linalg.norm(err[:2]) < READY_TOLERANCE and abs(err[2]) < 0.01
+                    and self._tcp_speed < READY_SPEED):
                 break
+            if self._tcp_speed >= READY_SPEED:
+                continue  # still moving: wait for it to come to rest before correcting
             # Correct by (part of) the remaining error: the hand leads the TCP by the spring's stretch.
             palm_goal = palm_goal + GUIDE_CORRECTION * err
             self.traj.append(Reach(self.traj.end_time, 0.3, self.traj.end_position,
