@@ -69,7 +69,7 @@ class PushEvent:
     part: int  # 0-based
     success: bool
     force: float  # [N] normal force when decided
-    cop_offset: float  # [m] push axis (TCP) from the part's axis
+    axis_offset: float  # [m] push axis (TCP) from the part's axis
     misalignment: float  # [m] lateral offset of the part from its socket
 
 
@@ -188,27 +188,21 @@ class InsertionModel:
         self.state[i] = PartState.CARRIED
 
     # -- the push ----------------------------------------------------------------
-    def push_contact(self, data: mujoco.MjData, i: int) -> tuple[float, np.ndarray]:
-        """Gripper-on-male ``i`` contact: total normal force [N] along -z and centre of pressure (3,) world."""
+    def push_force(self, data: mujoco.MjData, i: int) -> float:
+        """Total normal force [N] the gripper's contacts exert on male ``i`` along the vertical."""
         n = data.ncon
         if n == 0:
-            return 0.0, np.zeros(3)
+            return 0.0
         g = data.contact.geom[:n]
         part = self._geom_part[g]
         grip = self._is_gripper[g]
         sel = np.flatnonzero(((part[:, 0] == i) & grip[:, 1]) | ((part[:, 1] == i) & grip[:, 0]))
         total = 0.0
-        cop = np.zeros(3)
         for k in sel:
             mujoco.mj_contactForce(self.model, data, int(k), self._force)
             frame = data.contact.frame[k].reshape(3, 3)
-            f_world = frame.T @ self._force[:3]
-            fz = abs(f_world[2])
-            total += fz
-            cop += fz * data.contact.pos[k]
-        if total > 0.0:
-            cop /= total
-        return total, cop
+            total += abs(float((frame.T @ self._force[:3])[2]))
+        return total
 
     def step(self, data: mujoco.MjData) -> list[PushEvent]:
         """Apply the rules once (call every physics step while the robot may touch a part)."""
@@ -216,7 +210,7 @@ class InsertionModel:
         p = self.params
         for i, state in enumerate(self.state):
             if state == PartState.PLACED:
-                force, cop = self.push_contact(data, i)
+                force = self.push_force(data, i)
                 if self._pressed[i]:
                     self._pressed[i] = force >= RELEASE_FORCE
                     continue
@@ -224,14 +218,14 @@ class InsertionModel:
                     continue
                 self._pressed[i] = True
                 # Where the push acts: the robot's push axis through the TCP (between the
-                # fingertips). One finger may touch first, so the contacts' centre of pressure
-                # alone would misjudge a centred two-finger push.
+                # fingertips); one finger may touch first, so the contacts' centre of pressure
+                # would misjudge a centred two-finger push.
                 axis = self.male_pos(data, i)
                 offset_vec = data.site_xpos[self.tcp_site][:2] - axis[:2]
-                cop_offset = float(np.hypot(*offset_vec))
+                axis_offset = float(np.hypot(*offset_vec))
                 lateral = self.misalignment(data, i)[0]
-                ok = self.is_seated(data, i) and cop_offset <= p.jam_offset
-                ev = PushEvent(float(data.time), i, ok, force, cop_offset, lateral)
+                ok = self.is_seated(data, i) and axis_offset <= p.jam_offset
+                ev = PushEvent(float(data.time), i, ok, force, axis_offset, lateral)
                 new.append(ev)
                 if ok:
                     self._open_seal(data, i)
