@@ -37,25 +37,40 @@ def _stats(values: Sequence[float]) -> dict[str, float]:
             "n": len(values)}
 
 
-def bench_physics(repeats: int = 5, steps: int = 5000) -> dict[str, Any]:
-    """Bare ``mj_step`` rate of the default work cell from the home keyframe."""
+def bench_physics(repeats: int = 5, steps: int = 5100) -> dict[str, Any]:
+    """Bare ``mj_step`` rate of the default work cell, as a trial steps it.
+
+    The arm moves (slow joint-velocity sine waves, changed every 17 steps as the 30 Hz
+    controller would) so it stays awake, while the resting parts sleep, as they do in a trial.
+    The rate with everything at rest (the whole cell asleep) is reported as well.
+    """
     import mujoco
 
     from hit_sim import constants as C
+    from hit_sim.robot.controller import ArmIndices
     from hit_sim.scene import build_model
 
     model = build_model()
     data = mujoco.MjData(model)
-    rates = []
+    arm = ArmIndices.from_model(model)
+    chunk = 17
+    moving, resting = [], []
     for _ in range(repeats):
         mujoco.mj_resetDataKeyframe(model, data, model.key(C.HOME_KEY).id)
-        mujoco.mj_step(model, data, nstep=200)  # settle the parts first
+        mujoco.mj_step(model, data, nstep=500)  # the parts settle and fall asleep
+        t0 = time.perf_counter()
+        for k in range(steps // chunk):
+            data.ctrl[arm.actuators] = 0.2 * np.sin(0.5 * k * chunk * model.opt.timestep + np.arange(6))
+            mujoco.mj_step(model, data, nstep=chunk)
+        moving.append(steps / (time.perf_counter() - t0))
+        mujoco.mj_resetDataKeyframe(model, data, model.key(C.HOME_KEY).id)
+        mujoco.mj_step(model, data, nstep=500)
         t0 = time.perf_counter()
         mujoco.mj_step(model, data, nstep=steps)
-        rates.append(steps / (time.perf_counter() - t0))
-    s = _stats(rates)
+        resting.append(steps / (time.perf_counter() - t0))
+    s = _stats(moving)
     return {"steps_per_s": s, "realtime_factor": float(s["median"] * model.opt.timestep),
-            "timestep": model.opt.timestep}
+            "steps_per_s_all_asleep": _stats(resting), "timestep": model.opt.timestep}
 
 
 def bench_trials(physics_rate: float, repeats: int = 3, time_limit: float = 60.0,
@@ -172,8 +187,9 @@ def format_report(r: dict[str, Any]) -> str:
              f"MuJoCo {r['machine']['mujoco']}, Python {r['machine']['python']}"]
     ph = r["physics"]
     s = ph["steps_per_s"]
-    lines.append(f"bare physics: {s['median']:.0f} steps/s ({s['min']:.0f}..{s['max']:.0f}), "
-                 f"{ph['realtime_factor']:.1f}x real time")
+    lines.append(f"bare physics (arm moving, resting parts asleep): {s['median']:.0f} steps/s "
+                 f"({s['min']:.0f}..{s['max']:.0f}), {ph['realtime_factor']:.1f}x real time; "
+                 f"whole cell asleep {ph['steps_per_s_all_asleep']['median']:.0f} steps/s")
     for system, v in r["trials"].items():
         rt, ra = v["realtime_factor"], v["wall_over_bare_physics"]
         share = ", ".join(f"{k} {100 * x:.0f}%" for k, x in sorted(v["time_share"].items(), key=lambda kv: -kv[1]))

@@ -64,10 +64,17 @@ class _Timer:
         self.totals: dict[str, float] = defaultdict(float)
         self._t = time.perf_counter()
 
-    def lap(self, name: str) -> None:
+    def lap(self, name: str) -> float:
+        """Charge the time since the last lap to ``name``; returns it [s]."""
         now = time.perf_counter()
-        self.totals[name] += now - self._t
+        elapsed = now - self._t
+        self.totals[name] += elapsed
         self._t = now
+        return elapsed
+
+    def move(self, seconds: float, src: str, dst: str) -> None:
+        self.totals[src] -= seconds
+        self.totals[dst] += seconds
 
 
 def low_tracker_params(cfg: LowTrackerConfig) -> dict[str, Any]:
@@ -304,13 +311,16 @@ class Trial:
             t_next = (tick + 1) * dt_tick
             fine = pushing or self.human.guiding or self._near_part(tcp)
             coupling = self.human.coupling
+            step_time = 0.0
             if fine:
                 while d.time < t_next - 1e-9:
                     guiding = self.human.guiding
                     if guiding:
-                        self.human.apply(d, d.time)
+                        self.human.apply_between(d, d.time, t, t_next)
                         f = coupling.apply(d)
+                    t_step = time.perf_counter()
                     mujoco.mj_step(m, d)
+                    step_time += time.perf_counter() - t_step
                     if guiding:
                         force_int += float(np.linalg.norm(f)) * m.opt.timestep
                         energy += abs(float(f @ coupling.hold_velocity(d))) * m.opt.timestep
@@ -331,7 +341,9 @@ class Trial:
                 self.insertion.step(d)
             f_h = coupling.force.copy() if self.human.guiding else np.zeros(3)
             rows["human_force"].append(f_h)
-            timer.lap("physics")
+            elapsed = timer.lap("physics")
+            if fine:  # the per-step Python of the contact loop is not MuJoCo's time
+                timer.move(elapsed - step_time, "physics", "contact_loop")
             # Bookkeeping after the step.
             new_tcp = d.site_xpos[self.tcp_site]
             step_len = float(np.linalg.norm(new_tcp - prev_tcp))

@@ -25,6 +25,7 @@ robot every physics step (the wrist F/T sensor sees it).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Generator
 from dataclasses import dataclass, field
 from typing import Literal
@@ -113,18 +114,33 @@ class HandCoupling:
         self.model.geom_conaffinity[self.human_geoms] = self._conaffinity
 
     def apply(self, data: mujoco.MjData) -> np.ndarray:
-        """Compute the force for the current state and write it into ``xfrc_applied``; returns it (3,) [N]."""
+        """Compute the force for the current state and write it into ``xfrc_applied``; returns it (3,) [N].
+
+        Runs every physics step while engaged, so it is written with scalar arithmetic.
+        """
         if not self.engaged:
             return self.force
-        hold = self.hold_point(data)
-        f = self.stiffness * (data.site_xpos[self.palm_site] - hold) - self.damping * self.hold_velocity(data)
-        norm = float(np.linalg.norm(f))
+        R = data.site_xmat[self.grasp_site]
+        g = data.site_xpos[self.grasp_site]
+        hy = self.hold_local[1]
+        hold = (g[0] + R[1] * hy, g[1] + R[4] * hy, g[2] + R[7] * hy)
+        mujoco.mj_objectVelocity(self.model, data, mujoco.mjtObj.mjOBJ_SITE, self.grasp_site, self._vel, 0)
+        palm = data.site_xpos[self.palm_site]
+        k, c, v = self.stiffness, self.damping, self._vel
+        fx = k * (palm[0] - hold[0]) - c * v[3]
+        fy = k * (palm[1] - hold[1]) - c * v[4]
+        fz = k * (palm[2] - hold[2]) - c * v[5]
+        norm = math.sqrt(fx * fx + fy * fy + fz * fz)
         if norm > self.force_limit:
-            f *= self.force_limit / norm
-        self.force = f
-        data.xfrc_applied[self.body, :3] = f
-        data.xfrc_applied[self.body, 3:] = np.cross(hold - data.xipos[self.body], f)
-        return f
+            scale = self.force_limit / norm
+            fx, fy, fz = fx * scale, fy * scale, fz * scale
+        c0 = data.xipos[self.body]
+        rx, ry, rz = hold[0] - c0[0], hold[1] - c0[1], hold[2] - c0[2]
+        out = data.xfrc_applied[self.body]
+        out[0], out[1], out[2] = fx, fy, fz
+        out[3], out[4], out[5] = ry * fz - rz * fy, rz * fx - rx * fz, rx * fy - ry * fx
+        self.force = np.array([fx, fy, fz])
+        return self.force
 
 
 @dataclass(frozen=True)
@@ -201,6 +217,8 @@ class HumanAgent:
         self._t = 0.0
         self._view: RobotView | None = None
         self._tcp_speed = 0.0  # [m/s] the TCP's speed as the human sees it
+        self._interp_span: tuple[float, float] | None = None
+        self._interp: tuple[np.ndarray, np.ndarray] | None = None
         self._data: mujoco.MjData | None = None
 
     # -- public ------------------------------------------------------------------
@@ -232,12 +250,23 @@ class HumanAgent:
         return self.traj.position(t)
 
     def apply(self, data: mujoco.MjData, t: float) -> None:
-        """Set the mocap wrist pose for time ``t`` (call every physics step while guiding)."""
-        pos = self.wrist_position(t)
+        """Set the mocap wrist pose for time ``t``."""
+        self._set_mocap(data, self.wrist_position(t))
+
+    def apply_between(self, data: mujoco.MjData, t: float, t0: float, t1: float) -> None:
+        """Mocap pose at ``t`` in [t0, t1], interpolated linearly between the plan's poses at the
+        two ticks (for every physics step while guiding: the plan is smooth at 30 Hz)."""
+        if self._interp_span != (t0, t1):
+            self._interp_span = (t0, t1)
+            self._interp = (self.wrist_position(t0), self.wrist_position(t1))
+        a = (t - t0) / (t1 - t0)
+        p0, p1 = self._interp
+        self._set_mocap(data, p0 + a * (p1 - p0))
+
+    def _set_mocap(self, data: mujoco.MjData, pos: np.ndarray) -> None:
         data.mocap_pos[self.mocap] = pos
-        d = pos - self.shoulder
-        yaw = np.arctan2(d[1], d[0])
-        data.mocap_quat[self.mocap] = (np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2))
+        yaw = math.atan2(pos[1] - self.shoulder[1], pos[0] - self.shoulder[0])
+        data.mocap_quat[self.mocap] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
 
     @property
     def gt_low(self) -> int:
