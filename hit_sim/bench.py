@@ -90,8 +90,10 @@ def bench_trials(physics_rate: float, repeats: int = 3, time_limit: float = 60.0
             ratio.append(wall / (steps / physics_rate))
             parts.append({k: v / wall for k, v in r.timings.items() if k not in ("wall", "setup")})
         share = {k: float(np.median([p.get(k, 0.0) for p in parts])) for k in parts[0]}
+        loop = {k: v for k, v in share.items() if k != "physics"}
         out[system] = {"realtime_factor": _stats(rtf), "wall_over_bare_physics": _stats(ratio),
-                       "time_share": share, "costliest": max(share, key=share.get)}
+                       "time_share": share, "costliest": max(share, key=share.get),
+                       "costliest_besides_physics": max(loop, key=loop.get)}
     return out
 
 
@@ -168,7 +170,7 @@ def _targets(report: dict[str, Any]) -> dict[str, Any]:
         t["hit_realtime_30x"] = {"value": rtf, "met": rtf >= 30.0}
         t["hit_wall_le_2x_physics"] = {"value": ratio, "met": ratio <= 2.0}
         if not (rtf >= 30.0 and ratio <= 2.0):
-            t["costliest_part"] = hit["costliest"]
+            t["costliest_part"] = f"{hit['costliest']} (besides MuJoCo's step: {hit['costliest_besides_physics']})"
         # The ablation: 150 trials of the three systems' mean simulated length on every core.
         mean_rtf = float(np.mean([v["realtime_factor"]["median"] for v in report["trials"].values()]))
         sweep = report.get("sweep", {})
