@@ -170,7 +170,8 @@ def _targets(report: dict[str, Any]) -> dict[str, Any]:
         t["hit_realtime_30x"] = {"value": rtf, "met": rtf >= 30.0}
         t["hit_wall_le_2x_physics"] = {"value": ratio, "met": ratio <= 2.0}
         if not (rtf >= 30.0 and ratio <= 2.0):
-            t["costliest_part"] = f"{hit['costliest']} (besides MuJoCo's step: {hit['costliest_besides_physics']})"
+            t["costliest_part"] = (f"{hit['costliest']}; of the rest of the loop (besides MuJoCo's step): "
+                                   f"{hit['costliest_besides_physics']}")
         # The ablation: 150 trials of the three systems' mean simulated length on every core.
         mean_rtf = float(np.mean([v["realtime_factor"]["median"] for v in report["trials"].values()]))
         sweep = report.get("sweep", {})
@@ -210,10 +211,10 @@ def format_report(r: dict[str, Any]) -> str:
     lines.append(f"sweep: trials/min {per}; speed-up {sw['speedup']:.2f}")
     for name, v in r["targets"].items():
         if isinstance(v, dict):
-            val = v.get("value", v.get("value_s"))
-            lines.append(f"target {name}: {'met' if v['met'] else 'MISSED'} ({val:.2f})")
+            val = f"{v['value']:.2f}" if "value" in v else f"{v['value_s']:.0f} s"
+            lines.append(f"target {name}: {'met' if v['met'] else 'MISSED'} ({val})")
         else:
-            lines.append(f"target missed; costliest part of the loop: {v}")
+            lines.append(f"target missed; costliest part of a HIT trial: {v}")
     return "\n".join(lines)
 
 

@@ -202,11 +202,14 @@ def _fmt_metric(value: Any, unit: str = "") -> str:
 
 def _summary(metrics: dict[str, Any], out: Path) -> str:
     get = metrics.get
+    if get("completed"):
+        outcome = f"completed in {_fmt_metric(get('completion_time'), ' s')}"
+    else:
+        outcome = (f"not completed ({get('termination', '?')} at {_fmt_metric(get('sim_time'), ' s')}; "
+                   f"completion time counted as the {_fmt_metric(get('completion_time'), ' s')} limit)")
     lines = [
-        f"{get('system')} / {get('subject')} / seed {get('seed')}: "
-        f"{'completed' if get('completed') else 'not completed'} "
-        f"({get('termination', '?')}) in {_fmt_metric(get('completion_time'), ' s')}",
-        f"  failures {_fmt_metric(get('failures'))}, pushes {_fmt_metric(get('push_attempts'))} "
+        f"{get('system')} / {get('subject')} / seed {get('seed')}: {outcome}",
+        f"  pairs not assembled {_fmt_metric(get('failures'))}, pushes {_fmt_metric(get('push_attempts'))} "
         f"({_fmt_metric(get('failed_pushes'))} failed), automated path {_fmt_metric(get('automated_path'), ' m')}, "
         f"guided path {_fmt_metric(get('guided_path'), ' m')}",
         f"  human force {_fmt_metric(get('human_force'), ' N')}, energy {_fmt_metric(get('human_energy'), ' J')}, "

@@ -524,6 +524,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     n_err = sum(1 for r in rows if r.get("error"))
     print(f"{len(rows)} trials ({n_err} with errors); wrote {out / 'results.csv'}, {out / 'summary.md'}")
     sys.stdout.write((out / "summary.md").read_text(encoding="utf-8"))
+    if rows and n_err == len(rows):
+        # Every trial failed: most likely the environment (an import error, say), not the trials.
+        first = next(r["error"] for r in rows if r.get("error"))
+        print(f"{PROG}: error: every trial failed; the first: {first}", file=sys.stderr)
+        return 1
     return 0
 
 
