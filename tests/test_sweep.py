@@ -228,3 +228,17 @@ def test_cli_bad_sweep_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[st
     assert info.value.code == 2
     assert "invalid choice: 'dask'" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.yaml"]
+
+
+def test_cli_sweep_whose_every_trial_fails_exits_1(tmp_path: Path) -> None:
+    sweep = tmp_path / "all_fail.yaml"
+    sweep.write_text(f"name: all_fail\nbase: {{base: {HIT}, control: {{push_force: 13.0}}}}\n"
+                     "grid: {system: [hit, coexistence]}\nseeds: [0]\n")
+    cmd = [sys.executable, "-m", "hit_sim.sweep", str(sweep), "--out", str(tmp_path / "o"), "--workers", "0",
+           "--runner", FAKE]
+    proc = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=120,
+                          env={**os.environ, "PYTHONPATH": str(REPO)})
+    assert proc.returncode == 1, proc.stderr
+    last = proc.stderr.strip().splitlines()[-1]
+    assert last.startswith("hit_sim: error: every trial failed; the first: RuntimeError: fake trial asked to fail")
+    assert (tmp_path / "o" / "results.csv").is_file()  # the rows with their errors are still written
