@@ -312,3 +312,13 @@ def test_ft_sensor_reads_the_model_and_low_passes() -> None:
     assert lp([0.0, 0.0])[0] == pytest.approx(1.0 - lp.alpha)
     with pytest.raises(ModelError, match="sensor 'nope' does not exist"):
         FTSensor(model, np.random.default_rng(0), force_sensor="nope")
+
+
+def test_inv3_matches_numpy_on_covariances() -> None:
+    from hit_sim.perception.kalman import inv3
+
+    rng = np.random.default_rng(7)
+    a = rng.normal(size=(50, 3, 3))
+    cov = a @ a.transpose(0, 2, 1) + 1e-4 * np.eye(3)
+    np.testing.assert_allclose(inv3(cov), np.linalg.inv(cov), rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(inv3(cov[0]) @ cov[0], np.eye(3), atol=1e-9)

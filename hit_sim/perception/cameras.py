@@ -31,6 +31,7 @@ from numpy.typing import NDArray
 
 from hit_sim.constants import CAMERAS, HUMAN_GEOMS, HUMAN_WRIST_BODY
 from hit_sim.errors import ModelError
+from hit_sim.perception.kalman import inv3
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -78,9 +79,9 @@ def fuse_detections(positions: FloatArray, covariances: FloatArray) -> tuple[Flo
         raise ValueError("fuse_detections needs at least one detection")
     if len(positions) == 1:
         return positions[0].copy(), covariances[0].copy()
-    infos = np.linalg.inv(covariances)
+    infos = inv3(covariances)
     info = infos.sum(axis=0)
-    R = np.linalg.inv(info)
+    R = inv3(info)
     z = R @ np.einsum("nij,nj->i", infos, positions)
     return z, 0.5 * (R + R.T)
 

@@ -25,6 +25,26 @@ FloatArray = NDArray[np.float64]
 _I3 = np.eye(3)
 
 
+def inv3(a: FloatArray) -> FloatArray:
+    """Inverse of a (..., 3, 3) matrix by the adjugate (exact; far cheaper than ``np.linalg.inv``
+    for the small symmetric positive-definite covariances of this package)."""
+    c00 = a[..., 1, 1] * a[..., 2, 2] - a[..., 1, 2] * a[..., 2, 1]
+    c01 = a[..., 1, 2] * a[..., 2, 0] - a[..., 1, 0] * a[..., 2, 2]
+    c02 = a[..., 1, 0] * a[..., 2, 1] - a[..., 1, 1] * a[..., 2, 0]
+    det = a[..., 0, 0] * c00 + a[..., 0, 1] * c01 + a[..., 0, 2] * c02
+    adj = np.empty(a.shape)
+    adj[..., 0, 0] = c00
+    adj[..., 1, 0] = c01
+    adj[..., 2, 0] = c02
+    adj[..., 0, 1] = a[..., 0, 2] * a[..., 2, 1] - a[..., 0, 1] * a[..., 2, 2]
+    adj[..., 1, 1] = a[..., 0, 0] * a[..., 2, 2] - a[..., 0, 2] * a[..., 2, 0]
+    adj[..., 2, 1] = a[..., 0, 1] * a[..., 2, 0] - a[..., 0, 0] * a[..., 2, 1]
+    adj[..., 0, 2] = a[..., 0, 1] * a[..., 1, 2] - a[..., 0, 2] * a[..., 1, 1]
+    adj[..., 1, 2] = a[..., 0, 2] * a[..., 1, 0] - a[..., 0, 0] * a[..., 1, 2]
+    adj[..., 2, 2] = a[..., 0, 0] * a[..., 1, 1] - a[..., 0, 1] * a[..., 1, 0]
+    return adj / np.asarray(det)[..., None, None]
+
+
 class ConstantVelocityKF:
     """Kalman filter of a 3D point moving at nearly constant velocity.
 
@@ -106,7 +126,7 @@ class ConstantVelocityKF:
             self.initialized = True
             return
         S = self._Ppp + R_m
-        S_inv = np.linalg.inv(S)
+        S_inv = inv3(S)
         Kp = self._Ppp @ S_inv  # position gain (3, 3)
         Kv = self._Ppv.T @ S_inv  # velocity gain (3, 3)
         innov = z_v - self._p
