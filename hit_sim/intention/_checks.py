@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from hit_sim.errors import ConfigError
@@ -76,6 +78,6 @@ def as_position(value: np.ndarray | list, name: str) -> np.ndarray:
     x = np.asarray(value, dtype=float)
     if x.shape != (3,):
         raise ValueError(f"{name} must have shape (3,), got {x.shape}")
-    if not np.all(np.isfinite(x)):
+    if not math.isfinite(x[0] + x[1] + x[2]):  # one scalar test: runs at 30 Hz per tracker
         raise ValueError(f"{name} must be finite, got {x.tolist()}")
     return x

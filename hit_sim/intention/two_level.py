@@ -215,5 +215,14 @@ class TwoLevelTracker:
         return self.low_posterior
 
     def _combine(self) -> np.ndarray:
-        """Eq. 8: sum over g^2 of P(g^1 | x, g^2) P(g^2 | x)."""
-        return self.conditional() @ self.high_posterior
+        """Eq. 8: sum over g^2 of P(g^1 | x, g^2) P(g^2 | x).
+
+        With Eq. 11's conditional (see :meth:`conditional`) this is the MIF's distribution
+        scaled by P(CE), and P(CO) on failure recovery; written out, since it runs at 30 Hz.
+        """
+        p = self.mif.probabilities
+        high = self.hierarchy.posteriors[-1]
+        out = np.empty(len(LOW_LABELS))
+        out[:FR_INDEX] = p * (high[CE] / p.sum())
+        out[FR_INDEX] = high[CO]
+        return out
