@@ -37,7 +37,7 @@ from hit_sim.human.subjects import draw_task_sequence, get_subject, sample_trial
 from hit_sim.insertion import InsertionModel, InsertionParams, PartState
 from hit_sim.intention.two_level import HIGH_LABELS, LOW_LABELS, TwoLevelTracker
 from hit_sim.perception import Perception
-from hit_sim.registry import LOW_TRACKERS, SUBJECTS, SYSTEMS, import_object
+from hit_sim.registry import LOW_TRACKERS, SUBJECTS, SYSTEMS
 from hit_sim.robot.controller import ArmController, ArmIndices
 from hit_sim.robot.ur5e_model import TCP_TO_FINGERTIP
 from hit_sim.scene import Layout, build_model
@@ -251,6 +251,7 @@ class Trial:
         in_contact = False
         termination = "time_limit"
         t_last_assembly = None
+        prev_done = 0
         prev_tcp = d.site_xpos[self.tcp_site].copy()
         pushing = False
         wall0 = time.perf_counter()
@@ -356,10 +357,9 @@ class Trial:
                 if s == PartState.ASSEMBLED:
                     self.system.mark_assembled(i)
             n_done = sum(self.insertion.assembled)
-            if n_done and t_last_assembly is None or (t_last_assembly is not None
-                                                       and n_done > rows.get("_n_done", [0])[-1]):
+            if n_done > prev_done:
                 t_last_assembly = d.time
-            rows["_n_done"].append(n_done)
+                prev_done = n_done
             if progress is not None:
                 progress(d.time)
             if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))) or any(
@@ -382,7 +382,6 @@ class Trial:
                  min_sep: float, contacts: int, termination: str, t_last: float | None, n_done: int,
                  wall: float, ticks: int) -> TrialResult:
         sc = self.scenario
-        rows.pop("_n_done", None)
         trace: dict[str, np.ndarray] = {k: np.asarray(v) for k, v in rows.items()}
         trace["gt_low"] = trace["gt_low"].astype(np.int64)
         trace["gt_high"] = trace["gt_high"].astype(np.int64)
@@ -431,4 +430,4 @@ def run_trial(scenario: Scenario, progress: Callable[[float], None] | None = Non
     return Trial(scenario).run(progress)
 
 
-__all__ = ["Trial", "TrialResult", "run_trial", "import_object"]
+__all__ = ["Trial", "TrialResult", "run_trial"]
