@@ -541,13 +541,22 @@ class HumanAgent:
         yield from self._wait_until(self.traj.end_time)
         yield from self._hold(0.2)
 
+    def _push_counts(self) -> list[int]:
+        """Pushes that reached each part so far (the human sees them land)."""
+        pushes = [0] * C.NUM_PARTS
+        for ev in self.insertion.events:
+            pushes[ev.part] += 1
+        return pushes
+
+    def _give_up(self, i: int) -> None:
+        self.state.gave_up.add(i)
+        self.events.append(HumanEvent(self._t, "give_up", i))
+
     def _needs_attention(self) -> int | None:
         """A part the human should fix: pushed but not assembled, or knocked off its seat."""
         assert self._data is not None
         ins = self.insertion
-        pushes = [0] * C.NUM_PARTS
-        for ev in ins.events:
-            pushes[ev.part] += 1
+        pushes = self._push_counts()
         for part in self.sequence:
             i = part - 1
             if i in self.state.gave_up or ins.state[i] != PartState.PLACED:
@@ -575,17 +584,14 @@ class HumanAgent:
             if i is None:
                 if self._t - idle_since > 2.0 * self.subject.patience:
                     for j in open_parts:  # the robot never came: the human stops waiting
-                        self.state.gave_up.add(j)
-                        self.events.append(HumanEvent(self._t, "give_up", j))
+                        self._give_up(j)
                     return
                 self._sync()
                 yield from self._hold(0.2)
                 continue
-            pushes = sum(1 for ev in ins.events if ev.part == i)
-            self.pushes_seen[i] = pushes
+            self.pushes_seen[i] = self._push_counts()[i]
             if self.adjustments[i] >= self.max_adjustments:
-                self.state.gave_up.add(i)
-                self.events.append(HumanEvent(self._t, "give_up", i))
+                self._give_up(i)
                 continue
             self.adjustments[i] += 1
             yield from self._align(i, carried=False)
