@@ -30,12 +30,12 @@ import numpy as np
 
 from hit_sim import __version__
 from hit_sim import constants as C
-from hit_sim.config import LowTrackerConfig, Scenario
+from hit_sim.config import Scenario
 from hit_sim.control.modules import Observation, TcpCommand
 from hit_sim.human.agent import HumanAgent, RobotView
 from hit_sim.human.subjects import draw_task_sequence, get_subject, sample_trial_subject
 from hit_sim.insertion import InsertionModel, InsertionParams, PartState
-from hit_sim.intention.two_level import HIGH_LABELS, LOW_LABELS, TwoLevelTracker
+from hit_sim.intention.two_level import HIGH_LABELS, LOW_LABELS, TwoLevelTracker, low_tracker_params
 from hit_sim.perception import Perception
 from hit_sim.registry import LOW_TRACKERS, SUBJECTS, SYSTEMS
 from hit_sim.robot.controller import ArmController, ArmIndices
@@ -75,12 +75,6 @@ class _Timer:
     def move(self, seconds: float, src: str, dst: str) -> None:
         self.totals[src] -= seconds
         self.totals[dst] += seconds
-
-
-def low_tracker_params(cfg: LowTrackerConfig) -> dict[str, Any]:
-    """Keyword parameters every low-level tracker class receives (the MIF's; see LowTrackerConfig)."""
-    return {"mutation_prob": cfg.mutation_prob, "particles_per_intention": cfg.particles_per_intention,
-            "window": cfg.window, "update_every": cfg.update_every, "tau": cfg.tau}
 
 
 def _resolve_subject(name: str):  # noqa: ANN202 - SubjectProfile or user's object
@@ -353,11 +347,11 @@ class Trial:
                 path["guided"] += step_len
             elif self.system.mode != COOPERATION_MODE and self.system.has_coexistence:
                 path["automated"] += step_len
-            for i, s in enumerate(self.insertion.state):
-                if s == PartState.ASSEMBLED:
-                    self.system.mark_assembled(i)
             n_done = sum(self.insertion.assembled)
-            if n_done > prev_done:
+            if n_done > prev_done:  # a pair latched this tick: tell the robot, note the time
+                for i, done in enumerate(self.insertion.assembled):
+                    if done:
+                        self.system.mark_assembled(i)
                 t_last_assembly = d.time
                 prev_done = n_done
             if progress is not None:

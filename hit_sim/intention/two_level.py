@@ -57,6 +57,12 @@ FR_INDEX = 5
 CE, CO = 0, 1
 
 
+def low_tracker_params(cfg: LowTrackerConfig) -> dict[str, float | int]:
+    """The keyword parameters a low-level tracker receives from ``tracking.low`` (the MIF's)."""
+    return {"mutation_prob": cfg.mutation_prob, "particles_per_intention": cfg.particles_per_intention,
+            "window": cfg.window, "update_every": cfg.update_every, "tau": cfg.tau}
+
+
 class TwoLevelTracker:
     """Two-level Hierarchical Intention Tracker: MIF at 30 Hz, CE/CO at 5 Hz.
 
@@ -132,9 +138,7 @@ class TwoLevelTracker:
             rng=rng,
             alpha_low=high_cfg.alpha_low, alpha_high=high_cfg.alpha_high, sigma=high_cfg.sigma,
             fr_radius=high_cfg.fr_radius, min_speed=high_cfg.min_speed, rate_hz=high_cfg.rate_hz,
-            mutation_prob=low_cfg.mutation_prob,
-            particles_per_intention=low_cfg.particles_per_intention,
-            window=low_cfg.window, update_every=low_cfg.update_every, tau=low_cfg.tau,
+            **low_tracker_params(low_cfg),
         )
 
     @property
