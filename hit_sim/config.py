@@ -110,8 +110,11 @@ class TrackingConfig:
 class ControlConfig:
     """Coexistence and cooperation modules (paper §IV-E). Gains are chosen."""
 
-    speed_scale: float = _f(0.3, "robot speed in coexistence, share of maximum (paper §IV-B)", 0.01, 1.0)
-    guided_speed_scale: float = _f(1.0, "speed limit while guided, share of maximum (chosen)", 0.01, 1.0)
+    speed_scale: float = _f(0.3, "speed slider in coexistence: share of the program's nominal speed (paper §IV-B)",
+                            0.01, 1.0)
+    nominal_tcp_speed: float = _f(0.25, "the program's tool speed the slider scales [m/s] (URScript movel default)",
+                                  0.01, 1.0)
+    guided_speed_scale: float = _f(1.0, "speed limit while guided, share of the UR5e maximum, 1 m/s (chosen)", 0.01, 1.0)
     detect_prob: float = _f(0.8, "task intention detected above this probability (paper §IV-E)", 0.0, 1.0)
     detect_hold: float = _f(1.5, "... held this long [s] (paper §IV-E)", 0.0, 30.0)
     finish_prob: float = _f(0.25, "alignment finished below this probability (paper §IV-E)", 0.0, 1.0)

@@ -112,7 +112,12 @@ class Trial:
         part_tops[:, 2] += TCP_TO_FINGERTIP
         seated_z = np.array([self.insertion.seated_top_z(self.data, i) for i in range(C.NUM_PARTS)]) + TCP_TO_FINGERTIP
         self.arm = ArmIndices.from_model(self.model)
-        self.controller = ArmController(self.layout.base_pos, speed_scale=scenario.control.speed_scale)
+        # Coexistence speed (paper §IV-B, "30 %"): the teach pendant's speed slider scales the
+        # program's speeds; the program's tool speed is URScript's movel default, 0.25 m/s, so the
+        # arm moves at most 0.075 m/s, a share of the UR5e's 1 m/s that the controller takes.
+        ctl = scenario.control
+        self.coexistence_share = ctl.speed_scale * ctl.nominal_tcp_speed / C.UR5E_MAX_TCP_SPEED
+        self.controller = ArmController(self.layout.base_pos, speed_scale=self.coexistence_share)
         home_tcp = self.data.site(C.TCP_SITE).xpos.copy()
         self.system: System = system_cls(SystemContext(scenario.control, part_tops, seated_z, home_tcp,
                                                        np.random.default_rng(ctrl_ss)))
@@ -212,7 +217,7 @@ class Trial:
     # -- control -----------------------------------------------------------------
     def _joint_velocities(self, cmd: TcpCommand, tick: int) -> np.ndarray:
         q = self.data.qpos[self.arm.qpos]
-        scale = cmd.speed_scale or self.scenario.control.speed_scale
+        scale = cmd.speed_scale or self.coexistence_share
         if scale != self.controller.speed_scale:
             self.controller.set_speed_scale(scale)
         if cmd.target is not None:

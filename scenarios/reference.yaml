@@ -88,9 +88,11 @@ tracking:
     fr_radius: 0.18
 # Coexistence and cooperation modules (paper §IV-E). Gains are chosen.
 control:
-  # robot speed in coexistence, share of maximum (paper §IV-B) [float; 0.01 <= value <= 1.0]
+  # speed slider in coexistence: share of the program's nominal speed (paper §IV-B) [float; 0.01 <= value <= 1.0]
   speed_scale: 0.3
-  # speed limit while guided, share of maximum (chosen) [float; 0.01 <= value <= 1.0]
+  # the program's tool speed the slider scales [m/s] (URScript movel default) [float; 0.01 <= value <= 1.0]
+  nominal_tcp_speed: 0.25
+  # speed limit while guided, share of the UR5e maximum, 1 m/s (chosen) [float; 0.01 <= value <= 1.0]
   guided_speed_scale: 1.0
   # task intention detected above this probability (paper §IV-E) [float; 0.0 <= value <= 1.0]
   detect_prob: 0.8

@@ -51,9 +51,13 @@ READY_SPEED = 0.01  # [m/s] ... and at rest (chosen)
 READY_HEIGHT = 0.06  # [m] ready-to-push TCP height above the part's top (chosen)
 GUIDE_SLOWDOWN = 1.3  # guiding reaches take this much longer than free reaches (chosen)
 GUIDE_CORRECTION = 0.8  # share of the remaining TCP error the hand corrects per move (chosen)
+GUIDE_STUCK_MOTION = 0.0003  # [m] a correction that moved the TCP less than this did not move it (chosen)
+GUIDE_GAIN_GROWTH = 1.5  # the correction gain grows by this per correction that did not move it ... (chosen)
+GUIDE_MAX_GAIN = 4.0  # ... up to this (chosen)
 GUIDE_SETTLE_TIME = 0.3  # [s] the human waits this long for the robot before each correction (chosen)
 GUIDE_TIME_LIMIT = 6.0  # [s] the human stops fine-positioning after this long (chosen)
 PUSH_EFFORT = 1.5  # the hand goes this many limit-stretches past the part: the force saturates (chosen)
+PUSH_CENTRE_TIME = 0.2  # [s] the hand relaxes its sideways stretch before pressing (chosen)
 PUSH_DESCENT_TIME = 1.0  # [s] (chosen)
 PUSH_TIME_LIMIT = 3.0  # [s] longest press before the human gives up on a push (chosen)
 LIFT_HEIGHT = 0.04  # [m] the human guides the TCP up this much after a push before letting go (chosen)
@@ -472,6 +476,7 @@ class HumanAgent:
                                self.traj.end_position, self._wrist_for_palm(palm_goal)))
         yield from self._wait_until(self.traj.end_time)
         t_limit = self._t + GUIDE_TIME_LIMIT
+        gain, last_err = GUIDE_CORRECTION, None
         while self._t < t_limit:
             yield from self._hold(GUIDE_SETTLE_TIME)  # let the robot catch up before judging
             err = ready_tcp - self._view.tcp
@@ -480,8 +485,13 @@ class HumanAgent:
                 break
             if self._tcp_speed >= READY_SPEED:
                 continue  # still moving: wait for it to come to rest before correcting
-            # Correct by (part of) the remaining error: the hand leads the TCP by the spring's stretch.
-            palm_goal = palm_goal + GUIDE_CORRECTION * err
+            # Correct by (part of) the remaining error: the hand leads the TCP by the spring's
+            # stretch. When the last correction did not move the robot at all (the admittance
+            # ignores small forces), the human leans in: the gain grows until the TCP gives.
+            stuck = last_err is not None and float(np.linalg.norm(err - last_err)) < GUIDE_STUCK_MOTION
+            gain = min(gain * GUIDE_GAIN_GROWTH, GUIDE_MAX_GAIN) if stuck else GUIDE_CORRECTION
+            last_err = err
+            palm_goal = palm_goal + gain * err
             self.traj.append(Reach(self.traj.end_time, 0.3, self.traj.end_position,
                                    self._wrist_for_palm(palm_goal)))
             yield from self._wait_until(self.traj.end_time)
@@ -524,11 +534,17 @@ class HumanAgent:
         assert self._data is not None and self.traj is not None
         data = self._data
         stretch = PUSH_EFFORT * self.subject.guide_force_limit / self.subject.guide_stiffness
-        down = palm_ready - np.array([0.0, 0.0, READY_HEIGHT + stretch])
+        # Press straight down over where the hand holds the gripper now, so the sideways stretch
+        # left over from positioning does not steer the TCP off the part's axis on the way down.
+        hold = self.coupling.hold_point(data)
+        over = np.array([hold[0], hold[1], palm_ready[2]])
+        down = np.array([hold[0], hold[1], palm_ready[2] - READY_HEIGHT - stretch])
         self._sync()
+        self.traj.append(Reach(self.traj.end_time, PUSH_CENTRE_TIME, self.traj.end_position,
+                               self._wrist_for_palm(over)))
         self.traj.append(Reach(self.traj.end_time, PUSH_DESCENT_TIME, self.traj.end_position,
                                self._wrist_for_palm(down)))
-        t_limit = self._t + PUSH_DESCENT_TIME + PUSH_TIME_LIMIT
+        t_limit = self._t + PUSH_CENTRE_TIME + PUSH_DESCENT_TIME + PUSH_TIME_LIMIT
         while self._t < t_limit:
             state = self.insertion.state[i]
             if state == PartState.ASSEMBLED:

@@ -5,9 +5,11 @@ IK, so the work cell's free parts never enter the QP. Each call maps the arm's
 measured joint positions and a TCP target (a pose, or a linear velocity that
 is integrated into one) to joint velocities, solved by ``mink.solve_ik`` with a
 frame task on ``tcp``, a posture task, configuration limits and joint-speed
-limits scaled by ``speed_scale`` (30 % in coexistence, paper §IV-B). The TCP's
-linear speed is capped at ``speed_scale`` × 1 m/s (UR5e datasheet) by limiting
-the step towards the target. The resulting velocities are written to the
+limits scaled by ``speed_scale``, a share of the UR5e's maximum speeds. The
+TCP's linear speed is capped at ``speed_scale`` × 1 m/s (UR5e datasheet) by
+limiting the step towards the target. (The trial's coexistence share is the
+paper's 30 % slider times URScript's 0.25 m/s tool speed: 0.075; see
+``hit_sim.trial``.) The resulting velocities are written to the
 arm's velocity actuators; MuJoCo's actuators track them against contacts and
 external forces.
 """
@@ -64,7 +66,7 @@ class ArmController:
         base_pos_world: position of the robot base in the world [m] (the base is
             not rotated in the work cell).
         speed_scale: share of the UR5e's maximum joint (180 deg/s) and TCP
-            (1 m/s) speed allowed; 0.3 is the coexistence default.
+            (1 m/s) speed allowed.
         dt: control period [s] (30 Hz by default).
         orientation_cost: weight of the tool orientation error against position.
         posture_cost: weight pulling the arm toward the home posture (keeps the
