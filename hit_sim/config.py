@@ -58,6 +58,8 @@ class HumanConfig:
     react_to_robot: bool = _f(True, "slow down / wait when the robot is in the way")
     max_adjustments: int = _f(2, "re-alignments of one part before the human gives up on it (chosen: with the "
                                  "push failure rate this gives the paper's 4.6 adjustments per trial)", 0, 100)
+    max_guided_adjustments: int = _f(4, "the same where the human can guide the robot to the part itself "
+                                        "(hit, cooperation): it keeps at it longer (chosen)", 0, 100)
 
 
 @dataclass(frozen=True)
@@ -76,14 +78,21 @@ class PerceptionConfig:
 
 @dataclass(frozen=True)
 class LowTrackerConfig:
-    """Low-level tracker: Mutable Intention Filter with the ILM (paper §IV-C)."""
+    """Low-level tracker: Mutable Intention Filter with the ILM (paper §IV-C).
+
+    Calibrated defaults (``MutableIntentionFilter`` itself keeps the authors' p = 0.01,
+    T_f = 20, tau = 10): the simulated reaches last 0.5-1 s, so the authors' 20-sample
+    window at 30 Hz covers a whole reach and the filter only turned once the hand had
+    arrived. A 10-sample window, sharper weights and more mutation follow a new reach
+    within about 0.3 s and raise the frame-wise accuracy from about 0.73 to 0.85 (README).
+    """
 
     kind: str = _f("mif", "registered tracker name or import path module:Class")
-    mutation_prob: float = _f(0.01, "MIF mutation probability p per update (alpha = 1 - p)", 0.0, 1.0)
+    mutation_prob: float = _f(0.03, "MIF mutation probability p per update (alpha = 1 - p); authors' 0.01, calibrated", 0.0, 1.0)
     particles_per_intention: int = _f(40, "particles per intention", 1, 10000)
-    window: int = _f(20, "observation window T_f [samples]", 2, 1000)
+    window: int = _f(10, "observation window T_f [samples]; authors' 20 spans a whole reach here, calibrated", 2, 1000)
     update_every: int = _f(2, "update every this many samples", 1, 100)
-    tau: float = _f(10.0, "weight temperature tau [1/m]", 0.0, 1e4)
+    tau: float = _f(60.0, "weight temperature tau [1/m]; authors' about 10, calibrated", 0.0, 1e4)
     goal_half_size: float = _f(0.05, "half size of the goal box sampled per intention [m]", 0.0, 0.5)
 
 
@@ -92,12 +101,12 @@ class HighTrackerConfig:
     """High-level tracker: Bayes filter with the Gaussian ILM (paper §IV-D, Eq. 12)."""
 
     rate_hz: float = _f(5.0, "high-level tracking rate [Hz] (paper §IV-D)", 0.1, 30.0)
-    alpha_low: float = _f(0.9, "alpha of the low level in the hierarchy (Eq. 2) (chosen)", 0.0, 1.0)
-    alpha_high: float = _f(0.97, "alpha of the high level (Eq. 2), larger than alpha_low (chosen)", 0.0, 1.0)
+    alpha_low: float = _f(0.5, "alpha of the low level in the hierarchy (Eq. 2) per high-level period (calibrated)", 0.0, 1.0)
+    alpha_high: float = _f(0.99, "alpha of the high level (Eq. 2), larger than alpha_low (calibrated)", 0.0, 1.0)
     sigma: float = _f(0.01, "Gaussian ILM process noise std per 30 Hz step [m] (chosen)", 1e-4, 1.0)
     min_speed: float = _f(0.1, "Gaussian ILM: a hand heads for a goal it is not at at least this fast [m/s] (chosen)",
                           0.0, 2.0)
-    fr_radius: float = _f(0.18, "failure-recovery goal: neighbourhood radius around the end effector [m] (chosen)", 0.0, 1.0)
+    fr_radius: float = _f(0.16, "failure-recovery goal: neighbourhood radius around the end effector [m] (calibrated)", 0.0, 1.0)
 
 
 @dataclass(frozen=True)

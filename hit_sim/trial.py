@@ -123,7 +123,8 @@ class Trial:
                                                        np.random.default_rng(ctrl_ss)))
         self.human = HumanAgent(self.model, self.insertion, self.subject, self.task_sequence, human_rng,
                                 guidance=self.system.guidance, react_to_robot=scenario.human.react_to_robot,
-                                max_adjustments=scenario.human.max_adjustments,
+                                max_adjustments=(scenario.human.max_adjustments if self.system.guidance == "none"
+                                                 else scenario.human.max_guided_adjustments),
                                 shoulder=scenario.scene.human_shoulder)
         self.human.reset(self.data)
         self.perception = Perception(self.model, scenario.perception, np.random.default_rng(perc_ss))

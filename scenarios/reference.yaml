@@ -37,6 +37,8 @@ human:
   react_to_robot: true
   # re-alignments of one part before the human gives up on it (chosen: with the push failure rate this gives the paper's 4.6 adjustments per trial) [int; 0 <= value <= 100]
   max_adjustments: 2
+  # the same where the human can guide the robot to the part itself (hit, cooperation): it keeps at it longer (chosen) [int; 0 <= value <= 100]
+  max_guided_adjustments: 4
 # Skeleton detection from the two cameras, fused and Kalman-filtered (paper §IV-B).
 perception:
   # skeleton tracking rate [Hz] (paper §IV-B) [float; 1.0 <= value <= 500.0]
@@ -60,32 +62,32 @@ tracking:
   low:
     # registered tracker name or import path module:Class [string]
     kind: mif
-    # MIF mutation probability p per update (alpha = 1 - p) [float; 0.0 <= value <= 1.0]
-    mutation_prob: 0.01
+    # MIF mutation probability p per update (alpha = 1 - p); authors' 0.01, calibrated [float; 0.0 <= value <= 1.0]
+    mutation_prob: 0.03
     # particles per intention [int; 1 <= value <= 10000]
     particles_per_intention: 40
-    # observation window T_f [samples] [int; 2 <= value <= 1000]
-    window: 20
+    # observation window T_f [samples]; authors' 20 spans a whole reach here, calibrated [int; 2 <= value <= 1000]
+    window: 10
     # update every this many samples [int; 1 <= value <= 100]
     update_every: 2
-    # weight temperature tau [1/m] [float; 0.0 <= value <= 10000.0]
-    tau: 10.0
+    # weight temperature tau [1/m]; authors' about 10, calibrated [float; 0.0 <= value <= 10000.0]
+    tau: 60.0
     # half size of the goal box sampled per intention [m] [float; 0.0 <= value <= 0.5]
     goal_half_size: 0.05
   # High-level tracker: Bayes filter with the Gaussian ILM (paper §IV-D, Eq. 12).
   high:
     # high-level tracking rate [Hz] (paper §IV-D) [float; 0.1 <= value <= 30.0]
     rate_hz: 5.0
-    # alpha of the low level in the hierarchy (Eq. 2) (chosen) [float; 0.0 <= value <= 1.0]
-    alpha_low: 0.9
-    # alpha of the high level (Eq. 2), larger than alpha_low (chosen) [float; 0.0 <= value <= 1.0]
-    alpha_high: 0.97
+    # alpha of the low level in the hierarchy (Eq. 2) per high-level period (calibrated) [float; 0.0 <= value <= 1.0]
+    alpha_low: 0.5
+    # alpha of the high level (Eq. 2), larger than alpha_low (calibrated) [float; 0.0 <= value <= 1.0]
+    alpha_high: 0.99
     # Gaussian ILM process noise std per 30 Hz step [m] (chosen) [float; 0.0001 <= value <= 1.0]
     sigma: 0.01
     # Gaussian ILM: a hand heads for a goal it is not at at least this fast [m/s] (chosen) [float; 0.0 <= value <= 2.0]
     min_speed: 0.1
-    # failure-recovery goal: neighbourhood radius around the end effector [m] (chosen) [float; 0.0 <= value <= 1.0]
-    fr_radius: 0.18
+    # failure-recovery goal: neighbourhood radius around the end effector [m] (calibrated) [float; 0.0 <= value <= 1.0]
+    fr_radius: 0.16
 # Coexistence and cooperation modules (paper §IV-E). Gains are chosen.
 control:
   # speed slider in coexistence: share of the program's nominal speed (paper §IV-B) [float; 0.01 <= value <= 1.0]

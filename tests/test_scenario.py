@@ -57,8 +57,9 @@ def test_reference_file_is_generated() -> None:
 def test_reference_lists_every_key_with_default() -> None:
     text = reference_yaml()
     assert scenario_from_dict(parse_yaml(text, "reference")) == Scenario()
-    assert "# MIF mutation probability p per update (alpha = 1 - p) [float; 0.0 <= value <= 1.0]" in text
-    assert "\n    mutation_prob: 0.01\n" in text
+    assert ("# MIF mutation probability p per update (alpha = 1 - p); authors' 0.01, calibrated "
+            "[float; 0.0 <= value <= 1.0]") in text
+    assert "\n    mutation_prob: 0.03\n" in text
 
 
 def test_dict_roundtrip_non_defaults() -> None:
@@ -90,7 +91,7 @@ def _msg(data: object) -> str:
 BAD_DICTS = [
     ({"human": {"subjekt": "s1"}},
      "f.yaml: human.subjekt: unknown key; did you mean 'subject'? (got 'subjekt'; expected one of "
-     "subject, task_sequence, variation, react_to_robot, max_adjustments)"),
+     "subject, task_sequence, variation, react_to_robot, max_adjustments, max_guided_adjustments)"),
     ({"seed": True}, "f.yaml: seed: wrong type (got true; expected an integer)"),
     ({"seed": 1.5}, "f.yaml: seed: wrong type (got 1.5; expected an integer)"),
     ({"time_limit": -3}, "f.yaml: time_limit: out of range (got -3.0; expected 0.1 <= value <= 3600.0)"),

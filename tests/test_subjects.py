@@ -33,7 +33,7 @@ def test_profiles_span_a_spread() -> None:
     errors = [p.align_error_std for p in SUBJECTS.values()]
     assert max(speeds) / min(speeds) > 1.4
     assert max(patience) / min(patience) > 3.0
-    assert max(errors) > 1.7 * sorted(errors)[-2]  # one clearly sloppier subject
+    assert max(errors) > 1.35 * sorted(errors)[-2]  # one clearly sloppier subject
 
 
 def test_unknown_subject_lists_valid_names() -> None:

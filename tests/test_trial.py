@@ -66,12 +66,14 @@ def test_short_trial_completes_with_consistent_metrics(system: str) -> None:
 
 
 def test_no_guidance_means_zero_human_effort_in_hit() -> None:
-    r = _run("hit", 1, push_goal_noise=0.0)
+    # Without push noise every push of this seed lands and every part is noticed, so the human
+    # never has to recover anything (a failed or an unnoticed part is what brings guidance in HIT).
+    r = _run("hit", 0, push_goal_noise=0.0)
     _check_consistency(r)
     m = r.metrics
-    if m["failed_pushes"] == 0:
-        assert m["guided_path"] == 0.0 and m["human_force"] == 0.0 and m["human_energy"] == 0.0
-        assert not np.any(r.trace["mode"] == 1)
+    assert m["failed_pushes"] == 0 and m["adjustments"] == 0 and m["completed"]
+    assert m["guided_path"] == 0.0 and m["human_force"] == 0.0 and m["human_energy"] == 0.0
+    assert not np.any(r.trace["mode"] == 1)
 
 
 def test_high_goal_noise_hit_recovers_through_cooperation() -> None:

@@ -182,7 +182,7 @@ SUBJECTS: dict[str, SubjectProfile] = {
         SubjectProfile(
             name="s5", speed_factor=0.95, duration_jitter=0.15, path_curvature=0.10,
             tremor_amplitude=0.0007, dwell_mean=3.0, dwell_std=1.5, approach_error_std=0.008,
-            align_error_std=0.0009, correction_rate=1.0, hesitation_prob=0.30, hesitation_time=1.2,
+            align_error_std=0.0007, correction_rate=1.0, hesitation_prob=0.30, hesitation_time=1.2,
             change_of_mind_prob=0.15, guide_stiffness=350.0, guide_damping=20.0,
             guide_force_limit=18.0, patience=20.0, slowdown_distance=0.30,
         ),
