@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -35,6 +36,26 @@ def test_guide_force_is_bounded_by_the_subject_limit(coop_trial: tuple[Trial, di
     limit = trial.subject.guide_force_limit
     assert magnitude.max() <= limit + 1e-6
     assert magnitude.max() > 0.9 * limit  # the human pushes as hard as it can when pressing the part
+
+
+def test_the_hand_stays_with_the_gripper_it_holds(coop_trial: tuple[Trial, dict, dict]) -> None:
+    # A hand cannot run ahead of what it holds: while guiding, its palm stays within the stretch at
+    # which the coupling reaches the subject's force limit (the plan may be faster than the robot).
+    trial, _, trace = coop_trial
+    model, data = trial.model, mujoco.MjData(trial.model)
+    coupling, palm_site = trial.human.coupling, trial.human.palm_site
+    limit = coupling.force_limit / coupling.stiffness
+    holding = np.flatnonzero(np.linalg.norm(trace["human_force"], axis=1) > 0.0)
+    assert holding.size > 100
+    stretch = []
+    for k in holding:
+        data.qpos[:] = trace["qpos"][k]
+        data.mocap_pos[:] = trace["mocap_pos"][k]
+        data.mocap_quat[:] = trace["mocap_quat"][k]
+        mujoco.mj_kinematics(model, data)
+        stretch.append(np.linalg.norm(data.site_xpos[palm_site] - coupling.hold_point(data)))
+    assert max(stretch) <= limit + 0.003  # one physics step of robot motion
+    assert max(stretch) > 0.8 * limit  # pressing a part home, the hand pulls at its limit
 
 
 def test_ft_sensor_sees_the_guiding_force(coop_trial: tuple[Trial, dict, dict]) -> None:

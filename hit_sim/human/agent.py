@@ -268,9 +268,27 @@ class HumanAgent:
         self._set_mocap(data, p0 + a * (p1 - p0))
 
     def _set_mocap(self, data: mujoco.MjData, pos: np.ndarray) -> None:
+        if self.coupling.engaged:
+            pos = self._held_back(data, pos)
         data.mocap_pos[self.mocap] = pos
         yaw = math.atan2(pos[1] - self.shoulder[1], pos[0] - self.shoulder[0])
         data.mocap_quat[self.mocap] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
+
+    def _held_back(self, data: mujoco.MjData, wrist: np.ndarray) -> np.ndarray:
+        """The wrist for a planned ``wrist`` while the hand holds the gripper.
+
+        A hand cannot run ahead of what it holds: its palm stays within the stretch at which
+        the coupling reaches the subject's force limit of the hold point. A plan that goes
+        faster than the robot gives is followed that much behind (the force stays at the limit).
+        """
+        # The palm's offset from the wrist as of the last kinematics (the yaw changes slowly).
+        palm = wrist + (data.site_xpos[self.palm_site] - data.mocap_pos[self.mocap])
+        stretch = palm - self.coupling.hold_point(data)
+        dist = math.sqrt(float(stretch @ stretch))
+        limit = self.coupling.force_limit / self.coupling.stiffness
+        if dist <= limit:
+            return wrist
+        return wrist - stretch * (1.0 - limit / dist)
 
     @property
     def gt_low(self) -> int:
