@@ -186,8 +186,9 @@ class Trial:
         return bool(np.any((self._is_human[g[:, 0]] & self._is_robot[g[:, 1]])
                            | (self._is_human[g[:, 1]] & self._is_robot[g[:, 0]])))
 
-    def _separation(self) -> float:
-        """Smallest distance [m] between the human's hand/forearm and the robot (capped at 1 m).
+    def _separation(self, cap: float = 1.0) -> float:
+        """Smallest distance [m] between the human's hand/forearm and the robot, or ``cap`` [m]
+        if none is closer (the trial passes the smallest so far: only a new minimum matters).
 
         Pairs whose bounding spheres are farther apart than the best distance so far are skipped.
         """
@@ -197,7 +198,9 @@ class Trial:
         rb = self.model.geom_rbound
         lower = (np.linalg.norm(hx[:, None, :] - rx[None, :, :], axis=2)
                  - rb[self.human_geoms][:, None] - rb[self.robot_geoms][None, :])
-        best = 1.0
+        best = cap
+        if lower.min() >= best:
+            return best
         for flat in np.argsort(lower, axis=None):
             i, j = divmod(int(flat), len(self.robot_geoms))
             if lower[i, j] >= best:
@@ -302,7 +305,7 @@ class Trial:
             # for and holding the gripper is contact by design.
             coexisting = self.human.gt_high == 0
             if coexisting:
-                min_sep = min(min_sep, self._separation())
+                min_sep = self._separation(cap=min(min_sep, 1.0))
             touching = self._human_robot_contact()
             if touching and not in_contact and coexisting:
                 contacts += 1

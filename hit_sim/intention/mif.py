@@ -92,6 +92,8 @@ class MutableIntentionFilter:
         self._buf = np.zeros((self.window + 1, 3))
         # Step indices 1..T_f of the compared points, as a (1, T_f) row.
         self._steps = np.arange(1, self.window + 1, dtype=float)[None, :]
+        # Per intention: the low corner of its goal box and the box's extent (the ILM's samples).
+        self._boxes = np.hstack([self._centers - self._half, 2.0 * self._half])
         self.reset()
 
     @property
@@ -138,45 +140,59 @@ class MutableIntentionFilter:
             self._filter_step()
         return self._prob.copy()
 
-    def mutate(self, intentions: np.ndarray) -> np.ndarray:
+    def mutate(self, intentions: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
         """Mutation step on an (N,) array of intention indices; returns a new array.
 
         Each entry switches with probability ``mutation_prob`` to one of the other k - 1
-        intentions drawn uniformly (Eq. 2 with alpha = 1 - p). Uses the filter's generator.
+        intentions drawn uniformly (Eq. 2 with alpha = 1 - p). ``u`` (N,) are the uniform
+        draws in [0, 1) it uses (drawn from the filter's generator when None): entry n
+        switches when u_n < p, and u_n / p, uniform given the switch, picks the new intention.
         """
         g = np.asarray(intentions)
-        if self._k == 1 or self.mutation_prob == 0.0:
+        p = self.mutation_prob
+        if self._k == 1 or p == 0.0:
             return g.copy()
-        switch = self._rng.random(g.shape) < self.mutation_prob
-        shift = self._rng.integers(1, self._k, size=g.shape)
-        return np.where(switch, (g + shift) % self._k, g)
+        if u is None:
+            u = self._rng.random(g.shape)
+        out = g.copy()
+        hit = np.flatnonzero(u < p)
+        if hit.size:
+            shift = 1 + np.minimum((u[hit] * ((self._k - 1) / p)).astype(np.intp), self._k - 2)
+            out[hit] = (g[hit] + shift) % self._k
+        return out
 
     def _filter_step(self) -> None:
-        rng = self._rng
-        intent = self.mutate(self._intent)
+        # One block of uniforms per update: mutation, goal sample (3), extra ILM steps, resampling.
+        u = self._rng.random((self._n, 6))
+        intent = self.mutate(self._intent, u[:, 0])
         start = self._buf[0]
         observed = self._buf[1:]  # (T_f, 3)
-        steps = self._buf[1:] - self._buf[:-1]
-        v_mean = float(np.sqrt(np.einsum("kj,kj->k", steps, steps)).mean())
-        # ILM goal samples, uniform inside each particle's box.
-        lo = self._centers[intent] - self._half[intent]
-        goals = lo + 2.0 * self._half[intent] * rng.random((self._n, 3))
-        delta = goals - start  # (N, 3)
-        dist = np.sqrt(np.einsum("nj,nj->n", delta, delta))
-        n_steps = np.floor(dist / max(v_mean, MIN_STEP_M)) + rng.integers(
-            ILM_EXTRA_STEPS[0], ILM_EXTRA_STEPS[1] + 1, size=self._n)
-        frac = np.minimum(self._steps / n_steps[:, None], 1.0)  # (N, T_f)
-        # prediction - observation = a_k + f_nk delta_n with a_k = x_0 - x_k; expand the
-        # squared norm so only (N, T_f) arrays are formed.
+        steps = observed - self._buf[:-1]
+        v_mean = max(float(np.sqrt(np.einsum("kj,kj->k", steps, steps)).mean()), MIN_STEP_M)
+        # ILM goal samples, uniform inside each particle's box: lo + span * u.
+        box = self._boxes[intent]  # (N, 6): lo (3), span (3), relative to the window's start
+        delta = box[:, :3] - start
+        delta += box[:, 3:] * u[:, 1:4]  # goal - x_0, (N, 3)
+        d2 = np.einsum("nj,nj->n", delta, delta)
+        extra = ILM_EXTRA_STEPS[0] + np.floor(u[:, 4] * (ILM_EXTRA_STEPS[1] - ILM_EXTRA_STEPS[0] + 1))
+        inv_n = 1.0 / (np.floor(np.sqrt(d2) / v_mean) + extra)
+        frac = self._steps * inv_n[:, None]  # (N, T_f) share of the way to the goal at step k
+        np.minimum(frac, 1.0, out=frac)
+        # |prediction - observation|^2 = |a_k + f_nk delta_n|^2 with a_k = x_0 - x_k, expanded so
+        # only (N, T_f) arrays are formed: |a_k|^2 + f (2 delta.a_k + f |delta|^2).
         a = start - observed  # (T_f, 3)
-        sq = (np.einsum("kj,kj->k", a, a)[None, :] + 2.0 * frac * (delta @ a.T)
-              + frac**2 * np.einsum("nj,nj->n", delta, delta)[:, None])
-        aoe = np.sqrt(np.maximum(sq, 0.0)).mean(axis=1)  # (N,) [m]
-        logw = -self.tau * aoe
+        sq = frac * d2[:, None]
+        sq += delta @ (2.0 * a.T)
+        sq *= frac
+        sq += np.einsum("kj,kj->k", a, a)
+        np.maximum(sq, 0.0, out=sq)
+        np.sqrt(sq, out=sq)
+        logw = sq.sum(axis=1)
+        logw *= -self.tau / self.window  # -tau * AOE, AOE = mean distance [m]
         w = np.exp(logw - logw.max())
         w /= w.sum()
-        idx = np.searchsorted(np.cumsum(w), rng.random(self._n) * (1.0 - 1e-12))
-        idx = np.minimum(idx, self._n - 1)
+        idx = np.searchsorted(np.cumsum(w), u[:, 5] * (1.0 - 1e-12))
+        np.minimum(idx, self._n - 1, out=idx)
         if self.estimate == "weights":
             prob = np.bincount(intent, weights=w, minlength=self._k)
         self._intent = intent[idx]

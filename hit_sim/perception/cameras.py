@@ -79,10 +79,14 @@ def fuse_detections(positions: FloatArray, covariances: FloatArray) -> tuple[Flo
         raise ValueError("fuse_detections needs at least one detection")
     if len(positions) == 1:
         return positions[0].copy(), covariances[0].copy()
-    infos = inv3(covariances)
-    info = infos.sum(axis=0)
+    info = np.zeros((3, 3))
+    weighted = np.zeros(3)
+    for z_i, r_i in zip(positions, covariances, strict=True):  # a handful of views: loop
+        inv = inv3(r_i)
+        info += inv
+        weighted += inv @ z_i
     R = inv3(info)
-    z = R @ np.einsum("nij,nj->i", infos, positions)
+    z = R @ weighted
     return z, 0.5 * (R + R.T)
 
 

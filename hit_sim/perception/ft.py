@@ -97,6 +97,8 @@ class FTNoiseModel:
         self.noise = bool(noise)
         self._block = np.empty((0, 6))
         self._next = 0
+        self._std6 = np.repeat([self.force_std, self.torque_std], 3)
+        self._range6 = np.repeat([self.force_range, self.torque_range], 3)
 
     def _draw(self) -> FloatArray:
         # Normals are drawn in blocks (the same stream as one draw per call, far cheaper at 500 Hz).
@@ -109,14 +111,15 @@ class FTNoiseModel:
 
     def apply(self, force: ArrayLike, torque: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """Measured ``(force (3,) [N], torque (3,) [N m])`` for the true ones."""
-        f = np.asarray(force, dtype=float).reshape(3)
-        tau = np.asarray(torque, dtype=float).reshape(3)
+        w = self.apply_wrench(np.concatenate((np.asarray(force, dtype=float).reshape(3),
+                                              np.asarray(torque, dtype=float).reshape(3))))
+        return w[:3], w[3:]
+
+    def apply_wrench(self, wrench: FloatArray) -> FloatArray:
+        """Measured wrench (6,) ``[force, torque]`` for the true one (a new array)."""
         if self.noise:
-            n = self._draw()
-            f = f + self.force_std * n[:3]
-            tau = tau + self.torque_std * n[3:]
-        fr, tr = self.force_range, self.torque_range
-        return np.minimum(np.maximum(f, -fr), fr), np.minimum(np.maximum(tau, -tr), tr)
+            wrench = wrench + self._std6 * self._draw()
+        return np.minimum(np.maximum(wrench, -self._range6), self._range6)
 
 
 @dataclass(frozen=True)
@@ -146,8 +149,8 @@ class FTSensor:
         self._force_adr = self._sensor_adr(model, force_sensor)
         self._torque_adr = self._sensor_adr(model, torque_sensor)
         self.noise_model = FTNoiseModel(rng, noise=noise)
-        self._lp_force = LowPassFilter(cutoff_hz, dt)
-        self._lp_torque = LowPassFilter(cutoff_hz, dt)
+        self._lp = LowPassFilter(cutoff_hz, dt)  # on the wrench [force, torque] (6,)
+        self._idx = np.r_[self._force_adr:self._force_adr + 3, self._torque_adr:self._torque_adr + 3]
 
     @staticmethod
     def _sensor_adr(model: mujoco.MjModel, name: str) -> int:
@@ -167,9 +170,9 @@ class FTSensor:
 
     def read(self, data: mujoco.MjData) -> FTReading:
         """Sample the sensor once (call every physics step so the low-pass sees 500 Hz)."""
-        f, tau = self.noise_model.apply(*self.true_values(data))
-        return FTReading(f, tau, self._lp_force(f), self._lp_torque(tau))
+        w = self.noise_model.apply_wrench(data.sensordata[self._idx])
+        w_f = self._lp(w)
+        return FTReading(w[:3], w[3:], w_f[:3], w_f[3:])
 
     def reset(self) -> None:
-        self._lp_force.reset()
-        self._lp_torque.reset()
+        self._lp.reset()
