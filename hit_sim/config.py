@@ -89,7 +89,7 @@ class LowTrackerConfig:
 
     kind: str = _f("mif", "registered tracker name or import path module:Class")
     mutation_prob: float = _f(0.03, "MIF mutation probability p per update (alpha = 1 - p); authors' 0.01, calibrated", 0.0, 1.0)
-    particles_per_intention: int = _f(40, "particles per intention", 1, 10000)
+    particles_per_intention: int = _f(25, "particles per intention (authors: 10-100; 25 tracks as well as 60 here)", 1, 10000)
     window: int = _f(10, "observation window T_f [samples]; authors' 20 spans a whole reach here, calibrated", 2, 1000)
     update_every: int = _f(2, "update every this many samples", 1, 100)
     tau: float = _f(60.0, "weight temperature tau [1/m]; authors' about 10, calibrated", 0.0, 1e4)

@@ -64,8 +64,8 @@ tracking:
     kind: mif
     # MIF mutation probability p per update (alpha = 1 - p); authors' 0.01, calibrated [float; 0.0 <= value <= 1.0]
     mutation_prob: 0.03
-    # particles per intention [int; 1 <= value <= 10000]
-    particles_per_intention: 40
+    # particles per intention (authors: 10-100; 25 tracks as well as 60 here) [int; 1 <= value <= 10000]
+    particles_per_intention: 25
     # observation window T_f [samples]; authors' 20 spans a whole reach here, calibrated [int; 2 <= value <= 1000]
     window: 10
     # update every this many samples [int; 1 <= value <= 100]

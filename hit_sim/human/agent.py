@@ -387,11 +387,12 @@ class HumanAgent:
         return self._wrist_for_palm(top + [0, 0, PALM_ABOVE_PART + 0.001])
 
     def _wait_for_robot_clear(self, goal: np.ndarray) -> Generator[None, None, None]:
-        """React to the robot: wait while its TCP is near where the hand must go (up to patience)."""
+        """React to the robot: wait while its TCP is near where the hand must go and the robot is
+        at work or still moving away (up to patience)."""
         if not self.react_to_robot:
             return
         t_start = self._t
-        while (self._view is not None and self._view.busy
+        while (self._view is not None and (self._view.busy or self._tcp_speed > READY_SPEED)
                and np.linalg.norm(self._view.tcp[:2] - goal[:2]) < self.subject.slowdown_distance
                and self._t - t_start < self.subject.patience):
             self._sync()

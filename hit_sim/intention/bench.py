@@ -6,6 +6,7 @@ import time
 
 import numpy as np
 
+from hit_sim.config import HighTrackerConfig, LowTrackerConfig
 from hit_sim.intention._checks import check_int
 from hit_sim.intention.synthetic import (
     GOAL_CENTERS,
@@ -18,7 +19,7 @@ from hit_sim.intention.two_level import TwoLevelTracker
 
 
 def benchmark_updates(repeats: int = 300, seed: int = 0) -> dict[str, float]:
-    """Median wall time [ms] of tracker updates with default settings, 5 goals.
+    """Median wall time [ms] of tracker updates with the scenario's default settings, 5 goals.
 
     Keys: ``low_update_ms`` (one MIF call that runs a filter update), ``low_call_ms``
     (one ``update_low`` call averaged over calls, half of which only buffer at the
@@ -27,7 +28,9 @@ def benchmark_updates(repeats: int = 300, seed: int = 0) -> dict[str, float]:
     """
     repeats = check_int(repeats, "repeats", 1)
     rng = np.random.default_rng(seed)
-    tracker = TwoLevelTracker(GOAL_CENTERS, GOAL_HALF_SIZES, rng=np.random.default_rng(seed))
+    # The scenario's defaults (what a trial runs), not the classes' own (the authors' MIF values).
+    tracker = TwoLevelTracker.from_config(LowTrackerConfig(), HighTrackerConfig(), GOAL_CENTERS,
+                                          GOAL_HALF_SIZES, np.random.default_rng(seed))
     reach = min_jerk_reach(PREP_CENTER, GOAL_CENTERS[1], 0.8)
     n = 2 * repeats + tracker.history_len
     path = np.resize(reach, (n, 3)) + ar1_noise(n, 0.01, rng)

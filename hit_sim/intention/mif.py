@@ -182,7 +182,7 @@ class MutableIntentionFilter:
         # only (N, T_f) arrays are formed: |a_k|^2 + f (2 delta.a_k + f |delta|^2).
         a = start - observed  # (T_f, 3)
         sq = frac * d2[:, None]
-        sq += delta @ (2.0 * a.T)
+        sq += np.einsum("nj,kj->nk", delta, 2.0 * a)  # (no BLAS call: its threads cost more here)
         sq *= frac
         sq += np.einsum("kj,kj->k", a, a)
         np.maximum(sq, 0.0, out=sq)

@@ -215,7 +215,7 @@ class TwoLevelTracker:
         self._count += 1
         self.update_low(x)
         if self._count >= self.history_len and (self._count - self.history_len) % self.period_ticks == 0:
-            self.update_high(self._history.copy(), self._tcp_history.copy())
+            self.update_high(self._history, self._tcp_history)  # read only, no copies needed
         return self.low_posterior
 
     def _combine(self) -> np.ndarray:
