@@ -171,6 +171,8 @@ class InsertionModel:
 
     def pick(self, data: mujoco.MjData, i: int, hand_body: int) -> None:
         """Weld male ``i`` to the human's hand at their current relative pose."""
+        if self.state[i] in (PartState.INSERTING, PartState.ASSEMBLED):
+            raise ValueError(f"male {i + 1} is {self.state[i].name.lower()}: an assembled pair is not taken apart")
         eq = self.carry_eq[i]
         b = self.male_body[i]
         # relpose of body2 (male) in body1 (hand): eq_data[3:6] pos, [6:10] quat.

@@ -260,7 +260,13 @@ def summarize(rows: Sequence[Mapping[str, Any]]) -> list[SystemSummary]:
 def _cell(stats: MetricStats | None, decimals: int, pm: str) -> str:
     if stats is None:
         return "N/A"
+    if stats.n == 1:  # one trial has no spread to report
+        return f"{stats.mean:.{decimals}f}"
     return f"{stats.mean:.{decimals}f}{pm}{stats.std:.{decimals}f}"
+
+
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
 
 
 def summary_markdown(summary: Sequence[SystemSummary], title: str = "Sweep summary") -> str:
@@ -276,9 +282,10 @@ def summary_markdown(summary: Sequence[SystemSummary], title: str = "Sweep summa
         cells = [_cell(row.stats[k], d, " ± ") for k, _, d in SUMMARY_METRICS]
         lines.append("| " + " | ".join([row.label, *cells]) + " |")
     lines.append("")
-    lines.append("Mean ± sample standard deviation over trials; N/A where the system has no such quantity.")
+    lines.append("Mean ± sample standard deviation over trials (the mean alone from a single trial); "
+                 "N/A where the system has no such quantity.")
     for row in summary:
-        note = f"- {row.label}: {row.trials} trials"
+        note = f"- {row.label}: {_count(row.trials, 'trial')}"
         if row.errors:
             note += f", {row.errors} with errors (left out)"
         lines.append(note)

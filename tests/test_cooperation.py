@@ -83,3 +83,13 @@ def test_hit_recovers_failed_pushes_by_guidance() -> None:
     assert result.metrics["completed"]
     assert all(trial.insertion.assembled)
     assert result.metrics["guided_path"] > 0.0
+
+
+def test_hit_human_does_not_pull_out_a_part_the_robot_pushed_home_meanwhile() -> None:
+    # Seed 2 of s1: the human sets off to re-align part 3 while the robot, after the human's
+    # guidance, pushes it home; arriving, the human finds it assembled and leaves it (it used to
+    # take the assembled pair apart, then gave up on it).
+    trial = Trial(Scenario(system="hit", seed=2, time_limit=150.0))
+    m = trial.run().metrics
+    assert m["completed"] and m["failures"] == 0, m
+    assert all(trial.insertion.assembled)

@@ -128,8 +128,8 @@ def _check_summary_against_csv(out: Path) -> None:
             if not values:
                 cells.append("N/A")
                 continue
-            std = statistics.stdev(values) if len(values) > 1 else 0.0
-            cells.append(f"{statistics.fmean(values):.{digits}f} ± {std:.{digits}f}")
+            mean = f"{statistics.fmean(values):.{digits}f}"
+            cells.append(f"{mean} ± {statistics.stdev(values):.{digits}f}" if len(values) > 1 else mean)
         assert f"| {label} | " + " | ".join(cells) + " |" in md_lines
 
 
@@ -144,8 +144,9 @@ def test_error_rows_do_not_stop_the_sweep(tmp_path: Path) -> None:
     assert rows[2]["error"] is None
     md = (tmp_path / "e" / "summary.md").read_text()
     assert "- HIT System: 3 trials, 2 with errors (left out)" in md
-    # The summary uses only the clean trial: its std is zero.
-    assert f"| HIT System | {rows[2]['completion_time']:.1f} ± 0.0 |" in md
+    # The summary uses only the clean trial: its mean alone, no spread.
+    assert f"| HIT System | {rows[2]['completion_time']:.1f} |" in md
+    assert "± 0.0" not in md
 
 
 def test_out_folder_rules(tmp_path: Path) -> None:

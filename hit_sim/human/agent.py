@@ -423,13 +423,16 @@ class HumanAgent:
                                self.traj.end_position + [0, 0, 0.05]))
         yield from self._wait_until(self.traj.end_time)
 
-    def _align(self, i: int, *, carried: bool) -> Generator[None, None, None]:
-        """Reach region ``i``, align the part there (dwell), let go."""
+    def _align(self, i: int, *, carried: bool) -> Generator[None, None, bool]:
+        """Reach region ``i``, align the part there (dwell), let go. Returns False when a
+        re-alignment found the part already going home (the robot pushed it meanwhile)."""
         assert self._data is not None and self.traj is not None
         hover = self._region_hover(i)
         yield from self._wait_for_robot_clear(hover)
         yield from self._reach(hover + np.append(self.subject.draw_approach_error(self.rng)[:2], 0.0), i,
                                allow_change_of_mind=carried)
+        if not carried and self.insertion.state[i] in (PartState.INSERTING, PartState.ASSEMBLED):
+            return False  # a person does not pull an assembled pair apart
         if not carried:  # re-alignment: take hold of the part where it lies
             self._sync()
             self.traj.append(Reach(self.traj.end_time, 0.4, self.traj.end_position, self._part_grip_pose(i)))
@@ -449,6 +452,7 @@ class HumanAgent:
         self.traj.append(Reach(self.traj.end_time, 0.3, self.traj.end_position,
                                self.traj.end_position + [0, 0, 0.06]))
         yield from self._wait_until(self.traj.end_time)
+        return True
 
     def _back_to_rest(self) -> Generator[None, None, None]:
         self._sync()
@@ -629,7 +633,10 @@ class HumanAgent:
                 self._give_up(i)
                 continue
             self.adjustments[i] += 1
-            yield from self._align(i, carried=False)
+            if not (yield from self._align(i, carried=False)):
+                self.adjustments[i] -= 1  # nothing to fix after all
+                yield from self._back_to_rest()
+                continue
             if self.guidance in ("recovery", "always"):
                 yield from self._guide(i, push=self.guidance == "always")
             yield from self._back_to_rest()
