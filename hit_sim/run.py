@@ -247,6 +247,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _fail(str(exc), 2)
 
     update, close = _progress_bar(scenario.time_limit)
+    if scenario.output.video:  # the video takes far longer than the trial on a CPU: say so up front
+        print(f"{PROG}: running {scenario.name} (seed {scenario.seed}), then rendering its video "
+              f"into {out} (about a minute per minute of trial on a CPU)", file=sys.stderr)
     try:
         result, out = run_scenario(scenario, out, argv=argv, progress=update)
     except ConfigError as exc:
