@@ -109,7 +109,7 @@ class BayesFilter:
     def update(self, likelihood: np.ndarray) -> np.ndarray:
         """Eq. 3: multiply by ``likelihood`` (m,) >= 0 and normalise. Returns the posterior (m,)."""
         lik = self._check_vector(likelihood, "likelihood")
-        if np.any(lik < 0.0) or np.any(np.isnan(lik)) or np.any(np.isposinf(lik)):
+        if ((lik < 0.0) | np.isnan(lik) | (lik == np.inf)).any():
             raise ValueError(f"likelihood must be finite and non-negative, got {lik.tolist()}")
         with np.errstate(divide="ignore"):
             return self.update_log(np.log(lik))
@@ -117,7 +117,7 @@ class BayesFilter:
     def update_log(self, log_likelihood: np.ndarray) -> np.ndarray:
         """Eq. 3 with log-likelihoods (m,) (``-inf`` = impossible). Returns the posterior (m,)."""
         ll = self._check_vector(log_likelihood, "log_likelihood")
-        if np.any(np.isnan(ll)) or np.any(np.isposinf(ll)):
+        if (np.isnan(ll) | (ll == np.inf)).any():  # (array methods: this runs at 5 Hz per trial)
             raise ValueError(f"log_likelihood must not contain NaN or +inf, got {ll.tolist()}")
         with np.errstate(divide="ignore"):
             log_prior = np.log(self._posterior)

@@ -81,7 +81,7 @@ class GaussianILM:
         hist = np.asarray(history_human, dtype=float)
         if hist.ndim != 2 or hist.shape[1] != 3 or hist.shape[0] < 2:
             raise ValueError(f"history_human must have shape (T, 3) with T >= 2, got {hist.shape}")
-        if not np.all(np.isfinite(hist)):
+        if not np.isfinite(hist).all():
             raise ValueError("history_human must be finite")
         n_tr = hist.shape[0] - 1
         n = n_tr if self.n_predict is None else self.n_predict
@@ -90,7 +90,7 @@ class GaussianILM:
         steps = np.diff(hist, axis=0)
         # d̃ of Eq. 12, floored at min_step: a hand that intends a goal it is not at moves toward
         # it, so a resting hand is evidence for the goal it rests in (chosen; 0 = Eq. 12 as written).
-        d_mean = max(float(np.mean(np.linalg.norm(steps, axis=1))), self.min_step)
+        d_mean = max(float(np.sqrt(np.einsum("ij,ij->i", steps, steps)).mean()), self.min_step)
         prev = hist[-n - 1:-1]  # (n, 3)
         nxt = hist[-n:]
         if self.goal_point == "nearest":
@@ -102,7 +102,7 @@ class GaussianILM:
             fr_goal, inside, ee_step = self._fr_goal(prev, robot_state, hist.shape[0])
             goals = np.concatenate([goals, fr_goal[None]], axis=0)
         vec = goals - prev[None]
-        dist = np.linalg.norm(vec, axis=2, keepdims=True)
+        dist = np.sqrt(np.einsum("knj,knj->kn", vec, vec))[:, :, None]
         step_len = np.minimum(d_mean, dist)
         with np.errstate(invalid="ignore", divide="ignore"):
             unit = np.where(dist > 0.0, vec / dist, 0.0)
@@ -111,7 +111,8 @@ class GaussianILM:
             # Inside the moving FR region the goal moves with the end effector, and so does the hand
             # that holds on to it: the predicted step is the end effector's step.
             mean[-1] = np.where(inside, prev + ee_step, mean[-1])
-        sq = np.sum((nxt[None] - mean) ** 2, axis=(1, 2))
+        err = (nxt[None] - mean).reshape(len(mean), -1)
+        sq = np.einsum("kj,kj->k", err, err)
         return -0.5 * sq / self.sigma**2 - 3 * n * np.log(self.sigma * np.sqrt(2.0 * np.pi))
 
     def _fr_goal(self, prev: np.ndarray, robot_state: np.ndarray | None, t: int
@@ -134,10 +135,10 @@ class GaussianILM:
             tcp = tcp[-n - 1:-1]
         else:
             raise ValueError(f"robot_state must have shape (3,) or ({t}, 3), got {tcp.shape}")
-        if not np.all(np.isfinite(tcp)):
+        if not np.isfinite(tcp).all():
             raise ValueError("robot_state must be finite")
         off = prev - tcp
-        r = np.linalg.norm(off, axis=1, keepdims=True)
+        r = np.sqrt(np.einsum("nj,nj->n", off, off))[:, None]
         with np.errstate(invalid="ignore", divide="ignore"):
             surface = tcp + self.fr_radius * np.where(r > 0.0, off / r, 0.0)
         inside = r <= self.fr_radius

@@ -115,6 +115,11 @@ class HierarchicalTracker:
         """Marginal posterior of every level, bottom first (copies)."""
         return tuple(b.copy() for b in self._marginals[:-1]) + (self._top.posterior,)
 
+    @property
+    def top_posterior(self) -> np.ndarray:
+        """Posterior of the top level (a copy); ``posteriors[-1]`` without the other levels."""
+        return self._top.posterior
+
     def reset(self) -> None:
         """Return every level to its prior."""
         self._top.reset()
@@ -138,13 +143,13 @@ class HierarchicalTracker:
         m0 = self._sizes[0]
         if likelihood is not None:
             lik = np.asarray(likelihood, dtype=float)
-            if lik.shape != (m0,) or np.any(~np.isfinite(lik)) or np.any(lik < 0):
+            if lik.shape != (m0,) or (~np.isfinite(lik) | (lik < 0)).any():
                 raise ValueError(f"likelihood must be a finite non-negative ({m0},) array")
             with np.errstate(divide="ignore"):
                 ll = np.log(lik)
         else:
             ll = np.asarray(log_likelihood, dtype=float)
-            if ll.shape != (m0,) or np.any(np.isnan(ll)) or np.any(np.isposinf(ll)):
+            if ll.shape != (m0,) or (np.isnan(ll) | (ll == np.inf)).any():
                 raise ValueError(f"log_likelihood must be a ({m0},) array without NaN or +inf")
         conditionals = conditionals or {}
         n_lv = self.n_levels
@@ -193,9 +198,9 @@ class HierarchicalTracker:
             ok = sums > 0.0
             return np.where(ok[None, :], c / np.where(ok, sums, 1.0)[None, :],
                             r / r.sum(axis=0)[None, :])
-        if c.shape != want or np.any(~np.isfinite(c)) or np.any(c < 0.0):
+        if c.shape != want or (~np.isfinite(c) | (c < 0.0)).any():
             raise ValueError(f"conditional of level {l_idx} must be a finite non-negative {want} array")
-        if np.any(np.abs(c.sum(axis=0) - 1.0) > 1e3 * SUM_TOL):
+        if (np.abs(c.sum(axis=0) - 1.0) > 1e3 * SUM_TOL).any():
             raise ValueError(f"conditional of level {l_idx}: columns must sum to 1, "
                              f"got {c.sum(axis=0).tolist()}")
         return c

@@ -154,7 +154,7 @@ class TwoLevelTracker:
     @property
     def high_posterior(self) -> np.ndarray:
         """(2,) posterior over ``HIGH_LABELS``."""
-        return self.hierarchy.posteriors[-1]
+        return self.hierarchy.top_posterior
 
     def reset(self) -> None:
         """Forget everything: MIF, hierarchy and the internal wrist history."""
@@ -225,7 +225,7 @@ class TwoLevelTracker:
         scaled by P(CE), and P(CO) on failure recovery; written out, since it runs at 30 Hz.
         """
         p = self.mif.probabilities
-        high = self.hierarchy.posteriors[-1]
+        high = self.hierarchy.top_posterior
         out = np.empty(len(LOW_LABELS))
         out[:FR_INDEX] = p * (high[CE] / p.sum())
         out[FR_INDEX] = high[CO]

@@ -150,6 +150,12 @@ class SkeletonDetector:
         self.noise_std = np.array(noise_std, dtype=float)
         self.depth_std = depth_ratio * self.noise_std
         self.dropout = np.array(dropout, dtype=float)
+        # Per view: R = c_lat^2 I + (c_dep^2 - c_lat^2) a a^T along the viewing axis a; the floor
+        # keeps R invertible for noiseless views.
+        c_lat2 = np.maximum(self.noise_std, 1e-6) ** 2
+        c_dep2 = np.maximum(self.depth_std, 1e-6) ** 2
+        self._lateral_cov = c_lat2[:, None, None] * np.eye(3)
+        self._depth_excess = (c_dep2 - c_lat2)[:, None, None]
         self.occlusion = bool(occlusion)
         self.check_fov = bool(check_fov)
         self.margin = float(occlusion_margin_m)
@@ -213,10 +219,7 @@ class SkeletonDetector:
         rays = wrist - data.cam_xpos[self.cam_ids]  # (n, 3) camera -> wrist
         norms = np.linalg.norm(rays, axis=1, keepdims=True)
         axes = rays / np.maximum(norms, 1e-9)  # viewing (depth) direction per view
-        c_lat2 = np.maximum(self.noise_std, 1e-6) ** 2  # floor keeps R invertible for noiseless views
-        c_dep2 = np.maximum(self.depth_std, 1e-6) ** 2
-        covariances = (c_lat2[:, None, None] * np.eye(3)
-                       + (c_dep2 - c_lat2)[:, None, None] * axes[:, :, None] * axes[:, None, :])
+        covariances = self._lateral_cov + self._depth_excess * axes[:, :, None] * axes[:, None, :]
         if self.check_fov:
             xmat = data.cam_xmat[self.cam_ids].reshape(n, 3, 3)
             rel = np.einsum("nji,nj->ni", xmat, rays)  # ray in camera frame
