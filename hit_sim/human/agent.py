@@ -278,8 +278,9 @@ class HumanAgent:
         """The wrist for a planned ``wrist`` while the hand holds the gripper.
 
         A hand cannot run ahead of what it holds: its palm stays within the stretch at which
-        the coupling reaches the subject's force limit of the hold point. A plan that goes
-        faster than the robot gives is followed that much behind (the force stays at the limit).
+        the coupling pulls with the subject's force limit, measured from the hold point. A plan
+        that goes faster than the robot gives is followed that much behind (the force stays at
+        the limit).
         """
         # The palm's offset from the wrist as of the last kinematics (the yaw changes slowly).
         palm = wrist + (data.site_xpos[self.palm_site] - data.mocap_pos[self.mocap])

@@ -59,7 +59,7 @@ class SubjectProfile:
     guide_damping: float = _p(1.0, 200.0, "damping of the hand-gripper spring [N s/m]")
     guide_force_limit: float = _p(5.0, 25.0, "largest guiding force [N] (F/T range is 50 N)")
     patience: float = _p(2.0, 120.0, "how long the human waits for the robot before re-aligning / giving up [s]")
-    slowdown_distance: float = _p(0.0, 1.0, "the human slows down when the robot is closer than this [m]")
+    slowdown_distance: float = _p(0.0, 1.0, "the human waits while the robot, at work or moving, is closer than this to where the hand must go [m]")
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
