@@ -199,8 +199,6 @@ class Trial:
         lower = (np.linalg.norm(hx[:, None, :] - rx[None, :, :], axis=2)
                  - rb[self.human_geoms][:, None] - rb[self.robot_geoms][None, :])
         best = cap
-        if lower.min() >= best:
-            return best
         for flat in np.argsort(lower, axis=None):
             i, j = divmod(int(flat), len(self.robot_geoms))
             if lower[i, j] >= best:

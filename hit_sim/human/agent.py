@@ -432,9 +432,9 @@ class HumanAgent:
         yield from self._wait_for_robot_clear(hover)
         yield from self._reach(hover + np.append(self.subject.draw_approach_error(self.rng)[:2], 0.0), i,
                                allow_change_of_mind=carried)
-        if not carried and self.insertion.state[i] in (PartState.INSERTING, PartState.ASSEMBLED):
-            return False  # a person does not pull an assembled pair apart
         if not carried:  # re-alignment: take hold of the part where it lies
+            if self.insertion.state[i] in (PartState.INSERTING, PartState.ASSEMBLED):
+                return False  # pushed home meanwhile: a person does not pull the pair apart
             self._sync()
             self.traj.append(Reach(self.traj.end_time, 0.4, self.traj.end_position, self._part_grip_pose(i)))
             yield from self._wait_until(self.traj.end_time)

@@ -12,6 +12,14 @@ from hit_sim.errors import ConfigError
 SUM_TOL = 1e-9
 
 
+def has_nan_or_posinf(a: np.ndarray) -> bool:
+    """Whether ``a`` holds NaN or +inf (-inf, an impossible outcome in the log domain, is allowed).
+
+    Array methods, not ``np.any``/``np.isposinf``: this runs on every tracker update.
+    """
+    return bool((np.isnan(a) | (a == np.inf)).any())
+
+
 def as_distribution(values: np.ndarray | list[float] | tuple[float, ...], name: str,
                     m: int | None = None) -> np.ndarray:
     """Return ``values`` as a normalised float (m,) probability vector.

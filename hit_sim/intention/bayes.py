@@ -10,7 +10,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from hit_sim.errors import ConfigError
-from hit_sim.intention._checks import SUM_TOL, as_distribution, check_int
+from hit_sim.intention._checks import SUM_TOL, as_distribution, check_int, has_nan_or_posinf
 
 
 @runtime_checkable
@@ -109,7 +109,7 @@ class BayesFilter:
     def update(self, likelihood: np.ndarray) -> np.ndarray:
         """Eq. 3: multiply by ``likelihood`` (m,) >= 0 and normalise. Returns the posterior (m,)."""
         lik = self._check_vector(likelihood, "likelihood")
-        if ((lik < 0.0) | np.isnan(lik) | (lik == np.inf)).any():
+        if (lik < 0.0).any() or has_nan_or_posinf(lik):
             raise ValueError(f"likelihood must be finite and non-negative, got {lik.tolist()}")
         with np.errstate(divide="ignore"):
             return self.update_log(np.log(lik))
@@ -117,7 +117,7 @@ class BayesFilter:
     def update_log(self, log_likelihood: np.ndarray) -> np.ndarray:
         """Eq. 3 with log-likelihoods (m,) (``-inf`` = impossible). Returns the posterior (m,)."""
         ll = self._check_vector(log_likelihood, "log_likelihood")
-        if (np.isnan(ll) | (ll == np.inf)).any():  # (array methods: this runs at 5 Hz per trial)
+        if has_nan_or_posinf(ll):
             raise ValueError(f"log_likelihood must not contain NaN or +inf, got {ll.tolist()}")
         with np.errstate(divide="ignore"):
             log_prior = np.log(self._posterior)

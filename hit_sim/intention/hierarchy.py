@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hit_sim.errors import ConfigError
-from hit_sim.intention._checks import SUM_TOL, as_distribution, check_range
+from hit_sim.intention._checks import SUM_TOL, as_distribution, check_range, has_nan_or_posinf
 from hit_sim.intention.bayes import BayesFilter
 from hit_sim.intention.transition import transition_matrix
 
@@ -149,7 +149,7 @@ class HierarchicalTracker:
                 ll = np.log(lik)
         else:
             ll = np.asarray(log_likelihood, dtype=float)
-            if ll.shape != (m0,) or (np.isnan(ll) | (ll == np.inf)).any():
+            if ll.shape != (m0,) or has_nan_or_posinf(ll):
                 raise ValueError(f"log_likelihood must be a ({m0},) array without NaN or +inf")
         conditionals = conditionals or {}
         n_lv = self.n_levels

@@ -164,9 +164,8 @@ class FTSensor:
 
     def true_values(self, data: mujoco.MjData) -> tuple[FloatArray, FloatArray]:
         """Noise-free ``(force, torque)`` from ``data.sensordata``."""
-        sd = data.sensordata
-        return (sd[self._force_adr:self._force_adr + 3].copy(),
-                sd[self._torque_adr:self._torque_adr + 3].copy())
+        w = data.sensordata[self._idx]  # (fancy indexing: a copy)
+        return w[:3], w[3:]
 
     def read(self, data: mujoco.MjData) -> FTReading:
         """Sample the sensor once (call every physics step so the low-pass sees 500 Hz)."""
