@@ -95,8 +95,15 @@ class HandCoupling:
         self._vel = np.zeros(6)
 
     def hold_point(self, data: mujoco.MjData) -> np.ndarray:
-        R = data.site_xmat[self.grasp_site].reshape(3, 3)
-        return data.site_xpos[self.grasp_site] + R @ self.hold_local
+        return np.array(self._hold(data))
+
+    def _hold(self, data: mujoco.MjData) -> tuple[float, float, float]:
+        """World hold point (x, y, z) [m] in scalars: it is needed every physics step while
+        guiding. The hold point lies on the handle frame's y axis (``hold_local``)."""
+        R = data.site_xmat[self.grasp_site]
+        g = data.site_xpos[self.grasp_site]
+        hy = self.hold_local[1]
+        return (g[0] + R[1] * hy, g[1] + R[4] * hy, g[2] + R[7] * hy)
 
     def hold_velocity(self, data: mujoco.MjData) -> np.ndarray:
         mujoco.mj_objectVelocity(self.model, data, mujoco.mjtObj.mjOBJ_SITE, self.grasp_site, self._vel, 0)
@@ -124,10 +131,7 @@ class HandCoupling:
         """
         if not self.engaged:
             return self.force
-        R = data.site_xmat[self.grasp_site]
-        g = data.site_xpos[self.grasp_site]
-        hy = self.hold_local[1]
-        hold = (g[0] + R[1] * hy, g[1] + R[4] * hy, g[2] + R[7] * hy)
+        hold = self._hold(data)
         mujoco.mj_objectVelocity(self.model, data, mujoco.mjtObj.mjOBJ_SITE, self.grasp_site, self._vel, 0)
         palm = data.site_xpos[self.palm_site]
         k, c, v = self.stiffness, self.damping, self._vel
