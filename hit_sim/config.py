@@ -84,7 +84,7 @@ class LowTrackerConfig:
     T_f = 20, tau = 10): the simulated reaches last 0.5-1 s, so the authors' 20-sample
     window at 30 Hz covers a whole reach and the filter only turned once the hand had
     arrived. A 10-sample window, sharper weights and more mutation follow a new reach
-    within about 0.3 s and raise the frame-wise accuracy from about 0.73 to 0.85 (README).
+    within about 0.3 s; with them the frame-wise accuracy is about 0.90 / 0.96 (README).
     """
 
     kind: str = _f("mif", "registered tracker name or import path module:Class")
