@@ -3,9 +3,10 @@
 The controller owns a robot-only copy of the model (``ur5e_handE.xml``) for the
 IK, so the work cell's free parts never enter the QP. Each call maps the arm's
 measured joint positions and a TCP target (a pose, or a linear velocity that
-is integrated into one) to joint velocities, solved by ``mink.solve_ik`` with a
-frame task on ``tcp``, a posture task, configuration limits and joint-speed
-limits scaled by ``speed_scale``, a share of the UR5e's maximum speeds. The
+is integrated into one) to joint velocities: mink's IK QP (``mink.build_ik``,
+solved by DAQP as ``mink.solve_ik`` would solve it) with a frame task on
+``tcp``, a posture task, configuration limits and joint-speed limits scaled by
+``speed_scale``, a share of the UR5e's maximum speeds. The
 TCP's linear speed is capped at ``speed_scale`` × 1 m/s (UR5e datasheet) by
 limiting the step towards the target. (The trial's coexistence share is the
 paper's 30 % slider times URScript's 0.25 m/s tool speed: 0.075; see
@@ -16,8 +17,10 @@ external forces.
 
 from __future__ import annotations
 
+from ctypes import c_int
 from dataclasses import dataclass
 
+import daqp
 import mink
 import mujoco
 import numpy as np
@@ -32,6 +35,24 @@ TOOL_DOWN_QUAT = np.array([0.0, 1.0, 0.0, 0.0])  # wxyz, rotation of pi about x
 # the velocity servo resolves in one 33 ms tick).
 AT_TARGET_POS = 2e-4  # [m]
 AT_TARGET_ROT = 2e-3  # [rad]
+# DAQP's "no lower bound" for one-sided rows G dq <= h (as the qpsolvers front end passes it).
+_NO_LOWER = -1e30
+
+
+class FixedVelocityLimit(mink.Limit):
+    """``mink.VelocityLimit`` whose constraint is built once: ``-v_max dt <= dq <= v_max dt``
+    depends on neither the configuration nor anything but ``dt``, so each tick reuses the same
+    ``(G, h)`` (the same numbers mink's limit returns, without rebuilding them at 30 Hz)."""
+
+    def __init__(self, model: mujoco.MjModel, velocities: dict[str, float], dt: float) -> None:
+        self._limit = mink.VelocityLimit(model, velocities)
+        self._dt = dt
+        self._constraint = self._limit.compute_qp_inequalities(None, dt)
+
+    def compute_qp_inequalities(self, configuration: mink.Configuration, dt: float) -> mink.Constraint:
+        if dt != self._dt:
+            return self._limit.compute_qp_inequalities(configuration, dt)
+        return self._constraint
 
 
 @dataclass(frozen=True)
@@ -103,6 +124,8 @@ class ArmController:
         self.speed_scale = speed_scale
         self.ik_failures = 0
         self._rest_checks = 0
+        self._sense: np.ndarray | None = None
+        self._blower = np.empty(0)
         self.set_speed_scale(speed_scale)
 
     def set_speed_scale(self, speed_scale: float) -> None:
@@ -113,7 +136,7 @@ class ArmController:
         vmax = C.UR5E_MAX_JOINT_SPEED * speed_scale
         self.limits = [
             mink.ConfigurationLimit(self.ik_model),
-            mink.VelocityLimit(self.ik_model, dict.fromkeys(C.ARM_JOINTS, vmax)),
+            FixedVelocityLimit(self.ik_model, dict.fromkeys(C.ARM_JOINTS, vmax), self.dt),
         ]
         self.max_tcp_speed = C.UR5E_MAX_TCP_SPEED * speed_scale
 
@@ -149,21 +172,30 @@ class ArmController:
             goal = pos + step * (max_step / dist)
         target = mink.SE3.from_rotation_and_translation(mink.SO3(np.asarray(target_quat, float)), goal)
         self.tcp_task.set_target(target)
-        try:
-            v = mink.solve_ik(
-                self.configuration,
-                [self.tcp_task, self.posture_task],
-                self.dt,
-                solver="daqp",
-                damping=1e-3,
-                limits=self.limits,
-            )
-        except mink.NoSolutionFound:
+        dq = self._solve()
+        if dq is None:
             # Infeasible under the limits (e.g. a joint pressed against its range): stop the arm
             # for this tick rather than command something unsafe; counted in ``ik_failures``.
             self.ik_failures += 1
             return np.zeros(len(self._arm_v))
-        return v[self._arm_v]
+        return dq[self._arm_v] / self.dt
+
+    def _solve(self) -> np.ndarray | None:
+        """mink's IK QP (``mink.build_ik``: tasks, damping 1e-3, limits) solved by DAQP; the
+        displacement ``dq`` over one tick, or None when DAQP finds no solution.
+
+        This is what ``mink.solve_ik(..., solver="daqp")`` does, less its per-call layers: the
+        problem goes to DAQP as the qpsolvers front end would pass it (one-sided rows), so the
+        solution is the same to the bit; mink's limit check, which only logs, is skipped.
+        """
+        problem = mink.build_ik(self.configuration, [self.tcp_task, self.posture_task], self.dt,
+                                damping=1e-3, limits=self.limits)
+        G, h = problem.G, problem.h
+        if self._sense is None or len(self._sense) != len(h):
+            self._sense = np.zeros(len(h), dtype=c_int)
+            self._blower = np.full(len(h), _NO_LOWER)
+        x, _, exitflag, _ = daqp.solve(problem.P, problem.q, G, h, self._blower, self._sense)
+        return x if exitflag > 0 else None
 
     def _at_rest(self, q_arm: np.ndarray, T: mink.SE3, target_quat: np.ndarray) -> bool:
         """The tool is at the target orientation and the posture needs no correction."""
