@@ -154,14 +154,21 @@ class SkeletonDetector:
         # keeps R invertible for noiseless views.
         c_lat2 = np.maximum(self.noise_std, 1e-6) ** 2
         c_dep2 = np.maximum(self.depth_std, 1e-6) ** 2
-        self._lateral_cov = c_lat2[:, None, None] * np.eye(3)
-        self._depth_excess = (c_dep2 - c_lat2)[:, None, None]
+        self._lateral_var = c_lat2.tolist()
+        self._depth_excess_var = (c_dep2 - c_lat2).tolist()
+        self._noise_std = self.noise_std.tolist()
+        self._depth_std = self.depth_std.tolist()
+        self._dropout = self.dropout.tolist()
         self.occlusion = bool(occlusion)
         self.check_fov = bool(check_fov)
         self.margin = float(occlusion_margin_m)
         half_fovy = np.radians(model.cam_fovy[self.cam_ids]) / 2.0
         self._tan_half_fovy = np.tan(half_fovy)
         self._tan_half_fovx = aspect * self._tan_half_fovy
+        self._tan_half_fovy = self._tan_half_fovy.tolist()
+        self._tan_half_fovx = self._tan_half_fovx.tolist()
+        self._origin = np.zeros(3)
+        self._unit = np.zeros(3)
         self._geomid = np.zeros(1, dtype=np.int32)
         # Rays test only collision geometry (group 0: table, floor, human; group 3: robot and
         # parts), not the visual meshes, which have the same outline and cost far more.
@@ -188,12 +195,18 @@ class SkeletonDetector:
 
     def line_of_sight(self, data: mujoco.MjData, k: int, point: FloatArray) -> bool:
         """Whether nothing but ignored geoms lies between camera ``k`` and ``point`` (3,) [m]."""
-        origin = data.cam_xpos[self.cam_ids[k]].copy()
-        vec = point - origin
-        dist = float(np.linalg.norm(vec))
+        px, py, pz = (float(c) for c in point)
+        return self._clear(data, self.cam_ids[k], px, py, pz)
+
+    def _clear(self, data: mujoco.MjData, cid: int, px: float, py: float, pz: float) -> bool:
+        ox, oy, oz = data.cam_xpos[cid].tolist()
+        vx, vy, vz = px - ox, py - oy, pz - oz
+        dist = math.sqrt(vx * vx + vy * vy + vz * vz)
         if dist < 1e-9:
             return True
-        unit = vec / dist
+        unit, origin = self._unit, self._origin
+        unit[:] = (vx / dist, vy / dist, vz / dist)
+        origin[:] = (ox, oy, oz)
         travelled = 0.0
         reach = dist - self.margin
         for _ in range(_MAX_RAY_HOPS):
@@ -204,39 +217,56 @@ class SkeletonDetector:
             if int(self._geomid[0]) not in self.ignore_geom_ids:
                 return False
             step = hit + 1e-4  # continue just past the ignored geom's surface
-            origin = origin + step * unit
+            origin += step * unit
             travelled += step
         return True
 
     # -- detection --
     def detect(self, data: mujoco.MjData) -> ViewDetections:
-        """Detections for the current kinematics of ``data`` (after mj_forward / mj_step)."""
+        """Detections for the current kinematics of ``data`` (after mj_forward / mj_step).
+
+        Written per view in Python floats: a frame is a handful of 3-vectors, for which
+        numpy's per-call cost exceeds the arithmetic.
+        """
         n = len(self.cameras)
-        wrist = data.xpos[self.wrist_id].copy()
+        wx, wy, wz = data.xpos[self.wrist_id].tolist()
         # Fixed number of draws per frame: dropouts (n,), lateral (n, 3), depth (n,).
-        u_drop = self.rng.random(n)
-        noise = self.rng.standard_normal((n, 4))
-        rays = wrist - data.cam_xpos[self.cam_ids]  # (n, 3) camera -> wrist
-        norms = np.linalg.norm(rays, axis=1, keepdims=True)
-        axes = rays / np.maximum(norms, 1e-9)  # viewing (depth) direction per view
-        covariances = self._lateral_cov + self._depth_excess * axes[:, :, None] * axes[:, None, :]
-        if self.check_fov:
-            xmat = data.cam_xmat[self.cam_ids].reshape(n, 3, 3)
-            rel = np.einsum("nji,nj->ni", xmat, rays)  # ray in camera frame
-            depth = -rel[:, 2]  # MuJoCo cameras look along their -z axis
-            visible = ((depth > 0.0)
-                       & (np.abs(rel[:, 0]) <= self._tan_half_fovx * depth)
-                       & (np.abs(rel[:, 1]) <= self._tan_half_fovy * depth))
-        else:
-            visible = np.ones(n, dtype=bool)
-        if self.occlusion:
-            for k in range(n):
-                if visible[k]:
-                    visible[k] = self.line_of_sight(data, k, wrist)
-        detected = visible & (u_drop >= self.dropout)
-        along = np.einsum("ni,ni->n", noise[:, :3], axes)
-        lateral = noise[:, :3] - along[:, None] * axes
-        positions = (wrist + self.noise_std[:, None] * lateral
-                     + (self.depth_std * noise[:, 3])[:, None] * axes)
-        positions[~detected] = np.nan
-        return ViewDetections(self.cameras, positions, covariances, visible, detected)
+        u_drop = self.rng.random(n).tolist()
+        noise = self.rng.standard_normal((n, 4)).tolist()
+        cam_pos = data.cam_xpos[self.cam_ids].tolist()
+        cam_mat = data.cam_xmat[self.cam_ids].tolist()
+        nan = math.nan
+        positions, covariances, visible, detected = [], [], [], []
+        for k in range(n):
+            cx, cy, cz = cam_pos[k]
+            rx, ry, rz = wx - cx, wy - cy, wz - cz  # camera -> wrist
+            norm = max(math.sqrt(rx * rx + ry * ry + rz * rz), 1e-9)
+            ax, ay, az = rx / norm, ry / norm, rz / norm  # viewing (depth) direction
+            lat, exc = self._lateral_var[k], self._depth_excess_var[k]
+            covariances.append([[lat + exc * ax * ax, exc * ax * ay, exc * ax * az],
+                                [exc * ay * ax, lat + exc * ay * ay, exc * ay * az],
+                                [exc * az * ax, exc * az * ay, lat + exc * az * az]])
+            seen = True
+            if self.check_fov:
+                m = cam_mat[k]  # row-major camera frame axes (columns)
+                rel0 = m[0] * rx + m[3] * ry + m[6] * rz  # ray in the camera frame
+                rel1 = m[1] * rx + m[4] * ry + m[7] * rz
+                depth = -(m[2] * rx + m[5] * ry + m[8] * rz)  # MuJoCo cameras look along -z
+                seen = (depth > 0.0 and abs(rel0) <= self._tan_half_fovx[k] * depth
+                        and abs(rel1) <= self._tan_half_fovy[k] * depth)
+            if seen and self.occlusion:
+                seen = self._clear(data, self.cam_ids[k], wx, wy, wz)
+            hit = seen and u_drop[k] >= self._dropout[k]
+            visible.append(seen)
+            detected.append(hit)
+            if hit:
+                n0, n1, n2, n3 = noise[k]
+                along = (n0 * ax + n2 * az) + n1 * ay  # numpy's einsum order, to the bit
+                s_lat, s_dep = self._noise_std[k], self._depth_std[k] * n3
+                positions.append([wx + s_lat * (n0 - along * ax) + s_dep * ax,
+                                  wy + s_lat * (n1 - along * ay) + s_dep * ay,
+                                  wz + s_lat * (n2 - along * az) + s_dep * az])
+            else:
+                positions.append([nan, nan, nan])
+        return ViewDetections(self.cameras, np.array(positions), np.array(covariances),
+                              np.array(visible), np.array(detected))
