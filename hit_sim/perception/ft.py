@@ -95,15 +95,15 @@ class FTNoiseModel:
         self.force_range = float(force_range)
         self.torque_range = float(torque_range)
         self.noise = bool(noise)
-        self._block = np.empty((0, 6))
+        self._block: list[list[float]] = []
         self._next = 0
-        self._std6 = np.repeat([self.force_std, self.torque_std], 3)
-        self._range6 = np.repeat([self.force_range, self.torque_range], 3)
+        self._std6 = [self.force_std] * 3 + [self.torque_std] * 3
+        self._range6 = [self.force_range] * 3 + [self.torque_range] * 3
 
-    def _draw(self) -> FloatArray:
+    def _draw(self) -> list[float]:
         # Normals are drawn in blocks (the same stream as one draw per call, far cheaper at 500 Hz).
         if self._next >= len(self._block):
-            self._block = self.rng.standard_normal((_NOISE_BLOCK, 6))
+            self._block = self.rng.standard_normal((_NOISE_BLOCK, 6)).tolist()
             self._next = 0
         row = self._block[self._next]
         self._next += 1
@@ -117,9 +117,13 @@ class FTNoiseModel:
 
     def apply_wrench(self, wrench: FloatArray) -> FloatArray:
         """Measured wrench (6,) ``[force, torque]`` for the true one (a new array)."""
+        return np.array(self.apply_list(np.asarray(wrench, dtype=float).tolist()))
+
+    def apply_list(self, wrench: list[float]) -> list[float]:
+        """:meth:`apply_wrench` on six Python floats (the sensor's 500 Hz path)."""
         if self.noise:
-            wrench = wrench + self._std6 * self._draw()
-        return np.minimum(np.maximum(wrench, -self._range6), self._range6)
+            wrench = [w + s * n for w, s, n in zip(wrench, self._std6, self._draw(), strict=True)]
+        return [min(max(w, -r), r) for w, r in zip(wrench, self._range6, strict=True)]
 
 
 @dataclass(frozen=True)
@@ -149,7 +153,8 @@ class FTSensor:
         self._force_adr = self._sensor_adr(model, force_sensor)
         self._torque_adr = self._sensor_adr(model, torque_sensor)
         self.noise_model = FTNoiseModel(rng, noise=noise)
-        self._lp = LowPassFilter(cutoff_hz, dt)  # on the wrench [force, torque] (6,)
+        self._lp = LowPassFilter(cutoff_hz, dt)  # its alpha, on the wrench [force, torque] (6,)
+        self._y: list[float] | None = None
         self._idx = np.r_[self._force_adr:self._force_adr + 3, self._torque_adr:self._torque_adr + 3]
 
     @staticmethod
@@ -168,10 +173,23 @@ class FTSensor:
         return w[:3], w[3:]
 
     def read(self, data: mujoco.MjData) -> FTReading:
-        """Sample the sensor once (call every physics step so the low-pass sees 500 Hz)."""
-        w = self.noise_model.apply_wrench(data.sensordata[self._idx])
-        w_f = self._lp(w)
-        return FTReading(w[:3], w[3:], w_f[:3], w_f[3:])
+        """Sample the sensor once (call every physics step so the low-pass sees 500 Hz).
+
+        Six numbers at 500 Hz: the noise, the saturation and the low-pass (``LowPassFilter``'s
+        ``y += a (x - y)``, its state kept here as floats) run on Python floats.
+        """
+        sd = data.sensordata
+        fa, ta = self._force_adr, self._torque_adr
+        w = self.noise_model.apply_list(sd[fa:fa + 3].tolist() + sd[ta:ta + 3].tolist())
+        y = self._y
+        if y is None:
+            y = list(w)
+        else:
+            a = self._lp.alpha
+            y = [yi + a * (wi - yi) for yi, wi in zip(y, w, strict=True)]
+        self._y = y
+        raw, filtered = np.array(w), np.array(y)
+        return FTReading(raw[:3], raw[3:], filtered[:3], filtered[3:])
 
     def reset(self) -> None:
-        self._lp.reset()
+        self._y = None
