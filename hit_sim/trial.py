@@ -153,6 +153,10 @@ class Trial:
                          "wrist_3_link", C.GRIPPER_BODY, "left_finger", "right_finger")}
         self.robot_geoms = [g for g in range(self.model.ngeom)
                             if self.model.geom_bodyid[g] in robot_bodies and self.model.geom_contype[g]]
+        self._human_idx = np.array(self.human_geoms)
+        self._robot_idx = np.array(self.robot_geoms)
+        self._rbound_h = self.model.geom_rbound[self._human_idx][:, None]
+        self._rbound_r = self.model.geom_rbound[self._robot_idx][None, :]
         self._is_human = np.zeros(self.model.ngeom, bool)
         self._is_human[self.human_geoms] = True
         self._is_robot = np.zeros(self.model.ngeom, bool)
@@ -193,12 +197,14 @@ class Trial:
         Pairs whose bounding spheres are farther apart than the best distance so far are skipped.
         """
         d = self.data
-        hx = d.geom_xpos[self.human_geoms]
-        rx = d.geom_xpos[self.robot_geoms]
-        rb = self.model.geom_rbound
-        lower = (np.linalg.norm(hx[:, None, :] - rx[None, :, :], axis=2)
-                 - rb[self.human_geoms][:, None] - rb[self.robot_geoms][None, :])
+        hx = d.geom_xpos[self._human_idx]
+        rx = d.geom_xpos[self._robot_idx]
+        lower = np.linalg.norm(hx[:, None, :] - rx[None, :, :], axis=2)
+        lower -= self._rbound_h
+        lower -= self._rbound_r
         best = cap
+        if lower.min() >= best:
+            return best
         for flat in np.argsort(lower, axis=None):
             i, j = divmod(int(flat), len(self.robot_geoms))
             if lower[i, j] >= best:
