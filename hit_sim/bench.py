@@ -79,6 +79,9 @@ def bench_trials(physics_rate: float, repeats: int = 3, time_limit: float = 60.0
     from hit_sim.config import Scenario
     from hit_sim.trial import run_trial
 
+    # A short trial first: the process's one-time costs (numba loading the compiled tracker
+    # kernels, a few tenths of a second) are not a trial's.
+    run_trial(Scenario(system="hit", seed=0, time_limit=1.0))
     out: dict[str, Any] = {}
     for system in systems:
         rtf, ratio, parts = [], [], []

@@ -18,6 +18,15 @@ from hit_sim.intention.synthetic import (
 from hit_sim.intention.two_level import TwoLevelTracker
 
 
+def _warm_up() -> None:
+    """Run each compiled kernel once, so the process's one-time numba load (a few tenths of a
+    second, once per process) is not timed as an update."""
+    tracker = TwoLevelTracker.from_config(LowTrackerConfig(), HighTrackerConfig(), GOAL_CENTERS,
+                                          GOAL_HALF_SIZES, np.random.default_rng(0))
+    for i in range(tracker.history_len + 2):
+        tracker.step(PREP_CENTER + [0.01 * i, 0.0, 0.0], PREP_CENTER)
+
+
 def benchmark_updates(repeats: int = 300, seed: int = 0) -> dict[str, float]:
     """Median wall time [ms] of tracker updates with the scenario's default settings, 5 goals.
 
@@ -28,6 +37,7 @@ def benchmark_updates(repeats: int = 300, seed: int = 0) -> dict[str, float]:
     """
     repeats = check_int(repeats, "repeats", 1)
     rng = np.random.default_rng(seed)
+    _warm_up()
     # The scenario's defaults (what a trial runs), not the classes' own (the authors' MIF values).
     tracker = TwoLevelTracker.from_config(LowTrackerConfig(), HighTrackerConfig(), GOAL_CENTERS,
                                           GOAL_HALF_SIZES, np.random.default_rng(seed))

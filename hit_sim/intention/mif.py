@@ -26,6 +26,7 @@ from __future__ import annotations
 import numpy as np
 
 from hit_sim.errors import ConfigError
+from hit_sim.intention._kernels import mif_step, mutate_into
 from hit_sim.intention._checks import (
     as_half_sizes,
     as_points,
@@ -90,8 +91,6 @@ class MutableIntentionFilter:
         self._k = k
         self._n = k * self.particles_per_intention
         self._buf = np.zeros((self.window + 1, 3))
-        # Step indices 1..T_f of the compared points, as a (1, T_f) row.
-        self._steps = np.arange(1, self.window + 1, dtype=float)[None, :]
         # Per intention: the low corner of its goal box and the box's extent (the ILM's samples).
         self._boxes = np.hstack([self._centers - self._half, 2.0 * self._half])
         self.reset()
@@ -154,49 +153,18 @@ class MutableIntentionFilter:
             return g.copy()
         if u is None:
             u = self._rng.random(g.shape)
-        out = g.copy()
-        hit = np.flatnonzero(u < p)
-        if hit.size:
-            shift = 1 + np.minimum((u[hit] * ((self._k - 1) / p)).astype(np.intp), self._k - 2)
-            out[hit] = (g[hit] + shift) % self._k
+        out = np.empty_like(g)
+        mutate_into(g, np.asarray(u, dtype=float), p, self._k, out)
         return out
 
     def _filter_step(self) -> None:
         # One block of uniforms per update: mutation, goal sample (3), extra ILM steps, resampling.
         u = self._rng.random((self._n, 6))
-        intent = self.mutate(self._intent, u[:, 0])
-        start = self._buf[0]
-        observed = self._buf[1:]  # (T_f, 3)
-        steps = observed - self._buf[:-1]
-        v_mean = max(float(np.sqrt(np.einsum("kj,kj->k", steps, steps)).mean()), MIN_STEP_M)
-        # ILM goal samples, uniform inside each particle's box: lo + span * u.
-        box = self._boxes[intent]  # (N, 6): lo (3), span (3), relative to the window's start
-        delta = box[:, :3] - start
-        delta += box[:, 3:] * u[:, 1:4]  # goal - x_0, (N, 3)
-        d2 = np.einsum("nj,nj->n", delta, delta)
-        extra = ILM_EXTRA_STEPS[0] + np.floor(u[:, 4] * (ILM_EXTRA_STEPS[1] - ILM_EXTRA_STEPS[0] + 1))
-        inv_n = 1.0 / (np.floor(np.sqrt(d2) / v_mean) + extra)
-        frac = self._steps * inv_n[:, None]  # (N, T_f) share of the way to the goal at step k
-        np.minimum(frac, 1.0, out=frac)
-        # |prediction - observation|^2 = |a_k + f_nk delta_n|^2 with a_k = x_0 - x_k, expanded so
-        # only (N, T_f) arrays are formed: |a_k|^2 + f (2 delta.a_k + f |delta|^2).
-        a = start - observed  # (T_f, 3)
-        sq = frac * d2[:, None]
-        sq += np.einsum("nj,kj->nk", delta, 2.0 * a)  # (no BLAS call: its threads cost more here)
-        sq *= frac
-        sq += np.einsum("kj,kj->k", a, a)
-        np.maximum(sq, 0.0, out=sq)
-        np.sqrt(sq, out=sq)
-        logw = sq.sum(axis=1)
-        logw *= -self.tau / self.window  # -tau * AOE, AOE = mean distance [m]
-        w = np.exp(logw - logw.max())
-        w /= w.sum()
-        idx = np.searchsorted(np.cumsum(w), u[:, 5] * (1.0 - 1e-12))
-        np.minimum(idx, self._n - 1, out=idx)
-        if self.estimate == "weights":
-            prob = np.bincount(intent, weights=w, minlength=self._k)
-        self._intent = intent[idx]
-        if self.estimate == "share":
-            prob = np.bincount(self._intent, minlength=self._k).astype(float)
-        self._prob = prob / prob.sum()
+        new_intent = np.empty_like(self._intent)
+        prob = np.empty(self._k)
+        mif_step(self._buf, self._intent, u, self._boxes, self.mutation_prob, self.tau,
+                 ILM_EXTRA_STEPS[0], ILM_EXTRA_STEPS[1] - ILM_EXTRA_STEPS[0] + 1, MIN_STEP_M,
+                 self.estimate == "weights", new_intent, prob)
+        self._intent = new_intent
+        self._prob = prob
         self._n_updates += 1
