@@ -26,7 +26,6 @@ from __future__ import annotations
 import numpy as np
 
 from hit_sim.errors import ConfigError
-from hit_sim.intention._kernels import mif_step, mutate_into
 from hit_sim.intention._checks import (
     as_half_sizes,
     as_points,
@@ -34,6 +33,7 @@ from hit_sim.intention._checks import (
     check_int,
     check_range,
 )
+from hit_sim.intention._kernels import mif_step, mutate_into
 
 #: Extra ILM steps U{2..9} added to floor(d / v̄) (authors' heuristic, DESIGN.md).
 ILM_EXTRA_STEPS = (2, 9)
