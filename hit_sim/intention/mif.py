@@ -1,7 +1,8 @@
 """Mutable Intention Filter (MIF) with the Intention-aware Linear Model (ILM), paper §IV-C.
 
 Follows the algorithm of the MIF authors' public code (mifwlstm; Huang et al. 2021) as
-summarised in DESIGN.md; the implementation is ours and fully vectorised over particles.
+summarised in DESIGN.md; the implementation is ours. An update is one numba-compiled pass over
+the particles (``hit_sim.intention._kernels``): no Python loop per particle.
 
 One filter update (every ``update_every`` samples once ``window + 1`` samples are held):
 
