@@ -116,3 +116,71 @@ def mif_step(buf: np.ndarray, intent: np.ndarray, u: np.ndarray, boxes: np.ndarr
         norm += prob[j]
     for j in range(k):
         prob[j] /= norm
+
+
+@numba.njit(cache=True)
+def gilm_sq_errors(hist: np.ndarray, lo: np.ndarray, hi: np.ndarray, centers: np.ndarray,
+                   nearest: bool, tcp: np.ndarray, fr_radius: float, n: int, min_step: float,
+                   out: np.ndarray) -> None:
+    """Squared prediction errors of the Gaussian ILM (Eq. 12; see ``gilm.py``) per goal.
+
+    Args:
+        hist: (T, 3) wrist history, oldest first [m]; the last ``n`` transitions are scored
+            and d̃ is the mean step over all T - 1 (floored at ``min_step``).
+        lo, hi, centers: (k, 3) region boxes and centres [m]; ``nearest``: the goal point is the
+            box point nearest to x_t (else the centre).
+        tcp: (T, 3) TCP positions aligned with the history, or (0, 3) for no FR goal.
+        fr_radius: radius of the FR ball around the TCP [m].
+        out: (k,) or (k + 1,) sum over the scored transitions of |x_{t+1} - mean_t|^2 [m^2].
+    """
+    n_hist = hist.shape[0]
+    k = centers.shape[0]
+    total = 0.0
+    for t in range(n_hist - 1):
+        dx = hist[t + 1, 0] - hist[t, 0]
+        dy = hist[t + 1, 1] - hist[t, 1]
+        dz = hist[t + 1, 2] - hist[t, 2]
+        total += math.sqrt(dx * dx + dy * dy + dz * dz)
+    d_mean = max(total / (n_hist - 1), min_step)
+    with_fr = tcp.shape[0] > 0
+    goal = np.empty(3)
+    for j in range(k + with_fr):
+        sq = 0.0
+        for s in range(n_hist - n - 1, n_hist - 1):
+            px, py, pz = hist[s, 0], hist[s, 1], hist[s, 2]
+            if j < k:
+                for c in range(3):
+                    if nearest:
+                        goal[c] = min(max(hist[s, c], lo[j, c]), hi[j, c])
+                    else:
+                        goal[c] = centers[j, c]
+                inside = False
+            else:
+                # FR: the nearest point of the ball around the TCP; inside it the hand moves with
+                # the end effector (predicted step = the TCP's step).
+                ox, oy, oz = px - tcp[s, 0], py - tcp[s, 1], pz - tcp[s, 2]
+                r = math.sqrt(ox * ox + oy * oy + oz * oz)
+                inside = r <= fr_radius
+                if r > 0.0:
+                    goal[0] = tcp[s, 0] + fr_radius * (ox / r)
+                    goal[1] = tcp[s, 1] + fr_radius * (oy / r)
+                    goal[2] = tcp[s, 2] + fr_radius * (oz / r)
+                else:
+                    goal[0], goal[1], goal[2] = tcp[s, 0], tcp[s, 1], tcp[s, 2]
+            if inside:
+                mx = px + (tcp[s + 1, 0] - tcp[s, 0])
+                my = py + (tcp[s + 1, 1] - tcp[s, 1])
+                mz = pz + (tcp[s + 1, 2] - tcp[s, 2])
+            else:
+                vx, vy, vz = goal[0] - px, goal[1] - py, goal[2] - pz
+                dist = math.sqrt(vx * vx + vy * vy + vz * vz)
+                if dist > 0.0:
+                    step = min(d_mean, dist)
+                    mx, my, mz = px + step * (vx / dist), py + step * (vy / dist), pz + step * (vz / dist)
+                else:
+                    mx, my, mz = px, py, pz
+            ex = hist[s + 1, 0] - mx
+            ey = hist[s + 1, 1] - my
+            ez = hist[s + 1, 2] - mz
+            sq += ex * ex + ey * ey + ez * ez
+        out[j] = sq

@@ -20,8 +20,10 @@ import numpy as np
 
 from hit_sim.errors import ConfigError
 from hit_sim.intention._checks import as_half_sizes, as_points, check_int, check_range
+from hit_sim.intention._kernels import gilm_sq_errors
 
 GOAL_POINTS = ("nearest", "center")
+_NO_TCP = np.zeros((0, 3))  # no failure-recovery goal
 
 
 class GaussianILM:
@@ -60,6 +62,8 @@ class GaussianILM:
         self.goal_point = goal_point
         self.min_step = check_range(min_step, "min_step", 0.0, np.inf)
         self._k = k
+        self._lo = self._centers - self._half
+        self._hi = self._centers + self._half
 
     @property
     def n_goals(self) -> int:
@@ -78,7 +82,7 @@ class GaussianILM:
         Returns:
             (n_goals,) log-likelihoods (finite).
         """
-        hist = np.asarray(history_human, dtype=float)
+        hist = np.ascontiguousarray(history_human, dtype=float)
         if hist.ndim != 2 or hist.shape[1] != 3 or hist.shape[0] < 2:
             raise ValueError(f"history_human must have shape (T, 3) with T >= 2, got {hist.shape}")
         if not np.isfinite(hist).all():
@@ -87,59 +91,24 @@ class GaussianILM:
         n = n_tr if self.n_predict is None else self.n_predict
         if n > n_tr:
             raise ValueError(f"history_human has {n_tr} transitions, fewer than n_predict = {n}")
-        steps = np.diff(hist, axis=0)
-        # d̃ of Eq. 12, floored at min_step: a hand that intends a goal it is not at moves toward
-        # it, so a resting hand is evidence for the goal it rests in (chosen; 0 = Eq. 12 as written).
-        d_mean = max(float(np.sqrt(np.einsum("ij,ij->i", steps, steps)).mean()), self.min_step)
-        prev = hist[-n - 1:-1]  # (n, 3)
-        nxt = hist[-n:]
-        if self.goal_point == "nearest":
-            goals = np.clip(prev[None], (self._centers - self._half)[:, None],
-                            (self._centers + self._half)[:, None])  # (k, n, 3)
+        if self.fr_radius is not None:
+            tcp = self._robot_history(robot_state, hist.shape[0])
         else:
-            goals = np.broadcast_to(self._centers[:, None], (self._k, n, 3))
-        if self.fr_radius is not None:
-            fr_goal, inside, ee_step = self._fr_goal(prev, robot_state, hist.shape[0])
-            goals = np.concatenate([goals, fr_goal[None]], axis=0)
-        vec = goals - prev[None]
-        dist = np.sqrt(np.einsum("knj,knj->kn", vec, vec))[:, :, None]
-        step_len = np.minimum(d_mean, dist)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            unit = np.where(dist > 0.0, vec / dist, 0.0)
-        mean = prev[None] + step_len * unit
-        if self.fr_radius is not None:
-            # Inside the moving FR region the goal moves with the end effector, and so does the hand
-            # that holds on to it: the predicted step is the end effector's step.
-            mean[-1] = np.where(inside, prev + ee_step, mean[-1])
-        err = (nxt[None] - mean).reshape(len(mean), -1)
-        sq = np.einsum("kj,kj->k", err, err)
+            tcp = _NO_TCP
+        sq = np.empty(self.n_goals)
+        gilm_sq_errors(hist, self._lo, self._hi, self._centers, self.goal_point == "nearest", tcp,
+                       0.0 if self.fr_radius is None else self.fr_radius, n, self.min_step, sq)
         return -0.5 * sq / self.sigma**2 - 3 * n * np.log(self.sigma * np.sqrt(2.0 * np.pi))
 
-    def _fr_goal(self, prev: np.ndarray, robot_state: np.ndarray | None, t: int
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The FR goal for each previous wrist sample.
-
-        Returns the nearest point of the ball around the end effector (n, 3), whether the
-        sample lies inside the ball (n, 1) and the end effector's step over each transition
-        (n, 3) (zero when only its current position is known).
-        """
+    def _robot_history(self, robot_state: np.ndarray | None, t: int) -> np.ndarray:
+        """The TCP position per history sample (t, 3), from (3,) (held still) or (t, 3)."""
         if robot_state is None:
             raise ValueError("robot_state (TCP position [m]) is required when fr_radius is set")
         tcp = np.asarray(robot_state, dtype=float)
-        n = prev.shape[0]
         if tcp.shape == (3,):
-            ee_step = np.zeros((n, 3))
-            tcp = np.broadcast_to(tcp, (n, 3))
-        elif tcp.shape == (t, 3):
-            ee_step = tcp[-n:] - tcp[-n - 1:-1]
-            tcp = tcp[-n - 1:-1]
-        else:
+            tcp = np.tile(tcp, (t, 1))
+        elif tcp.shape != (t, 3):
             raise ValueError(f"robot_state must have shape (3,) or ({t}, 3), got {tcp.shape}")
         if not np.isfinite(tcp).all():
             raise ValueError("robot_state must be finite")
-        off = prev - tcp
-        r = np.sqrt(np.einsum("nj,nj->n", off, off))[:, None]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            surface = tcp + self.fr_radius * np.where(r > 0.0, off / r, 0.0)
-        inside = r <= self.fr_radius
-        return np.where(inside, prev, surface), inside, ee_step
+        return np.ascontiguousarray(tcp)
