@@ -26,6 +26,7 @@ from hit_sim.constants import (
     WRIST_TORQUE_SENSOR,
 )
 from hit_sim.errors import ModelError
+from hit_sim.perception._kernels import fuse_into
 from hit_sim.perception.cameras import (
     DEFAULT_DEPTH_RATIO,
     SkeletonDetector,
@@ -142,11 +143,11 @@ class Perception:
             self.kf.predict(t - self._t_last)
         self._t_last = t
         det = self.detector.detect(data)
-        if det.detected.any():
-            z, R = fuse_detections(det.positions[det.detected], det.covariances[det.detected])
+        z, R = np.empty(3), np.empty((3, 3))
+        if fuse_into(det.positions, det.covariances, det.detected, z, R):  # fuse_detections
             self.kf.update(z, R)
         else:
-            z = np.full(3, np.nan)
+            z[:] = np.nan
         return WristEstimate(
             t=t, position=self.kf.position, velocity=self.kf.velocity,
             position_cov=self.kf.position_covariance, valid=self.kf.initialized,

@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 
 from hit_sim.constants import CAMERAS, HUMAN_GEOMS, HUMAN_WRIST_BODY
 from hit_sim.errors import ModelError
-from hit_sim.perception.kalman import inv3
+from hit_sim.perception._kernels import fuse_into
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -77,17 +77,10 @@ def fuse_detections(positions: FloatArray, covariances: FloatArray) -> tuple[Flo
     """
     if len(positions) == 0:
         raise ValueError("fuse_detections needs at least one detection")
-    if len(positions) == 1:
-        return positions[0].copy(), covariances[0].copy()
-    info = np.zeros((3, 3))
-    weighted = np.zeros(3)
-    for z_i, r_i in zip(positions, covariances, strict=True):  # a handful of views: loop
-        inv = inv3(r_i)
-        info += inv
-        weighted += inv @ z_i
-    R = inv3(info)
-    z = R @ weighted
-    return z, 0.5 * (R + R.T)
+    z, R = np.empty(3), np.empty((3, 3))
+    fuse_into(np.ascontiguousarray(positions, dtype=float), np.ascontiguousarray(covariances, dtype=float),
+              np.ones(len(positions), dtype=bool), z, R)
+    return z, R
 
 
 class SkeletonDetector:

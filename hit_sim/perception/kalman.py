@@ -10,7 +10,8 @@ Measurements are positions with a full 3x3 covariance (a fused camera
 detection), ``H = [I, 0]``. The filter starts uninitialised and takes its
 first measurement as the position, with zero velocity of std ``init_vel_std``.
 Because F, Q and H are block structured, the covariance is kept as its three
-3x3 blocks, which keeps one predict + update to a few tens of microseconds.
+3x3 blocks; predict and update run as numba kernels on them, in place
+(``hit_sim.perception._kernels``).
 """
 
 from __future__ import annotations
@@ -19,6 +20,8 @@ import math
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from hit_sim.perception._kernels import kf_predict, kf_update
 
 FloatArray = NDArray[np.float64]
 
@@ -118,19 +121,12 @@ class ConstantVelocityKF:
             raise ValueError(f"dt must be a non-negative number of seconds, got {dt}")
         if not self.initialized or dt == 0.0:
             return
-        q2 = self.accel_std**2
-        self._p = self._p + dt * self._v
-        # P' = F P F^T + Q, blockwise.
-        Ppv_dt = dt * self._Ppv
-        self._Ppp = (self._Ppp + Ppv_dt + Ppv_dt.T + (dt * dt) * self._Pvv
-                     + (q2 * dt**4 / 4.0) * _I3)
-        self._Ppv = self._Ppv + dt * self._Pvv + (q2 * dt**3 / 2.0) * _I3
-        self._Pvv = self._Pvv + (q2 * dt * dt) * _I3
+        kf_predict(self._p, self._v, self._Ppp, self._Ppv, self._Pvv, dt, self.accel_std**2)
 
     def update(self, z: ArrayLike, R: ArrayLike) -> None:
         """Fuse a position measurement ``z`` (3,) [m] with covariance ``R`` (3, 3) [m^2]."""
-        z_v = np.asarray(z, dtype=float).reshape(3)
-        R_m = np.asarray(R, dtype=float).reshape(3, 3)
+        z_v = np.ascontiguousarray(z, dtype=float).reshape(3)
+        R_m = np.ascontiguousarray(R, dtype=float).reshape(3, 3)
         if not self.initialized:
             self._p = z_v.copy()
             self._v = np.zeros(3)
@@ -139,17 +135,4 @@ class ConstantVelocityKF:
             self._Pvv = self.init_vel_std**2 * _I3
             self.initialized = True
             return
-        S = self._Ppp + R_m
-        S_inv = inv3(S)
-        Kp = self._Ppp @ S_inv  # position gain (3, 3)
-        Kv = self._Ppv.T @ S_inv  # velocity gain (3, 3)
-        innov = z_v - self._p
-        self._p = self._p + Kp @ innov
-        self._v = self._v + Kv @ innov
-        # P' = (I - K H) P, blockwise; symmetrise the diagonal blocks.
-        Ppp, Ppv = self._Ppp, self._Ppv
-        self._Pvv = self._Pvv - Kv @ Ppv
-        self._Ppv = Ppv - Kp @ Ppv
-        self._Ppp = Ppp - Kp @ Ppp
-        self._Ppp = 0.5 * (self._Ppp + self._Ppp.T)
-        self._Pvv = 0.5 * (self._Pvv + self._Pvv.T)
+        kf_update(self._p, self._v, self._Ppp, self._Ppv, self._Pvv, z_v, R_m)
