@@ -19,6 +19,7 @@ shifts the human's draws.
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from collections import defaultdict
 from collections.abc import Callable
@@ -44,8 +45,8 @@ from hit_sim.scene import Layout, build_model
 from hit_sim.systems import COOPERATION_MODE, System, SystemContext
 
 # MuJoCo flags an unstable state with these warnings (and resets the data); the trial ends "diverged".
-_INSTABILITY_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
-                         mujoco.mjtWarning.mjWARN_BADQACC)
+_INSTABILITY_WARNINGS = np.array([mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
+                                  mujoco.mjtWarning.mjWARN_BADQACC], dtype=int)
 
 
 @dataclass(frozen=True)
@@ -182,6 +183,15 @@ class Trial:
                                      self._acc, 0)
         return self.hande_mass * self._acc[3:] - R @ force_flange
 
+    def _external_force_z(self, force_flange: np.ndarray) -> float:
+        """The vertical component of :meth:`external_force` [N] (the push loop's test, every
+        physics step), in floats."""
+        R = self.data.site_xmat[self.flange_site]
+        mujoco.mj_objectAcceleration(self.model, self.data, mujoco.mjtObj.mjOBJ_BODY, self.hande_body,
+                                     self._acc, 0)
+        f0, f1, f2 = force_flange.tolist()
+        return self.hande_mass * float(self._acc[5]) - (float(R[6]) * f0 + float(R[7]) * f1 + float(R[8]) * f2)
+
     def _human_robot_contact(self) -> bool:
         n = self.data.ncon
         if n == 0:
@@ -259,7 +269,7 @@ class Trial:
         termination = "time_limit"
         t_last_assembly = None
         prev_done = 0
-        prev_tcp = d.site_xpos[self.tcp_site].copy()
+        prev_tcp = d.site_xpos[self.tcp_site].tolist()
         pushing = False
         wall0 = time.perf_counter()
         timer = self.timer
@@ -335,9 +345,8 @@ class Trial:
                     self.insertion.step(d)
                     if pushing:
                         ft = self.perception.read_ft(d)
-                        f_now = self.external_force(ft.force_filtered)
                         tcp_z = float(d.site_xpos[self.tcp_site][2])
-                        reached = f_now[2] > sc.control.push_force
+                        reached = self._external_force_z(ft.force_filtered) > sc.control.push_force
                         coex = self.system.coex
                         if reached or (coex is not None and coex.push_overrun(d.time, tcp_z)):
                             d.ctrl[self.arm.actuators] = 0.0
@@ -353,9 +362,9 @@ class Trial:
             if fine:  # the per-step Python of the contact loop is not MuJoCo's time
                 timer.move(elapsed - step_time, "physics", "contact_loop")
             # Bookkeeping after the step.
-            new_tcp = d.site_xpos[self.tcp_site]
-            step_len = float(np.linalg.norm(new_tcp - prev_tcp))
-            prev_tcp = new_tcp.copy()
+            new_tcp = d.site_xpos[self.tcp_site].tolist()
+            step_len = math.dist(new_tcp, prev_tcp)
+            prev_tcp = new_tcp
             if self.human.guiding:
                 path["guided"] += step_len
             elif self.system.mode != COOPERATION_MODE and self.system.has_coexistence:
@@ -369,8 +378,9 @@ class Trial:
                 prev_done = n_done
             if progress is not None:
                 progress(d.time)
-            if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))) or any(
-                    d.warning[w].number > 0 for w in _INSTABILITY_WARNINGS):
+            # One finite sum stands for every entry finite (a NaN or inf anywhere makes it non-finite).
+            if not math.isfinite(float(d.qpos.sum()) + float(d.qvel.sum())) or \
+                    d.warning.number[_INSTABILITY_WARNINGS].any():
                 termination = "diverged"
                 break
             if n_done == C.NUM_PARTS:

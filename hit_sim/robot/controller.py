@@ -147,6 +147,8 @@ class ArmController:
         return T.translation() + self.base_pos_world, T.rotation().as_matrix()
 
     def _load(self, q_arm: np.ndarray) -> None:
+        if np.array_equal(self.configuration.data.qpos[self._arm_q], q_arm):
+            return  # the configuration's kinematics are those of these joints already
         self._q[self._arm_q] = q_arm
         self.configuration.update(self._q)
 
