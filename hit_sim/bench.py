@@ -120,24 +120,39 @@ def bench_render(frames: int = 60) -> dict[str, Any]:
         return {"error": f"{type(exc).__name__}: {exc}"}
 
 
-def bench_sweep(trials: int = 6, time_limit: float = 20.0) -> dict[str, Any]:
-    """Trials per minute with 1 worker and with every core, on the same small sweep."""
+def bench_sweep(trials: int = 12, time_limit: float = 20.0, repeats: int = 2) -> dict[str, Any]:
+    """Trials per minute with 1 worker and with every core, on the same small sweep.
+
+    A one-trial sweep runs first, untimed: it starts the process pool's fork server (which
+    imports hit_sim and loads the compiled kernels once per sweep process), a one-time cost
+    that would otherwise count against whichever run came first. The worker counts then
+    alternate, ``repeats`` times each; the figures are medians.
+    """
     from hit_sim.sweep import run_sweep, sweep_from_dict
 
-    spec_dict = {"name": "bench", "base": {"system": "hit", "time_limit": time_limit,
-                                           "output": {"figures": False}},
-                 "grid": {"system": ["hit", "coexistence", "cooperation"]},
-                 "seeds": {"start": 0, "count": max(1, trials // 3)}}
+    def spec_for(count: int):  # noqa: ANN202 - a SweepSpec
+        return sweep_from_dict({"name": "bench", "base": {"system": "hit", "time_limit": time_limit,
+                                                          "output": {"figures": False}},
+                                "grid": {"system": ["hit", "coexistence", "cooperation"]},
+                                "seeds": {"start": 0, "count": count}}, "<bench>")
+
     cores = os.cpu_count() or 1
-    result: dict[str, Any] = {"cores": cores}
+    counts = sorted({1, cores})
+    rates: dict[int, list[float]] = {w: [] for w in counts}
     with tempfile.TemporaryDirectory() as tmp:
-        for workers in sorted({1, cores}):
-            spec = sweep_from_dict(spec_dict, "<bench>")
-            t0 = time.perf_counter()
-            rows = run_sweep(spec, os.path.join(tmp, f"w{workers}"), workers=workers)
-            wall = time.perf_counter() - t0
-            result[f"trials_per_min_{workers}w"] = 60.0 * len(rows) / wall
-        result["speedup"] = result[f"trials_per_min_{cores}w"] / result["trials_per_min_1w"]
+        run_sweep(sweep_from_dict({"name": "warm", "base": {"system": "hit", "time_limit": 1.0,
+                                                            "output": {"figures": False}}}, "<bench>"),
+                  os.path.join(tmp, "warm"), workers=1)
+        for rep in range(repeats):
+            for workers in counts:
+                t0 = time.perf_counter()
+                rows = run_sweep(spec_for(max(1, trials // 3)), os.path.join(tmp, f"w{workers}-{rep}"),
+                                 workers=workers)
+                rates[workers].append(60.0 * len(rows) / (time.perf_counter() - t0))
+    result: dict[str, Any] = {"cores": cores}
+    for workers in counts:
+        result[f"trials_per_min_{workers}w"] = float(statistics.median(rates[workers]))
+    result["speedup"] = result[f"trials_per_min_{cores}w"] / result["trials_per_min_1w"]
     return result
 
 
@@ -159,7 +174,8 @@ def run_all(quick: bool = False, progress: Callable[[str], None] | None = None) 
     say("render")
     report["render"] = bench_render(frames=20 if quick else 60)
     say("sweep")
-    report["sweep"] = bench_sweep(trials=3 if quick else 6, time_limit=10.0 if quick else 20.0)
+    report["sweep"] = bench_sweep(trials=6 if quick else 12, time_limit=10.0 if quick else 20.0,
+                                  repeats=1 if quick else 2)
     report["targets"] = _targets(report)
     return report
 

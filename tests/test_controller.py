@@ -154,3 +154,18 @@ def test_arm_indices_name_the_missing_element() -> None:
     empty = mujoco.MjModel.from_xml_string("<mujoco><worldbody/></mujoco>")
     with pytest.raises(ConfigError, match="model lacks a UR5e element"):
         ArmIndices.from_model(empty)
+
+
+def test_direct_daqp_solve_equals_mink_solve_ik() -> None:
+    """The controller hands mink's QP to DAQP itself; the joint velocities are mink.solve_ik's."""
+    import mink
+
+    ctl = ArmController(speed_scale=0.3)
+    q = ctl.home_q + np.array([0.1, -0.2, 0.15, 0.05, -0.1, 0.2])
+    pos, _ = ctl.tcp_pose(q)
+    qdot = ctl.velocities_to_pose(q, pos + np.array([0.05, -0.03, -0.02]))
+    # The same task target and configuration, solved by mink's own front end.
+    v = mink.solve_ik(ctl.configuration, [ctl.tcp_task, ctl.posture_task], ctl.dt, solver="daqp",
+                      damping=1e-3, limits=ctl.limits)
+    np.testing.assert_array_equal(qdot, v[ctl._arm_v])
+    assert np.abs(qdot).max() > 0.0

@@ -167,3 +167,36 @@ def test_rejects_bad_goals_and_positions() -> None:
         MutableIntentionFilter(GOAL_CENTERS, np.ones((2, 3)))
     with pytest.raises(ValueError, match="position must be finite"):
         MutableIntentionFilter(GOAL_CENTERS).update(np.array([0.0, np.nan, 0.0]))
+
+
+def test_one_update_matches_the_ilm_written_out() -> None:
+    """The compiled update against the algorithm written out in numpy, on hand-picked draws:
+    particles' goals, step counts, AOE weights, probabilities and the resampled intentions."""
+    from hit_sim.intention._kernels import mif_step
+
+    boxes = np.array([[0.5, 0.0, 0.0, 0.1, 0.1, 0.0],  # low corner (3), extent (3)
+                      [-0.5, 0.2, 0.0, 0.0, 0.1, 0.1]])
+    buf = np.array([[0.0, 0.0, 0.0], [0.02, 0.0, 0.0], [0.04, 0.01, 0.0], [0.06, 0.01, 0.0]])
+    intent = np.array([0, 0, 1, 1])
+    u = np.array([[0.9, 0.5, 0.5, 0.5, 0.1, 0.05],
+                  [0.01, 0.2, 0.7, 0.1, 0.9, 0.95],  # 0.01 < p: switches to intention 1
+                  [0.9, 0.0, 1.0, 0.3, 0.5, 0.5],
+                  [0.9, 0.8, 0.2, 0.6, 0.3, 0.3]])
+    p, tau = 0.05, 40.0
+    new_intent, prob = np.empty(4, dtype=np.int64), np.empty(2)
+    mif_step(buf, intent, u, boxes, p, tau, 2, 8, 1e-9, True, new_intent, prob)
+
+    mutated = np.array([0, 1, 1, 1])
+    window = 3
+    v_mean = np.mean(np.linalg.norm(np.diff(buf, axis=0), axis=1))
+    aoe = []
+    for n, g in enumerate(mutated):
+        goal = boxes[g, :3] + boxes[g, 3:] * u[n, 1:4]
+        steps = np.floor(np.linalg.norm(goal - buf[0]) / v_mean) + 2 + np.floor(u[n, 4] * 8)
+        pred = [buf[0] + min(k / steps, 1.0) * (goal - buf[0]) for k in range(1, window + 1)]
+        aoe.append(np.mean(np.linalg.norm(np.array(pred) - buf[1:], axis=1)))
+    w = np.exp(-tau * np.array(aoe))
+    w /= w.sum()
+    np.testing.assert_allclose(prob, [w[0], w[1:].sum()], rtol=1e-12)
+    expected = mutated[np.searchsorted(np.cumsum(w), u[:, 5] * (1 - 1e-12))]
+    np.testing.assert_array_equal(new_intent, expected)

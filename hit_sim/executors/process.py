@@ -64,7 +64,7 @@ class ProcessExecutor(Executor):
             raise ValueError(f"start_method must be 'forkserver' or 'spawn' (got {start_method!r})")
         ctx = multiprocessing.get_context(start_method)
         if start_method == "forkserver":
-            ctx.set_forkserver_preload(["numpy", "hit_sim.scenario", "hit_sim.trial"])
+            ctx.set_forkserver_preload(["numpy", "hit_sim.scenario", "hit_sim.trial", "hit_sim._preload"])
         self._pool: ProcessPoolExecutor | None = ProcessPoolExecutor(
             max_workers=self.workers, mp_context=ctx, initializer=_init_worker, initargs=(os.getpid(),)
         )

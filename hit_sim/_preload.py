@@ -1,0 +1,30 @@
+"""Imported by the sweep's fork server (``hit_sim.executors.process``): runs each compiled
+kernel once, so numba loads them there, once, and every worker forks with them loaded
+instead of loading them itself (a few tenths of a second per worker)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hit_sim.intention.gilm import GaussianILM
+from hit_sim.intention.mif import MutableIntentionFilter
+from hit_sim.perception.cameras import fuse_detections
+from hit_sim.perception.kalman import ConstantVelocityKF
+
+
+def warm_up() -> None:
+    """Call every numba kernel of the trial loop once, on the argument types a trial passes."""
+    centers = np.eye(5, 3)
+    mif = MutableIntentionFilter(centers, 0.05, rng=np.random.default_rng(0), window=2, update_every=1)
+    for i in range(4):
+        mif.update(np.array([0.01 * i, 0.0, 0.0]))
+    mif.mutate(mif.particle_intentions)
+    GaussianILM(centers, 0.05, fr_radius=0.1, n_predict=2).log_likelihood(np.zeros((4, 3)), np.zeros(3))
+    kf = ConstantVelocityKF(1.0)
+    for _ in range(2):
+        kf.predict(0.03)
+        kf.update(np.zeros(3), np.eye(3))
+    fuse_detections(np.zeros((2, 3)), np.stack([np.eye(3)] * 2))
+
+
+warm_up()
