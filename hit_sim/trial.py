@@ -43,6 +43,7 @@ from hit_sim.robot.controller import ArmController, ArmIndices
 from hit_sim.robot.ur5e_model import TCP_TO_FINGERTIP
 from hit_sim.scene import Layout, build_model
 from hit_sim.systems import COOPERATION_MODE, System, SystemContext
+from hit_sim.vec import norm
 
 # MuJoCo flags an unstable state with these warnings (and resets the data); the trial ends "diverged".
 _INSTABILITY_WARNINGS = np.array([mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
@@ -228,7 +229,7 @@ class Trial:
         for i, s in enumerate(self.insertion.state):
             if s in (PartState.PLACED, PartState.INSERTING):
                 top = self.insertion.part_top(self.data, i)
-                if np.linalg.norm(tcp[:2] - top[:2]) < 0.04 and tcp[2] - top[2] < 0.03:
+                if norm(tcp[:2] - top[:2]) < 0.04 and tcp[2] - top[2] < 0.03:
                     return True
         return False
 
@@ -340,7 +341,7 @@ class Trial:
                     mujoco.mj_step(m, d)
                     step_time += time.perf_counter() - t_step
                     if guiding:
-                        force_int += float(np.linalg.norm(f)) * m.opt.timestep
+                        force_int += float(norm(f)) * m.opt.timestep
                         energy += abs(float(f @ coupling.hold_velocity(d))) * m.opt.timestep
                     self.insertion.step(d)
                     if pushing:

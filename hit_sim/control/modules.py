@@ -16,6 +16,7 @@ import numpy as np
 
 from hit_sim import constants as C
 from hit_sim.config import ControlConfig
+from hit_sim.vec import norm
 
 SEATED_DEPTH_TOL = 0.0025  # [m] TCP height tolerance that counts as "seated" (chosen)
 PUSH_TIMEOUT = 6.0  # [s] a push gives up after this long (chosen)
@@ -53,7 +54,7 @@ def repulsion(tcp: np.ndarray, wrist: np.ndarray, radius: float, gain: float) ->
     if not np.all(np.isfinite(wrist)) or radius <= 0.0:
         return np.zeros(3)
     d_vec = tcp - wrist
-    d = float(np.linalg.norm(d_vec))
+    d = float(norm(d_vec))
     if d >= radius or d < 1e-6:
         return np.zeros(3)
     return gain * (1.0 / d - 1.0 / radius) / d**2 * (d_vec / d)
@@ -157,7 +158,7 @@ class CoexistenceModule:
                 return self._move(obs, self.home, rep)
         if self.state == CoexState.REACH:
             assert self._goal is not None
-            if np.linalg.norm(obs.tcp - self._goal) < 0.004 and np.linalg.norm(rep) < 1e-3:
+            if norm(obs.tcp - self._goal) < 0.004 and norm(rep) < 1e-3:
                 self.state = CoexState.PUSH
                 self._push_start_t = obs.t
                 self.pushes.append(PushRecord(obs.t, int(self.target_part)))
@@ -207,7 +208,7 @@ class CoexistenceModule:
         """Goal attraction plus repulsion from the wrist (the APF; local minima are possible)."""
         v_att = 2.0 * (goal - obs.tcp)
         v = v_att + rep
-        if np.linalg.norm(rep) < 1e-9:
+        if norm(rep) < 1e-9:
             return TcpCommand(target=goal)
         return TcpCommand(velocity=v)
 
@@ -250,7 +251,7 @@ class CooperationModule:
     def command(self, obs: Observation, dt: float) -> TcpCommand:
         cfg = self.cfg
         f = obs.force_ext
-        fmag = float(np.linalg.norm(f))
+        fmag = float(norm(f))
         if self.state in (CoopState.APPROACH, CoopState.WAIT):
             if fmag > cfg.contact_force:
                 self.state = CoopState.GUIDED
@@ -258,7 +259,7 @@ class CooperationModule:
                 self._x_ref = obs.tcp.copy()
             elif self.state == CoopState.APPROACH and np.all(np.isfinite(obs.wrist)):
                 d = obs.wrist - obs.tcp
-                dist = float(np.linalg.norm(d))
+                dist = float(norm(d))
                 if dist > 0.12:  # stop short of the hand and let it take hold
                     return TcpCommand(velocity=1.0 * d * (1 - 0.12 / dist))
                 return TcpCommand(velocity=np.zeros(3))
@@ -277,7 +278,7 @@ class CooperationModule:
         # The intervention ends when the force, low-passed further (guidance lives below a few
         # hertz, the sensor noise does not), stays below release_force for release_time.
         self._f_slow = self._f_slow + dt / (RELEASE_FILTER_TAU + dt) * (f - self._f_slow)
-        if float(np.linalg.norm(self._f_slow)) < cfg.release_force:
+        if float(norm(self._f_slow)) < cfg.release_force:
             if self._quiet_since is None:
                 self._quiet_since = obs.t
                 self.release_pos = obs.tcp.copy()
@@ -294,7 +295,7 @@ class CooperationModule:
             self._x_ref = obs.tcp.copy()
         self._x_ref = self._x_ref + self._v * dt
         lead = self._x_ref - obs.tcp
-        dist = float(np.linalg.norm(lead))
+        dist = float(norm(lead))
         if dist > REF_LEASH:
             self._x_ref = obs.tcp + lead * (REF_LEASH / dist)
         return TcpCommand(target=self._x_ref.copy(), speed_scale=cfg.guided_speed_scale)

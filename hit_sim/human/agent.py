@@ -37,6 +37,7 @@ from hit_sim import constants as C
 from hit_sim.human.motion import Hold, Reach, Trajectory
 from hit_sim.human.subjects import SubjectProfile
 from hit_sim.insertion import InsertionModel, PartState
+from hit_sim.vec import norm
 
 Guidance = Literal["none", "recovery", "always"]
 
@@ -242,7 +243,7 @@ class HumanAgent:
     def tick(self, t: float, data: mujoco.MjData, view: RobotView) -> None:
         """Advance the script to time ``t`` [s] (30 Hz)."""
         if self._view is not None and t > self._t:
-            self._tcp_speed = float(np.linalg.norm(view.tcp - self._view.tcp)) / (t - self._t)
+            self._tcp_speed = float(norm(view.tcp - self._view.tcp)) / (t - self._t)
         self._t, self._data, self._view = t, data, view
         if self._script is not None and not self.state.done:
             try:
@@ -398,7 +399,7 @@ class HumanAgent:
             return
         t_start = self._t
         while (self._view is not None and (self._view.busy or self._tcp_speed > READY_SPEED)
-               and np.linalg.norm(self._view.tcp[:2] - goal[:2]) < self.subject.slowdown_distance
+               and norm(self._view.tcp[:2] - goal[:2]) < self.subject.slowdown_distance
                and self._t - t_start < self.subject.patience):
             self._sync()
             yield from self._hold(0.2)
@@ -483,12 +484,12 @@ class HumanAgent:
         while self._t < t_limit:
             hold = self.coupling.hold_point(data)
             palm = data.site_xpos[self.palm_site]
-            if np.linalg.norm(palm - hold) < GRIP_DISTANCE:
+            if norm(palm - hold) < GRIP_DISTANCE:
                 break
             target = self._wrist_for_palm(hold)
-            if self._t >= self.traj.end_time - 0.05 or np.linalg.norm(target - self.traj.end_position) > 0.02:
+            if self._t >= self.traj.end_time - 0.05 or norm(target - self.traj.end_position) > 0.02:
                 self._sync()
-                dist = float(np.linalg.norm(target - self.traj.position(self._t)))
+                dist = float(norm(target - self.traj.position(self._t)))
                 self.traj.retarget(self._t, target, max(self.subject.reach_time(dist), 0.3))
             yield
         else:
@@ -499,7 +500,7 @@ class HumanAgent:
         ready_tcp = self.insertion.part_top(data, i) + [0, 0, READY_HEIGHT]
         hold_minus_tcp = self.coupling.hold_point(data) - self._view.tcp
         palm_goal = ready_tcp + hold_minus_tcp
-        dist = float(np.linalg.norm(palm_goal - self.traj.end_position))
+        dist = float(norm(palm_goal - self.traj.end_position))
         self.traj.append(Reach(self.traj.end_time, max(0.4, GUIDE_SLOWDOWN * self.subject.reach_time(dist)),
                                self.traj.end_position, self._wrist_for_palm(palm_goal)))
         yield from self._wait_until(self.traj.end_time)
@@ -508,7 +509,7 @@ class HumanAgent:
         while self._t < t_limit:
             yield from self._hold(GUIDE_SETTLE_TIME)  # let the robot catch up before judging
             err = ready_tcp - self._view.tcp
-            if (np.linalg.norm(err[:2]) < READY_TOLERANCE and abs(err[2]) < 0.01
+            if (norm(err[:2]) < READY_TOLERANCE and abs(err[2]) < 0.01
                     and self._tcp_speed < READY_SPEED):
                 break
             if self._tcp_speed >= READY_SPEED:
@@ -516,7 +517,7 @@ class HumanAgent:
             # Correct by (part of) the remaining error: the hand leads the TCP by the spring's
             # stretch. When the last correction did not move the robot at all (the admittance
             # ignores small forces), the human leans in: the gain grows until the TCP gives.
-            stuck = last_err is not None and float(np.linalg.norm(err - last_err)) < GUIDE_STUCK_MOTION
+            stuck = last_err is not None and float(norm(err - last_err)) < GUIDE_STUCK_MOTION
             gain = min(gain * GUIDE_GAIN_GROWTH, GUIDE_MAX_GAIN) if stuck else GUIDE_CORRECTION
             last_err = err
             palm_goal = palm_goal + gain * err
@@ -547,7 +548,7 @@ class HumanAgent:
     def _toward_human(self, grasp: np.ndarray) -> np.ndarray:
         """Horizontal unit vector (2,) from the gripper's handle toward the human's shoulder."""
         u = self.shoulder[:2] - grasp[:2]
-        return u / max(float(np.linalg.norm(u)), 1e-9)
+        return u / max(float(norm(u)), 1e-9)
 
     def _push_through_robot(self, i: int, palm_ready: np.ndarray) -> Generator[None, None, None]:
         """Cooperation baseline: press the gripper down onto part ``i`` until it is home.

@@ -27,6 +27,7 @@ import numpy as np
 
 from hit_sim import constants as C
 from hit_sim.errors import ConfigError
+from hit_sim.vec import norm
 
 # Tool pointing straight down (world -z), fingers along world x: the pushing
 # orientation over the table (chosen).
@@ -166,7 +167,7 @@ class ArmController:
         pos = T.translation()
         goal = np.asarray(target_pos_world, dtype=float) - self.base_pos_world
         step = goal - pos
-        dist = float(np.linalg.norm(step))
+        dist = float(norm(step))
         if dist < AT_TARGET_POS and self._at_rest(q_arm, T, target_quat):
             return np.zeros(len(self._arm_v))  # holding still: no QP needed
         max_step = vmax * self.dt
@@ -202,7 +203,7 @@ class ArmController:
     def _at_rest(self, q_arm: np.ndarray, T: mink.SE3, target_quat: np.ndarray) -> bool:
         """The tool is at the target orientation and the posture needs no correction."""
         err = (mink.SO3(np.asarray(target_quat, float)).inverse() @ T.rotation()).log()
-        if float(np.linalg.norm(err)) > AT_TARGET_ROT:
+        if float(norm(err)) > AT_TARGET_ROT:
             return False
         self._rest_checks += 1
         return True
@@ -216,7 +217,7 @@ class ArmController:
         """Joint velocities (6,) that realise a TCP linear velocity (3,) [m/s], clipped to the speed limit."""
         pos, _ = self.tcp_pose(q_arm)
         v = np.asarray(tcp_vel_world, dtype=float)
-        speed = float(np.linalg.norm(v))
+        speed = float(norm(v))
         if speed > self.max_tcp_speed:
             v = v * (self.max_tcp_speed / speed)
         return self.velocities_to_pose(q_arm, pos + v * self.dt, target_quat)

@@ -23,6 +23,7 @@ from hit_sim.control.modules import (
     TcpCommand,
 )
 from hit_sim.registry import SYSTEMS
+from hit_sim.vec import norm
 
 COEXISTENCE_MODE, COOPERATION_MODE = 0, 1
 GRAB_HOLD = 0.2  # [s] a contact force held this long outside a push is a hand on the gripper (chosen)
@@ -147,7 +148,7 @@ class HitSystem(System):
                 self._pushed_at = obs.t
             # Not pushing, and the push's reaction has died out of the filtered F/T signal.
             free = obs.t - self._pushed_at > GRAB_SETTLE
-            if cfg.contact_switch and free and float(np.linalg.norm(obs.force_ext)) > cfg.contact_force:
+            if cfg.contact_switch and free and float(norm(obs.force_ext)) > cfg.contact_force:
                 self._touch_since = obs.t if self._touch_since is None else self._touch_since
             else:
                 self._touch_since = None
