@@ -11,7 +11,7 @@ code that thresholds forces should use the low-passed reading.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -97,8 +97,6 @@ class FTNoiseModel:
         self.noise = bool(noise)
         self._block: list[list[float]] = []
         self._next = 0
-        self._std6 = [self.force_std] * 3 + [self.torque_std] * 3
-        self._range6 = [self.force_range] * 3 + [self.torque_range] * 3
 
     def _draw(self) -> list[float]:
         # Normals are drawn in blocks (the same stream as one draw per call, far cheaper at 500 Hz).
@@ -120,15 +118,23 @@ class FTNoiseModel:
         return np.array(self.apply_list(np.asarray(wrench, dtype=float).tolist()))
 
     def apply_list(self, wrench: list[float]) -> list[float]:
-        """:meth:`apply_wrench` on six Python floats (the sensor's 500 Hz path)."""
+        """:meth:`apply_wrench` on six Python floats (the sensor's 500 Hz path, unrolled)."""
+        f0, f1, f2, t0, t1, t2 = wrench
         if self.noise:
-            wrench = [w + s * n for w, s, n in zip(wrench, self._std6, self._draw(), strict=True)]
-        return [min(max(w, -r), r) for w, r in zip(wrench, self._range6, strict=True)]
+            n0, n1, n2, n3, n4, n5 = self._draw()
+            sf, st = self.force_std, self.torque_std
+            f0, f1, f2 = f0 + sf * n0, f1 + sf * n1, f2 + sf * n2
+            t0, t1, t2 = t0 + st * n3, t1 + st * n4, t2 + st * n5
+        rf, rt = self.force_range, self.torque_range
+        return [min(max(f0, -rf), rf), min(max(f1, -rf), rf), min(max(f2, -rf), rf),
+                min(max(t0, -rt), rt), min(max(t1, -rt), rt), min(max(t2, -rt), rt)]
 
 
-@dataclass(frozen=True)
-class FTReading:
-    """One F/T sample in the sensor site frame: raw noisy and low-passed, [N] and [N m], each (3,)."""
+class FTReading(NamedTuple):
+    """One F/T sample in the sensor site frame: raw noisy and low-passed, [N] and [N m], each (3,).
+
+    (A named tuple: one is made every physics step of a push.)
+    """
 
     force: FloatArray
     torque: FloatArray
@@ -186,7 +192,10 @@ class FTSensor:
             y = list(w)
         else:
             a = self._lp.alpha
-            y = [yi + a * (wi - yi) for yi, wi in zip(y, w, strict=True)]
+            y0, y1, y2, y3, y4, y5 = y
+            w0, w1, w2, w3, w4, w5 = w
+            y = [y0 + a * (w0 - y0), y1 + a * (w1 - y1), y2 + a * (w2 - y2),
+                 y3 + a * (w3 - y3), y4 + a * (w4 - y4), y5 + a * (w5 - y5)]
         self._y = y
         raw, filtered = np.array(w), np.array(y)
         return FTReading(raw[:3], raw[3:], filtered[:3], filtered[3:])
