@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from hit_sim._kernels import min_sphere_gap
 from hit_sim.intention.gilm import GaussianILM
 from hit_sim.intention.mif import MutableIntentionFilter
 from hit_sim.perception.cameras import fuse_detections
@@ -25,6 +26,7 @@ def warm_up() -> None:
         kf.predict(0.03)
         kf.update(np.zeros(3), np.eye(3))
     fuse_detections(np.zeros((2, 3)), np.stack([np.eye(3)] * 2))
+    min_sphere_gap(np.zeros((3, 3)), np.array([0]), np.array([1, 2]), np.zeros(1), np.zeros(2))
 
 
 warm_up()

@@ -31,6 +31,7 @@ import numpy as np
 
 from hit_sim import __version__
 from hit_sim import constants as C
+from hit_sim._kernels import min_sphere_gap
 from hit_sim.config import Scenario
 from hit_sim.control.modules import Observation, TcpCommand
 from hit_sim.human.agent import HumanAgent, RobotView
@@ -208,14 +209,15 @@ class Trial:
         Pairs whose bounding spheres are farther apart than the best distance so far are skipped.
         """
         d = self.data
+        best = cap
+        if min_sphere_gap(d.geom_xpos, self._human_idx, self._robot_idx, self._rbound_h[:, 0],
+                          self._rbound_r[0]) >= best:
+            return best  # (the usual case: one compiled pass, no pair can set a new minimum)
         hx = d.geom_xpos[self._human_idx]
         rx = d.geom_xpos[self._robot_idx]
         lower = np.linalg.norm(hx[:, None, :] - rx[None, :, :], axis=2)
         lower -= self._rbound_h
         lower -= self._rbound_r
-        best = cap
-        if lower.min() >= best:
-            return best
         for flat in np.argsort(lower, axis=None):
             i, j = divmod(int(flat), len(self.robot_geoms))
             if lower[i, j] >= best:

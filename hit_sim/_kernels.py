@@ -1,0 +1,23 @@
+"""Compiled helpers of the trial loop (numba; ``cache=True``: compiled once per installation)."""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+
+@numba.njit(cache=True)
+def min_sphere_gap(xpos: np.ndarray, a: np.ndarray, b: np.ndarray, radius_a: np.ndarray,
+                   radius_b: np.ndarray) -> float:
+    """Smallest gap [m] between the bounding spheres of geoms ``a`` and geoms ``b``: centre
+    distance minus both radii, over all pairs (a lower bound on their distance)."""
+    best = np.inf
+    for i in range(a.shape[0]):
+        ax, ay, az = xpos[a[i], 0], xpos[a[i], 1], xpos[a[i], 2]
+        for j in range(b.shape[0]):
+            dx, dy, dz = ax - xpos[b[j], 0], ay - xpos[b[j], 1], az - xpos[b[j], 2]
+            gap = math.sqrt(dx * dx + dy * dy + dz * dz) - radius_a[i] - radius_b[j]
+            best = min(best, gap)
+    return best
