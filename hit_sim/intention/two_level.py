@@ -224,9 +224,10 @@ class TwoLevelTracker:
         With Eq. 11's conditional (see :meth:`conditional`) this is the MIF's distribution
         scaled by P(CE), and P(CO) on failure recovery; written out, since it runs at 30 Hz.
         """
-        p = self.mif.probabilities
-        high = self.hierarchy.top_posterior
-        out = np.empty(len(LOW_LABELS))
-        out[:FR_INDEX] = p * (high[CE] / p.sum())
-        out[FR_INDEX] = high[CO]
-        return out
+        p = self.mif.probabilities.tolist()  # five numbers: floats, in numpy's order of operations
+        high = self.hierarchy.top_posterior.tolist()
+        total = 0.0
+        for x in p:
+            total += x
+        scale = high[CE] / total
+        return np.array([x * scale for x in p] + [high[CO]])
