@@ -101,9 +101,9 @@ class HandCoupling:
     def _hold(self, data: mujoco.MjData) -> tuple[float, float, float]:
         """World hold point (x, y, z) [m] in scalars: it is needed every physics step while
         guiding. The hold point lies on the handle frame's y axis (``hold_local``)."""
-        R = data.site_xmat[self.grasp_site]
-        g = data.site_xpos[self.grasp_site]
-        hy = self.hold_local[1]
+        R = data.site_xmat[self.grasp_site].tolist()
+        g = data.site_xpos[self.grasp_site].tolist()
+        hy = float(self.hold_local[1])
         return (g[0] + R[1] * hy, g[1] + R[4] * hy, g[2] + R[7] * hy)
 
     def hold_velocity(self, data: mujoco.MjData) -> np.ndarray:
@@ -134,8 +134,8 @@ class HandCoupling:
             return self.force
         hold = self._hold(data)
         mujoco.mj_objectVelocity(self.model, data, mujoco.mjtObj.mjOBJ_SITE, self.grasp_site, self._vel, 0)
-        palm = data.site_xpos[self.palm_site]
-        k, c, v = self.stiffness, self.damping, self._vel
+        palm = data.site_xpos[self.palm_site].tolist()
+        k, c, v = self.stiffness, self.damping, self._vel.tolist()
         fx = k * (palm[0] - hold[0]) - c * v[3]
         fy = k * (palm[1] - hold[1]) - c * v[4]
         fz = k * (palm[2] - hold[2]) - c * v[5]
@@ -143,7 +143,7 @@ class HandCoupling:
         if norm > self.force_limit:
             scale = self.force_limit / norm
             fx, fy, fz = fx * scale, fy * scale, fz * scale
-        c0 = data.xipos[self.body]
+        c0 = data.xipos[self.body].tolist()
         rx, ry, rz = hold[0] - c0[0], hold[1] - c0[1], hold[2] - c0[2]
         out = data.xfrc_applied[self.body]
         out[0], out[1], out[2] = fx, fy, fz
@@ -267,10 +267,11 @@ class HumanAgent:
         two ticks (for every physics step while guiding: the plan is smooth at 30 Hz)."""
         if self._interp_span != (t0, t1):
             self._interp_span = (t0, t1)
-            self._interp = (self.wrist_position(t0), self.wrist_position(t1))
+            p0 = self.wrist_position(t0)
+            self._interp = (p0, self.wrist_position(t1) - p0)
         a = (t - t0) / (t1 - t0)
-        p0, p1 = self._interp
-        self._set_mocap(data, p0 + a * (p1 - p0))
+        p0, dp = self._interp
+        self._set_mocap(data, p0 + a * dp)
 
     def _set_mocap(self, data: mujoco.MjData, pos: np.ndarray) -> None:
         if self.coupling.engaged:
@@ -288,9 +289,14 @@ class HumanAgent:
         the limit).
         """
         # The palm's offset from the wrist as of the last kinematics (the yaw changes slowly).
-        palm = wrist + (data.site_xpos[self.palm_site] - data.mocap_pos[self.mocap])
-        stretch = palm - self.coupling.hold_point(data)
-        dist = math.sqrt(float(stretch @ stretch))
+        # Every physics step while guiding: in floats, in the order of the vector expression
+        # palm = wrist + (palm_site - mocap), stretch = palm - hold.
+        w0, w1, w2 = wrist.tolist()
+        s0, s1, s2 = data.site_xpos[self.palm_site].tolist()
+        m0, m1, m2 = data.mocap_pos[self.mocap].tolist()
+        h0, h1, h2 = self.coupling._hold(data)
+        stretch = np.array([(w0 + (s0 - m0)) - h0, (w1 + (s1 - m1)) - h1, (w2 + (s2 - m2)) - h2])
+        dist = norm(stretch)
         limit = self.coupling.force_limit / self.coupling.stiffness
         if dist <= limit:
             return wrist
