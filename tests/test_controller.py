@@ -164,8 +164,31 @@ def test_direct_daqp_solve_equals_mink_solve_ik() -> None:
     q = ctl.home_q + np.array([0.1, -0.2, 0.15, 0.05, -0.1, 0.2])
     pos, _ = ctl.tcp_pose(q)
     qdot = ctl.velocities_to_pose(q, pos + np.array([0.05, -0.03, -0.02]))
-    # The same task target and configuration, solved by mink's own front end.
+    # The same task target and configuration, solved by mink's own front end with mink's limits.
+    limits = [mink.ConfigurationLimit(ctl.ik_model),
+              mink.VelocityLimit(ctl.ik_model, dict.fromkeys(C.ARM_JOINTS, 0.3 * C.UR5E_MAX_JOINT_SPEED))]
     v = mink.solve_ik(ctl.configuration, [ctl.tcp_task, ctl.posture_task], ctl.dt, solver="daqp",
-                      damping=1e-3, limits=ctl.limits)
+                      damping=1e-3, limits=limits)
     np.testing.assert_array_equal(qdot, v[ctl._arm_v])
     assert np.abs(qdot).max() > 0.0
+
+
+def test_arm_limits_are_minks_limits_to_the_bit() -> None:
+    """ArmLimits (built once, bounds refreshed per call) gives the constraint of mink's
+    ConfigurationLimit + VelocityLimit, near the joint ranges and far from them."""
+    import mink
+    from mink.solve_ik import _compute_qp_inequalities
+
+    ctl = ArmController(speed_scale=0.5)
+    model = ctl.ik_model
+    reference = [mink.ConfigurationLimit(model),
+                 mink.VelocityLimit(model, dict.fromkeys(C.ARM_JOINTS, 0.5 * C.UR5E_MAX_JOINT_SPEED))]
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        q = np.concatenate([rng.uniform(model.jnt_range[:6, 0], model.jnt_range[:6, 1]),
+                            rng.uniform(0.0, 0.025, model.nq - 6)])
+        ctl.configuration.update(q)
+        G_ref, h_ref = _compute_qp_inequalities(ctl.configuration, reference, ctl.dt)
+        G, h = _compute_qp_inequalities(ctl.configuration, ctl.limits, ctl.dt)
+        np.testing.assert_array_equal(G, G_ref)
+        np.testing.assert_array_equal(h, h_ref)

@@ -40,20 +40,45 @@ AT_TARGET_ROT = 2e-3  # [rad]
 _NO_LOWER = -1e30
 
 
-class FixedVelocityLimit(mink.Limit):
-    """``mink.VelocityLimit`` whose constraint is built once: ``-v_max dt <= dq <= v_max dt``
-    depends on neither the configuration nor anything but ``dt``, so each tick reuses the same
-    ``(G, h)`` (the same numbers mink's limit returns, without rebuilding them at 30 Hz)."""
+class ArmLimits(mink.Limit):
+    """mink's ``ConfigurationLimit`` and ``VelocityLimit``, stacked as ``[config; velocity]``,
+    for a model whose limited joints are hinges and slides (the UR5e and the Hand-E's fingers).
+
+    The rows ``G`` and the velocity bounds do not depend on the configuration, so they are
+    built once from mink's own limits; per call only the configuration bounds are refreshed,
+    ``gain (q_max - q)`` and ``gain (q - q_min)`` (what ``mj_differentiatePos`` gives for a
+    hinge or a slide). The constraint is the one mink's two limits give, to the bit (tested).
+    """
 
     def __init__(self, model: mujoco.MjModel, velocities: dict[str, float], dt: float) -> None:
-        self._limit = mink.VelocityLimit(model, velocities)
+        limited = [j for j in range(model.njnt) if model.jnt_limited[j]]
+        scalar = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+        if any(int(model.jnt_type[j]) not in scalar for j in limited):
+            raise ConfigError("ArmLimits handles hinge and slide joints only")
+        self.configuration_limit = mink.ConfigurationLimit(model)
+        self.velocity_limit = mink.VelocityLimit(model, velocities)
         self._dt = dt
-        self._constraint = self._limit.compute_qp_inequalities(None, dt)
+        cfg = self.configuration_limit.compute_qp_inequalities(mink.Configuration(model), dt)
+        vel = self.velocity_limit.compute_qp_inequalities(None, dt)
+        self._G = np.vstack([cfg.G, vel.G])
+        self._h = np.hstack([cfg.h, vel.h])
+        lim = self.configuration_limit
+        idx = lim.indices  # dof addresses; one qpos each for hinges and slides
+        self._qadr = np.array([model.jnt_qposadr[model.dof_jntid[i]] for i in idx])
+        self._gain = lim.gain
+        self._upper = lim.upper[self._qadr]
+        self._lower = lim.lower[self._qadr]
+        self._n = len(idx)
 
     def compute_qp_inequalities(self, configuration: mink.Configuration, dt: float) -> mink.Constraint:
         if dt != self._dt:
-            return self._limit.compute_qp_inequalities(configuration, dt)
-        return self._constraint
+            raise ValueError(f"ArmLimits was built for dt = {self._dt} s, got {dt}")
+        q = configuration.data.qpos[self._qadr]
+        h = self._h.copy()
+        n = self._n
+        h[:n] = self._gain * (self._upper - q)
+        h[n:2 * n] = self._gain * (q - self._lower)
+        return mink.Constraint(G=self._G, h=h)
 
 
 @dataclass(frozen=True)
@@ -135,10 +160,7 @@ class ArmController:
             raise ConfigError(f"speed_scale must be in (0, 1], got {speed_scale}")
         self.speed_scale = speed_scale
         vmax = C.UR5E_MAX_JOINT_SPEED * speed_scale
-        self.limits = [
-            mink.ConfigurationLimit(self.ik_model),
-            FixedVelocityLimit(self.ik_model, dict.fromkeys(C.ARM_JOINTS, vmax), self.dt),
-        ]
+        self.limits = [ArmLimits(self.ik_model, dict.fromkeys(C.ARM_JOINTS, vmax), self.dt)]
         self.max_tcp_speed = C.UR5E_MAX_TCP_SPEED * speed_scale
 
     def tcp_pose(self, q_arm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
