@@ -210,6 +210,7 @@ class HumanAgent:
         self.react_to_robot = react_to_robot
         self.max_adjustments = max_adjustments
         self.shoulder = np.asarray(shoulder, float)
+        self._shoulder_xy = (float(self.shoulder[0]), float(self.shoulder[1]))
         self.hand_body = model.body(C.HUMAN_WRIST_BODY).id
         self.mocap = int(model.body_mocapid[self.hand_body])
         self.palm_site = model.site(C.HUMAN_GRIP_SITE).id
@@ -277,7 +278,9 @@ class HumanAgent:
         if self.coupling.engaged:
             pos = self._held_back(data, pos)
         data.mocap_pos[self.mocap] = pos
-        yaw = math.atan2(pos[1] - self.shoulder[1], pos[0] - self.shoulder[0])
+        x, y, _ = pos.tolist()
+        sx, sy = self._shoulder_xy
+        yaw = math.atan2(y - sy, x - sx)
         data.mocap_quat[self.mocap] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
 
     def _held_back(self, data: mujoco.MjData, wrist: np.ndarray) -> np.ndarray:
