@@ -37,64 +37,93 @@ def _stats(values: Sequence[float]) -> dict[str, float]:
             "n": len(values)}
 
 
-def bench_physics(repeats: int = 5, steps: int = 5100) -> dict[str, Any]:
-    """Bare ``mj_step`` rate of the default work cell, as a trial steps it.
+class _BarePhysics:
+    """The default work cell stepped bare, as a trial steps it: the arm moves (slow joint-velocity
+    sine waves, changed every 17 steps as the 30 Hz controller would) so it stays awake, while the
+    resting parts sleep, as they do in a trial."""
 
-    The arm moves (slow joint-velocity sine waves, changed every 17 steps as the 30 Hz
-    controller would) so it stays awake, while the resting parts sleep, as they do in a trial.
-    The rate with everything at rest (the whole cell asleep) is reported as well.
-    """
-    import mujoco
+    def __init__(self) -> None:
+        import mujoco
 
-    from hit_sim import constants as C
-    from hit_sim.robot.controller import ArmIndices
-    from hit_sim.scene import build_model
+        from hit_sim import constants as C
+        from hit_sim.robot.controller import ArmIndices
+        from hit_sim.scene import build_model
 
-    model = build_model()
-    data = mujoco.MjData(model)
-    arm = ArmIndices.from_model(model)
-    chunk = 17
-    moving, resting = [], []
-    for _ in range(repeats):
-        mujoco.mj_resetDataKeyframe(model, data, model.key(C.HOME_KEY).id)
-        mujoco.mj_step(model, data, nstep=500)  # the parts settle and fall asleep
+        self.mujoco = mujoco
+        self.model = build_model()
+        self.data = mujoco.MjData(self.model)
+        self.arm = ArmIndices.from_model(self.model)
+        self.home = self.model.key(C.HOME_KEY).id
+
+    def _settle(self) -> None:
+        self.mujoco.mj_resetDataKeyframe(self.model, self.data, self.home)
+        self.mujoco.mj_step(self.model, self.data, nstep=500)  # the parts settle and fall asleep
+
+    def moving(self, steps: int) -> float:
+        """Steps per second with the arm moving."""
+        mj, m, d, chunk = self.mujoco, self.model, self.data, 17
+        self._settle()
         t0 = time.perf_counter()
         for k in range(steps // chunk):
-            data.ctrl[arm.actuators] = 0.2 * np.sin(0.5 * k * chunk * model.opt.timestep + np.arange(6))
-            mujoco.mj_step(model, data, nstep=chunk)
-        moving.append(steps / (time.perf_counter() - t0))
-        mujoco.mj_resetDataKeyframe(model, data, model.key(C.HOME_KEY).id)
-        mujoco.mj_step(model, data, nstep=500)
+            d.ctrl[self.arm.actuators] = 0.2 * np.sin(0.5 * k * chunk * m.opt.timestep + np.arange(6))
+            mj.mj_step(m, d, nstep=chunk)
+        return (steps // chunk) * chunk / (time.perf_counter() - t0)
+
+    def resting(self, steps: int) -> float:
+        """Steps per second with the whole cell at rest (asleep)."""
+        self._settle()
         t0 = time.perf_counter()
-        mujoco.mj_step(model, data, nstep=steps)
-        resting.append(steps / (time.perf_counter() - t0))
+        self.mujoco.mj_step(self.model, self.data, nstep=steps)
+        return steps / (time.perf_counter() - t0)
+
+
+def bench_physics(repeats: int = 5, steps: int = 5100) -> dict[str, Any]:
+    """Bare ``mj_step`` rate of the default work cell, as a trial steps it (``_BarePhysics``);
+    the rate with everything at rest (the whole cell asleep) is reported as well."""
+    bare = _BarePhysics()
+    moving = [bare.moving(steps) for _ in range(repeats)]
+    resting = [bare.resting(steps) for _ in range(repeats)]
     s = _stats(moving)
-    return {"steps_per_s": s, "realtime_factor": float(s["median"] * model.opt.timestep),
-            "steps_per_s_all_asleep": _stats(resting), "timestep": model.opt.timestep}
+    timestep = bare.model.opt.timestep
+    return {"steps_per_s": s, "realtime_factor": float(s["median"] * timestep),
+            "steps_per_s_all_asleep": _stats(resting), "timestep": timestep}
 
 
-def bench_trials(physics_rate: float, repeats: int = 3, time_limit: float = 60.0,
-                 systems: Sequence[str] = ("hit", "coexistence", "cooperation")) -> dict[str, Any]:
-    """Closed-loop trials: real-time factor, wall / bare-physics ratio, and the time per loop part."""
+def bench_trials(repeats: int = 3, time_limit: float = 60.0,
+                 systems: Sequence[str] = ("hit", "coexistence", "cooperation"),
+                 bare_steps: int = 5100) -> dict[str, Any]:
+    """Closed-loop trials: real-time factor, wall / bare-physics ratio, and the time per loop part.
+
+    The bare physics each trial is compared with is measured just before and just after it
+    (the mean of the two rates): this machine's speed drifts within seconds, so a reference
+    measured minutes apart would put the drift into the ratio. ``wall_over_trial_physics`` is
+    the trial's wall time over its own time in ``mj_step`` (the contacts of a trial make its
+    steps dearer than bare ones).
+    """
     from hit_sim.config import Scenario
     from hit_sim.trial import run_trial
 
+    bare = _BarePhysics()
     # A short trial first: the process's one-time costs (numba loading the compiled tracker
     # kernels, a few tenths of a second) are not a trial's.
     run_trial(Scenario(system="hit", seed=0, time_limit=1.0))
     out: dict[str, Any] = {}
     for system in systems:
-        rtf, ratio, parts = [], [], []
+        rtf, ratio, own, parts = [], [], [], []
         for seed in range(repeats):
+            before = bare.moving(bare_steps)
             r = run_trial(Scenario(system=system, seed=seed, time_limit=time_limit))
+            rate = 0.5 * (before + bare.moving(bare_steps))
             wall = r.timings["wall"]
-            steps = r.metrics["sim_time"] / 0.002
+            steps = r.metrics["sim_time"] / bare.model.opt.timestep
             rtf.append(r.metrics["sim_time"] / wall)
-            ratio.append(wall / (steps / physics_rate))
+            ratio.append(wall / (steps / rate))
+            own.append(wall / max(r.timings.get("physics", 0.0), 1e-9))
             parts.append({k: v / wall for k, v in r.timings.items() if k not in ("wall", "setup")})
         share = {k: float(np.median([p.get(k, 0.0) for p in parts])) for k in parts[0]}
         loop = {k: v for k, v in share.items() if k != "physics"}
         out[system] = {"realtime_factor": _stats(rtf), "wall_over_bare_physics": _stats(ratio),
+                       "wall_over_trial_physics": _stats(own),
                        "time_share": share, "costliest": max(share, key=share.get),
                        "costliest_besides_physics": max(loop, key=loop.get)}
     return out
@@ -166,9 +195,8 @@ def run_all(quick: bool = False, progress: Callable[[str], None] | None = None) 
     report["machine"].update({"mujoco": mujoco.__version__, "hit_sim": __version__})
     say("physics")
     report["physics"] = bench_physics(repeats=3 if quick else 5)
-    rate = report["physics"]["steps_per_s"]["median"]
     say("trials")
-    report["trials"] = bench_trials(rate, repeats=1 if quick else 3, time_limit=20.0 if quick else 60.0)
+    report["trials"] = bench_trials(repeats=1 if quick else 3, time_limit=20.0 if quick else 60.0)
     say("trackers")
     report["trackers"] = bench_trackers()
     say("render")
@@ -213,10 +241,11 @@ def format_report(r: dict[str, Any]) -> str:
                  f"({s['min']:.0f}..{s['max']:.0f}), {ph['realtime_factor']:.1f}x real time; "
                  f"whole cell asleep {ph['steps_per_s_all_asleep']['median']:.0f} steps/s")
     for system, v in r["trials"].items():
-        rt, ra = v["realtime_factor"], v["wall_over_bare_physics"]
+        rt, ra, ro = v["realtime_factor"], v["wall_over_bare_physics"], v["wall_over_trial_physics"]
         share = ", ".join(f"{k} {100 * x:.0f}%" for k, x in sorted(v["time_share"].items(), key=lambda kv: -kv[1]))
         lines.append(f"trial {system}: {rt['median']:.1f}x real time ({rt['min']:.1f}..{rt['max']:.1f}); "
-                     f"wall/bare physics {ra['median']:.2f}; time: {share}")
+                     f"wall/bare physics {ra['median']:.2f} ({ra['min']:.2f}..{ra['max']:.2f}), "
+                     f"wall/own physics {ro['median']:.2f}; time: {share}")
     tr = r["trackers"]
     lines.append(f"tracker updates: low {tr['low_update_ms']:.3f} ms, high {tr['high_update_ms']:.3f} ms (median)")
     rd = r["render"]
