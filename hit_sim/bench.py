@@ -150,7 +150,12 @@ def bench_render(frames: int = 60) -> dict[str, Any]:
 
 
 def bench_sweep(trials: int = 12, time_limit: float = 20.0, repeats: int = 2) -> dict[str, Any]:
-    """Trials per minute with 1 worker and with every core, on the same small sweep.
+    """Trials per minute with 1 worker and with every core, on the same small sweep, and how
+    much longer one trial takes while every core runs one (``trial_slowdown_all_cores``).
+
+    Throughput counts from the sweep's start to its last trial's record; the reports written
+    after the trials (``reports_s``: tables and the summary figure) do not depend on the
+    worker count and are reported apart.
 
     A one-trial sweep runs first, untimed: it starts the process pool's fork server (which
     imports hit_sim and loads the compiled kernels once per sweep process), a one-time cost
@@ -168,20 +173,33 @@ def bench_sweep(trials: int = 12, time_limit: float = 20.0, repeats: int = 2) ->
     cores = os.cpu_count() or 1
     counts = sorted({1, cores})
     rates: dict[int, list[float]] = {w: [] for w in counts}
+    trial_walls: dict[int, list[float]] = {w: [] for w in counts}
+    report_s: list[float] = []
     with tempfile.TemporaryDirectory() as tmp:
         run_sweep(sweep_from_dict({"name": "warm", "base": {"system": "hit", "time_limit": 1.0,
                                                             "output": {"figures": False}}}, "<bench>"),
                   os.path.join(tmp, "warm"), workers=1)
         for rep in range(repeats):
             for workers in counts:
+                done: list[float] = []
                 t0 = time.perf_counter()
                 rows = run_sweep(spec_for(max(1, trials // 3)), os.path.join(tmp, f"w{workers}-{rep}"),
-                                 workers=workers)
-                rates[workers].append(60.0 * len(rows) / (time.perf_counter() - t0))
+                                 workers=workers, on_trial=lambda *_, done=done: done.append(time.perf_counter()))
+                end = time.perf_counter()
+                # Throughput over the trials (start to the last trial's record); the reports
+                # written after them (tables, the summary figure) are a fixed cost per sweep.
+                rates[workers].append(60.0 * len(rows) / (done[-1] - t0))
+                report_s.append(end - done[-1])
+                trial_walls[workers].extend(float(r["wall_time_s"]) for r in rows)
     result: dict[str, Any] = {"cores": cores}
     for workers in counts:
         result[f"trials_per_min_{workers}w"] = float(statistics.median(rates[workers]))
     result["speedup"] = result[f"trials_per_min_{cores}w"] / result["trials_per_min_1w"]
+    # How much slower one trial runs while the other cores run trials too (the machine's own
+    # scaling: shared caches, memory bandwidth, a shared host), from the trials' own wall times.
+    result["trial_slowdown_all_cores"] = (statistics.median(trial_walls[cores])
+                                          / statistics.median(trial_walls[1]))
+    result["reports_s"] = float(statistics.median(report_s))
     return result
 
 
@@ -256,7 +274,9 @@ def format_report(r: dict[str, Any]) -> str:
                      f"{rd['width']}x{rd['height']} ({rd.get('backend', '?')})")
     sw = r["sweep"]
     per = ", ".join(f"{k.split('_')[-1]} {v:.1f}" for k, v in sw.items() if k.startswith("trials_per_min"))
-    lines.append(f"sweep: trials/min {per}; speed-up {sw['speedup']:.2f}")
+    lines.append(f"sweep: trials/min {per}; speed-up {sw['speedup']:.2f}; one trial runs "
+                 f"{sw.get('trial_slowdown_all_cores', float('nan')):.2f}x as long with every core busy; "
+                 f"reports after the trials {sw.get('reports_s', float('nan')):.1f} s")
     for name, v in r["targets"].items():
         if isinstance(v, dict):
             val = f"{v['value']:.2f}" if "value" in v else f"{v['value_s']:.0f} s"

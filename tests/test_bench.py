@@ -33,7 +33,8 @@ def test_targets_and_report_name_what_is_missed() -> None:
               "trials": {"hit": trial},
               "trackers": {"low_update_ms": 0.02, "high_update_ms": 0.06},
               "render": {"error": "no GL"},
-              "sweep": {"cores": 2, "trials_per_min_1w": 100.0, "trials_per_min_2w": 190.0, "speedup": 1.9}}
+              "sweep": {"cores": 2, "trials_per_min_1w": 100.0, "trials_per_min_2w": 190.0, "speedup": 1.9,
+                        "trial_slowdown_all_cores": 1.05}}
     report["targets"] = bench._targets(report)
     t = report["targets"]
     assert t["hit_realtime_30x"] == {"value": 20.0, "met": False}
