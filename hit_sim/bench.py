@@ -149,7 +149,7 @@ def bench_render(frames: int = 60) -> dict[str, Any]:
         return {"error": f"{type(exc).__name__}: {exc}"}
 
 
-def bench_sweep(trials: int = 12, time_limit: float = 20.0, repeats: int = 2) -> dict[str, Any]:
+def bench_sweep(trials: int = 18, time_limit: float = 20.0, repeats: int = 2) -> dict[str, Any]:
     """Trials per minute with 1 worker and with every core, on the same small sweep, and how
     much longer one trial takes while every core runs one (``trial_slowdown_all_cores``).
 
@@ -220,7 +220,7 @@ def run_all(quick: bool = False, progress: Callable[[str], None] | None = None) 
     say("render")
     report["render"] = bench_render(frames=20 if quick else 60)
     say("sweep")
-    report["sweep"] = bench_sweep(trials=6 if quick else 12, time_limit=10.0 if quick else 20.0,
+    report["sweep"] = bench_sweep(trials=6 if quick else 18, time_limit=10.0 if quick else 20.0,
                                   repeats=1 if quick else 2)
     report["targets"] = _targets(report)
     return report
