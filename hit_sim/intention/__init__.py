@@ -1,4 +1,4 @@
-"""Intention tracking (paper §III, §IV-C, §IV-D); numpy only, no MuJoCo.
+"""Intention tracking (paper §III, §IV-C, §IV-D); numpy and numba, no MuJoCo.
 
 - ``transition_matrix`` (Eq. 2), ``BayesFilter`` (Eqs. 1, 3), ``PredictionModel`` (Eqs. 4-6);
 - ``MutableIntentionFilter``: the low-level particle filter with the ILM;
