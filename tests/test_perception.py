@@ -315,10 +315,13 @@ def test_ft_sensor_reads_the_model_and_low_passes() -> None:
 
 
 def test_inv3_matches_numpy_on_covariances() -> None:
-    from hit_sim.perception.kalman import inv3
+    from hit_sim.perception._kernels import inv3_into
 
     rng = np.random.default_rng(7)
     a = rng.normal(size=(50, 3, 3))
     cov = a @ a.transpose(0, 2, 1) + 1e-4 * np.eye(3)
-    np.testing.assert_allclose(inv3(cov), np.linalg.inv(cov), rtol=1e-9, atol=1e-9)
-    np.testing.assert_allclose(inv3(cov[0]) @ cov[0], np.eye(3), atol=1e-9)
+    out = np.empty((3, 3))
+    for c in cov:
+        inv3_into(c, out)
+        np.testing.assert_allclose(out, np.linalg.inv(c), rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(out @ c, np.eye(3), atol=1e-9)

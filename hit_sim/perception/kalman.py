@@ -28,40 +28,6 @@ FloatArray = NDArray[np.float64]
 _I3 = np.eye(3)
 
 
-def inv3(a: FloatArray) -> FloatArray:
-    """Inverse of a (..., 3, 3) matrix by the adjugate (exact; far cheaper than ``np.linalg.inv``
-    for the small symmetric positive-definite covariances of this package). A single matrix is
-    inverted in Python floats (a dozen numpy calls on 3 x 3 views cost more than the arithmetic)."""
-    if a.ndim == 2:
-        return _inv3_single(a)
-    c00 = a[..., 1, 1] * a[..., 2, 2] - a[..., 1, 2] * a[..., 2, 1]
-    c01 = a[..., 1, 2] * a[..., 2, 0] - a[..., 1, 0] * a[..., 2, 2]
-    c02 = a[..., 1, 0] * a[..., 2, 1] - a[..., 1, 1] * a[..., 2, 0]
-    det = a[..., 0, 0] * c00 + a[..., 0, 1] * c01 + a[..., 0, 2] * c02
-    adj = np.empty(a.shape)
-    adj[..., 0, 0] = c00
-    adj[..., 1, 0] = c01
-    adj[..., 2, 0] = c02
-    adj[..., 0, 1] = a[..., 0, 2] * a[..., 2, 1] - a[..., 0, 1] * a[..., 2, 2]
-    adj[..., 1, 1] = a[..., 0, 0] * a[..., 2, 2] - a[..., 0, 2] * a[..., 2, 0]
-    adj[..., 2, 1] = a[..., 0, 1] * a[..., 2, 0] - a[..., 0, 0] * a[..., 2, 1]
-    adj[..., 0, 2] = a[..., 0, 1] * a[..., 1, 2] - a[..., 0, 2] * a[..., 1, 1]
-    adj[..., 1, 2] = a[..., 0, 2] * a[..., 1, 0] - a[..., 0, 0] * a[..., 1, 2]
-    adj[..., 2, 2] = a[..., 0, 0] * a[..., 1, 1] - a[..., 0, 1] * a[..., 1, 0]
-    return adj / np.asarray(det)[..., None, None]
-
-
-def _inv3_single(a: FloatArray) -> FloatArray:
-    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = a.tolist()
-    c00 = a11 * a22 - a12 * a21
-    c01 = a12 * a20 - a10 * a22
-    c02 = a10 * a21 - a11 * a20
-    det = a00 * c00 + a01 * c01 + a02 * c02
-    return np.array([[c00, a02 * a21 - a01 * a22, a01 * a12 - a02 * a11],
-                     [c01, a00 * a22 - a02 * a20, a02 * a10 - a00 * a12],
-                     [c02, a01 * a20 - a00 * a21, a00 * a11 - a01 * a10]]) / det
-
-
 class ConstantVelocityKF:
     """Kalman filter of a 3D point moving at nearly constant velocity.
 
