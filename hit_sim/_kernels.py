@@ -8,7 +8,7 @@ import numba
 import numpy as np
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def min_sphere_gap(xpos: np.ndarray, a: np.ndarray, b: np.ndarray, radius_a: np.ndarray,
                    radius_b: np.ndarray) -> float:
     """Smallest gap [m] between the bounding spheres of geoms ``a`` and geoms ``b``: centre

@@ -70,7 +70,8 @@ class _BarePhysics:
         return (steps // chunk) * chunk / (time.perf_counter() - t0)
 
     def resting(self, steps: int) -> float:
-        """Steps per second with the whole cell at rest (asleep)."""
+        """Steps per second with the arm held still (its velocity servos keep its tree awake)
+        and the parts asleep."""
         self._settle()
         t0 = time.perf_counter()
         self.mujoco.mj_step(self.model, self.data, nstep=steps)
@@ -79,14 +80,14 @@ class _BarePhysics:
 
 def bench_physics(repeats: int = 5, steps: int = 5100) -> dict[str, Any]:
     """Bare ``mj_step`` rate of the default work cell, as a trial steps it (``_BarePhysics``);
-    the rate with everything at rest (the whole cell asleep) is reported as well."""
+    the rate with the arm held still (the parts asleep) is reported as well."""
     bare = _BarePhysics()
     moving = [bare.moving(steps) for _ in range(repeats)]
     resting = [bare.resting(steps) for _ in range(repeats)]
     s = _stats(moving)
     timestep = bare.model.opt.timestep
     return {"steps_per_s": s, "realtime_factor": float(s["median"] * timestep),
-            "steps_per_s_all_asleep": _stats(resting), "timestep": timestep}
+            "steps_per_s_arm_still": _stats(resting), "timestep": timestep}
 
 
 def bench_trials(repeats: int = 3, time_limit: float = 60.0,
@@ -237,8 +238,10 @@ def _targets(report: dict[str, Any]) -> dict[str, Any]:
         if not (rtf >= 30.0 and ratio <= 2.0):
             t["costliest_part"] = (f"{hit['costliest']}; of the rest of the loop (besides MuJoCo's step): "
                                    f"{hit['costliest_besides_physics']}")
-        # The ablation: 150 trials of the three systems' mean simulated length on every core.
-        mean_rtf = float(np.mean([v["realtime_factor"]["median"] for v in report["trials"].values()]))
+        # The ablation: 150 trials of the three systems' mean simulated length on every core, at
+        # the systems' mean wall time per simulated second (the harmonic mean of their speeds).
+        mean_rtf = 1.0 / float(np.mean([1.0 / v["realtime_factor"]["median"]
+                                        for v in report["trials"].values()]))
         sweep = report.get("sweep", {})
         speedup = sweep.get("speedup", 1.0)
         est_trial_s = 85.0  # [s] mean simulated length of an ablation trial (82.6 s in the README's run)
@@ -257,7 +260,7 @@ def format_report(r: dict[str, Any]) -> str:
     s = ph["steps_per_s"]
     lines.append(f"bare physics (arm moving, resting parts asleep): {s['median']:.0f} steps/s "
                  f"({s['min']:.0f}..{s['max']:.0f}), {ph['realtime_factor']:.1f}x real time; "
-                 f"whole cell asleep {ph['steps_per_s_all_asleep']['median']:.0f} steps/s")
+                 f"arm still {ph['steps_per_s_arm_still']['median']:.0f} steps/s")
     for system, v in r["trials"].items():
         rt, ra, ro = v["realtime_factor"], v["wall_over_bare_physics"], v["wall_over_trial_physics"]
         share = ", ".join(f"{k} {100 * x:.0f}%" for k, x in sorted(v["time_share"].items(), key=lambda kv: -kv[1]))

@@ -272,7 +272,7 @@ class Trial:
         termination = "time_limit"
         t_last_assembly = None
         prev_done = 0
-        prev_tcp = d.site_xpos[self.tcp_site].tolist()
+        prev_tcp = d.site_xpos[self.tcp_site].copy()
         pushing = False
         wall0 = time.perf_counter()
         timer = self.timer
@@ -343,7 +343,7 @@ class Trial:
                     mujoco.mj_step(m, d)
                     step_time += time.perf_counter() - t_step
                     if guiding:
-                        force_int += float(norm(f)) * m.opt.timestep
+                        force_int += norm(f) * m.opt.timestep
                         energy += abs(float(f @ coupling.hold_velocity(d))) * m.opt.timestep
                     self.insertion.step(d)
                     if pushing:
@@ -357,16 +357,19 @@ class Trial:
                             pushing = False
             else:
                 nstep = int(round((t_next - d.time) / m.opt.timestep))
+                t_step = time.perf_counter()
                 mujoco.mj_step(m, d, nstep=nstep)
+                step_time = time.perf_counter() - t_step
                 self.insertion.step(d)
             f_h = coupling.force.copy() if self.human.guiding else np.zeros(3)
             rows["human_force"].append(f_h)
             elapsed = timer.lap("physics")
-            if fine:  # the per-step Python of the contact loop is not MuJoCo's time
-                timer.move(elapsed - step_time, "physics", "contact_loop")
+            # "physics" is MuJoCo's time alone; the Python around the steps (the contact loop's
+            # per-step work, the insertion rules) is the contact loop's.
+            timer.move(elapsed - step_time, "physics", "contact_loop")
             # Bookkeeping after the step.
-            new_tcp = d.site_xpos[self.tcp_site].tolist()
-            step_len = math.dist(new_tcp, prev_tcp)
+            new_tcp = d.site_xpos[self.tcp_site].copy()
+            step_len = norm(new_tcp - prev_tcp)
             prev_tcp = new_tcp
             if self.human.guiding:
                 path["guided"] += step_len

@@ -29,7 +29,7 @@ def test_targets_and_report_name_what_is_missed() -> None:
              "costliest": "physics", "costliest_besides_physics": "control"}
     report = {"machine": {"hit_sim": "x", "cpus": 2, "mujoco": "m", "python": "p"},
               "physics": {"steps_per_s": {"median": 5e4, "min": 4e4, "max": 6e4, "n": 1},
-                          "realtime_factor": 100.0, "steps_per_s_all_asleep": {"median": 6e4}},
+                          "realtime_factor": 100.0, "steps_per_s_arm_still": {"median": 6e4}},
               "trials": {"hit": trial},
               "trackers": {"low_update_ms": 0.02, "high_update_ms": 0.06},
               "render": {"error": "no GL"},

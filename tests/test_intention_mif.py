@@ -200,3 +200,14 @@ def test_one_update_matches_the_ilm_written_out() -> None:
     np.testing.assert_allclose(prob, [w[0], w[1:].sum()], rtol=1e-12)
     expected = mutated[np.searchsorted(np.cumsum(w), u[:, 5] * (1 - 1e-12))]
     np.testing.assert_array_equal(new_intent, expected)
+
+
+def test_mutate_checks_its_inputs() -> None:
+    f = MutableIntentionFilter(GOAL_CENTERS, GOAL_HALF_SIZES, rng=np.random.default_rng(0),
+                               mutation_prob=0.5)
+    with pytest.raises(ValueError, match=r"u must have the shape of intentions \(10,\), got \(2,\)"):
+        f.mutate(np.zeros(10, dtype=int), np.array([0.1, 0.2]))
+    with pytest.raises(ValueError, match="intentions must be a 1-D integer array"):
+        f.mutate(np.zeros((2, 5), dtype=int))
+    with pytest.raises(ValueError, match="intentions must be a 1-D integer array"):
+        f.mutate(np.zeros(4))

@@ -325,3 +325,13 @@ def test_inv3_matches_numpy_on_covariances() -> None:
         inv3_into(c, out)
         np.testing.assert_allclose(out, np.linalg.inv(c), rtol=1e-9, atol=1e-9)
         np.testing.assert_allclose(out @ c, np.eye(3), atol=1e-9)
+
+
+def test_fusion_checks_shapes_and_survives_a_singular_view() -> None:
+    with pytest.raises(ValueError, match=r"positions \(n, 3\) and covariances \(n, 3, 3\), got \(2, 3\) and \(1, 3, 3\)"):
+        fuse_detections(np.zeros((2, 3)), np.eye(3)[None])
+    with pytest.raises(ValueError, match="at least one detection"):
+        fuse_detections(np.zeros((0, 3)), np.zeros((0, 3, 3)))
+    # A singular covariance gives numpy's inf/NaN, not an exception.
+    z, R = fuse_detections(np.zeros((2, 3)), np.zeros((2, 3, 3)))
+    assert not np.isfinite(R).all()

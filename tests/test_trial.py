@@ -149,3 +149,20 @@ def test_scenario_fields_reach_the_loop() -> None:
     fast = Scenario(system="coexistence", seed=1, time_limit=8.0)
     a, b = run_trial(slow), run_trial(fast)
     assert a.metrics["automated_path"] < b.metrics["automated_path"]
+
+
+def test_push_loop_force_is_the_external_force_z() -> None:
+    """The push loop's float shortcut gives external_force()[2], in every pose of a short trial."""
+    import mujoco
+
+    from hit_sim.trial import Trial
+
+    trial = Trial(Scenario(system="hit", seed=0, time_limit=1.0))
+    m, d = trial.model, trial.data
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        d.ctrl[trial.arm.actuators] = rng.uniform(-0.5, 0.5, 6)
+        mujoco.mj_step(m, d, nstep=5)
+        f = rng.normal(0.0, 20.0, 3)
+        full = trial.external_force(f)
+        assert trial._external_force_z(f) == pytest.approx(full[2], rel=1e-12, abs=1e-12)

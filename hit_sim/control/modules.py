@@ -54,7 +54,7 @@ def repulsion(tcp: np.ndarray, wrist: np.ndarray, radius: float, gain: float) ->
     if not np.all(np.isfinite(wrist)) or radius <= 0.0:
         return np.zeros(3)
     d_vec = tcp - wrist
-    d = float(norm(d_vec))
+    d = norm(d_vec)
     if d >= radius or d < 1e-6:
         return np.zeros(3)
     return gain * (1.0 / d - 1.0 / radius) / d**2 * (d_vec / d)
@@ -251,7 +251,7 @@ class CooperationModule:
     def command(self, obs: Observation, dt: float) -> TcpCommand:
         cfg = self.cfg
         f = obs.force_ext
-        fmag = float(norm(f))
+        fmag = norm(f)
         if self.state in (CoopState.APPROACH, CoopState.WAIT):
             if fmag > cfg.contact_force:
                 self.state = CoopState.GUIDED
@@ -259,7 +259,7 @@ class CooperationModule:
                 self._x_ref = obs.tcp.copy()
             elif self.state == CoopState.APPROACH and np.all(np.isfinite(obs.wrist)):
                 d = obs.wrist - obs.tcp
-                dist = float(norm(d))
+                dist = norm(d)
                 if dist > 0.12:  # stop short of the hand and let it take hold
                     return TcpCommand(velocity=1.0 * d * (1 - 0.12 / dist))
                 return TcpCommand(velocity=np.zeros(3))
@@ -278,7 +278,7 @@ class CooperationModule:
         # The intervention ends when the force, low-passed further (guidance lives below a few
         # hertz, the sensor noise does not), stays below release_force for release_time.
         self._f_slow = self._f_slow + dt / (RELEASE_FILTER_TAU + dt) * (f - self._f_slow)
-        if float(norm(self._f_slow)) < cfg.release_force:
+        if norm(self._f_slow) < cfg.release_force:
             if self._quiet_since is None:
                 self._quiet_since = obs.t
                 self.release_pos = obs.tcp.copy()
@@ -295,7 +295,7 @@ class CooperationModule:
             self._x_ref = obs.tcp.copy()
         self._x_ref = self._x_ref + self._v * dt
         lead = self._x_ref - obs.tcp
-        dist = float(norm(lead))
+        dist = norm(lead)
         if dist > REF_LEASH:
             self._x_ref = obs.tcp + lead * (REF_LEASH / dist)
         return TcpCommand(target=self._x_ref.copy(), speed_scale=cfg.guided_speed_scale)

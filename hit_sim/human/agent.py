@@ -96,9 +96,9 @@ class HandCoupling:
         self._vel = np.zeros(6)
 
     def hold_point(self, data: mujoco.MjData) -> np.ndarray:
-        return np.array(self._hold(data))
+        return np.array(self.hold_xyz(data))
 
-    def _hold(self, data: mujoco.MjData) -> tuple[float, float, float]:
+    def hold_xyz(self, data: mujoco.MjData) -> tuple[float, float, float]:
         """World hold point (x, y, z) [m] in scalars: it is needed every physics step while
         guiding. The hold point lies on the handle frame's y axis (``hold_local``)."""
         R = data.site_xmat[self.grasp_site].tolist()
@@ -132,7 +132,7 @@ class HandCoupling:
         """
         if not self.engaged:
             return self.force
-        hold = self._hold(data)
+        hold = self.hold_xyz(data)
         mujoco.mj_objectVelocity(self.model, data, mujoco.mjtObj.mjOBJ_SITE, self.grasp_site, self._vel, 0)
         palm = data.site_xpos[self.palm_site].tolist()
         k, c, v = self.stiffness, self.damping, self._vel.tolist()
@@ -244,7 +244,7 @@ class HumanAgent:
     def tick(self, t: float, data: mujoco.MjData, view: RobotView) -> None:
         """Advance the script to time ``t`` [s] (30 Hz)."""
         if self._view is not None and t > self._t:
-            self._tcp_speed = float(norm(view.tcp - self._view.tcp)) / (t - self._t)
+            self._tcp_speed = norm(view.tcp - self._view.tcp) / (t - self._t)
         self._t, self._data, self._view = t, data, view
         if self._script is not None and not self.state.done:
             try:
@@ -297,7 +297,7 @@ class HumanAgent:
         w0, w1, w2 = wrist.tolist()
         s0, s1, s2 = data.site_xpos[self.palm_site].tolist()
         m0, m1, m2 = data.mocap_pos[self.mocap].tolist()
-        h0, h1, h2 = self.coupling._hold(data)
+        h0, h1, h2 = self.coupling.hold_xyz(data)
         stretch = np.array([(w0 + (s0 - m0)) - h0, (w1 + (s1 - m1)) - h1, (w2 + (s2 - m2)) - h2])
         dist = norm(stretch)
         limit = self.coupling.force_limit / self.coupling.stiffness
@@ -498,7 +498,7 @@ class HumanAgent:
             target = self._wrist_for_palm(hold)
             if self._t >= self.traj.end_time - 0.05 or norm(target - self.traj.end_position) > 0.02:
                 self._sync()
-                dist = float(norm(target - self.traj.position(self._t)))
+                dist = norm(target - self.traj.position(self._t))
                 self.traj.retarget(self._t, target, max(self.subject.reach_time(dist), 0.3))
             yield
         else:
@@ -509,7 +509,7 @@ class HumanAgent:
         ready_tcp = self.insertion.part_top(data, i) + [0, 0, READY_HEIGHT]
         hold_minus_tcp = self.coupling.hold_point(data) - self._view.tcp
         palm_goal = ready_tcp + hold_minus_tcp
-        dist = float(norm(palm_goal - self.traj.end_position))
+        dist = norm(palm_goal - self.traj.end_position)
         self.traj.append(Reach(self.traj.end_time, max(0.4, GUIDE_SLOWDOWN * self.subject.reach_time(dist)),
                                self.traj.end_position, self._wrist_for_palm(palm_goal)))
         yield from self._wait_until(self.traj.end_time)
@@ -526,7 +526,7 @@ class HumanAgent:
             # Correct by (part of) the remaining error: the hand leads the TCP by the spring's
             # stretch. When the last correction did not move the robot at all (the admittance
             # ignores small forces), the human leans in: the gain grows until the TCP gives.
-            stuck = last_err is not None and float(norm(err - last_err)) < GUIDE_STUCK_MOTION
+            stuck = last_err is not None and norm(err - last_err) < GUIDE_STUCK_MOTION
             gain = min(gain * GUIDE_GAIN_GROWTH, GUIDE_MAX_GAIN) if stuck else GUIDE_CORRECTION
             last_err = err
             palm_goal = palm_goal + gain * err
@@ -557,7 +557,7 @@ class HumanAgent:
     def _toward_human(self, grasp: np.ndarray) -> np.ndarray:
         """Horizontal unit vector (2,) from the gripper's handle toward the human's shoulder."""
         u = self.shoulder[:2] - grasp[:2]
-        return u / max(float(norm(u)), 1e-9)
+        return u / max(norm(u), 1e-9)
 
     def _push_through_robot(self, i: int, palm_ready: np.ndarray) -> Generator[None, None, None]:
         """Cooperation baseline: press the gripper down onto part ``i`` until it is home.

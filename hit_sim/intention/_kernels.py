@@ -6,7 +6,8 @@ would dominate. These kernels run the same arithmetic as loops compiled by numba
 (``cache=True``: compiled once per installation, then loaded from ``__pycache__``).
 
 They take the random numbers as arguments, so every draw still comes from the tracker's
-own ``np.random.Generator``, in the same order.
+own ``np.random.Generator``, in the same order. They do not check shapes (numba does not
+bound-check): their callers do. Division follows numpy's rules (``error_model="numpy"``).
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import numba
 import numpy as np
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def mutate_into(intent: np.ndarray, u: np.ndarray, p: float, k: int, out: np.ndarray) -> None:
     """Eq. 2 with alpha = 1 - p on intention indices: entry n switches when ``u[n] < p`` to
     the intention ``(g + s) mod k``, ``s = 1 + min(floor(u[n] (k - 1) / p), k - 2)``, i.e. one
@@ -30,7 +31,7 @@ def mutate_into(intent: np.ndarray, u: np.ndarray, p: float, k: int, out: np.nda
         out[n] = g
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def mif_step(buf: np.ndarray, intent: np.ndarray, u: np.ndarray, boxes: np.ndarray, p: float,
              tau: float, extra_lo: int, extra_count: int, min_step: float, use_weights: bool,
              new_intent: np.ndarray, prob: np.ndarray) -> None:
@@ -118,7 +119,7 @@ def mif_step(buf: np.ndarray, intent: np.ndarray, u: np.ndarray, boxes: np.ndarr
         prob[j] /= norm
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def gilm_sq_errors(hist: np.ndarray, lo: np.ndarray, hi: np.ndarray, centers: np.ndarray,
                    nearest: bool, tcp: np.ndarray, fr_radius: float, n: int, min_step: float,
                    out: np.ndarray) -> None:

@@ -149,13 +149,18 @@ class MutableIntentionFilter:
         switches when u_n < p, and u_n / p, uniform given the switch, picks the new intention.
         """
         g = np.asarray(intentions)
+        if g.ndim != 1 or not np.issubdtype(g.dtype, np.integer):
+            raise ValueError(f"intentions must be a 1-D integer array, got {g.dtype} {g.shape}")
         p = self.mutation_prob
         if self._k == 1 or p == 0.0:
             return g.copy()
         if u is None:
             u = self._rng.random(g.shape)
+        u = np.ascontiguousarray(u, dtype=float)
+        if u.shape != g.shape:
+            raise ValueError(f"u must have the shape of intentions {g.shape}, got {u.shape}")
         out = np.empty_like(g)
-        mutate_into(g, np.asarray(u, dtype=float), p, self._k, out)
+        mutate_into(g, u, p, self._k, out)
         return out
 
     def _filter_step(self) -> None:

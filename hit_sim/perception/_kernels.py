@@ -2,7 +2,9 @@
 
 A frame is a handful of 3-vectors and 3x3 blocks, run 30 times a simulated second;
 numpy's per-call cost, not the arithmetic, would dominate. The kernels work in place
-on the caller's arrays (``cache=True``: compiled once per installation).
+on the caller's arrays (``cache=True``: compiled once per installation). Division follows
+numpy's rules (``error_model="numpy"``): a singular matrix gives inf/NaN, as numpy would, rather
+than an exception.
 """
 
 from __future__ import annotations
@@ -11,7 +13,7 @@ import numba
 import numpy as np
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def inv3_into(a: np.ndarray, out: np.ndarray) -> None:
     """Inverse of a 3x3 matrix by the adjugate, into ``out``."""
     c00 = a[1, 1] * a[2, 2] - a[1, 2] * a[2, 1]
@@ -29,7 +31,7 @@ def inv3_into(a: np.ndarray, out: np.ndarray) -> None:
     out[2, 2] = (a[0, 0] * a[1, 1] - a[0, 1] * a[1, 0]) * inv_det
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def fuse_into(positions: np.ndarray, covariances: np.ndarray, use: np.ndarray, z: np.ndarray,
               R: np.ndarray) -> int:
     """Inverse-covariance fusion of the rows of ``positions`` (n, 3) / ``covariances``
@@ -65,7 +67,7 @@ def fuse_into(positions: np.ndarray, covariances: np.ndarray, use: np.ndarray, z
     return count
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def kf_predict(p: np.ndarray, v: np.ndarray, Ppp: np.ndarray, Ppv: np.ndarray, Pvv: np.ndarray,
                dt: float, q2: float) -> None:
     """Constant-velocity prediction over ``dt`` with white acceleration of variance ``q2``:
@@ -84,7 +86,7 @@ def kf_predict(p: np.ndarray, v: np.ndarray, Ppp: np.ndarray, Ppv: np.ndarray, P
         Pvv[i, i] += qvv
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def kf_update(p: np.ndarray, v: np.ndarray, Ppp: np.ndarray, Ppv: np.ndarray, Pvv: np.ndarray,
               z: np.ndarray, R: np.ndarray) -> None:
     """Position update with measurement ``z`` (3,) of covariance ``R`` (3, 3), ``H = [I 0]``:
@@ -109,7 +111,7 @@ def kf_update(p: np.ndarray, v: np.ndarray, Ppp: np.ndarray, Ppv: np.ndarray, Pv
             Ppv[i, j] = new_ppv[i, j]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _mat3(a: np.ndarray, b: np.ndarray, transpose_a: bool) -> np.ndarray:
     """``a @ b`` (or ``a.T @ b``) of 3x3 matrices, without a BLAS call."""
     out = np.empty((3, 3))

@@ -75,11 +75,15 @@ def fuse_detections(positions: FloatArray, covariances: FloatArray) -> tuple[Flo
     Returns ``(z, R)``: ``R = (sum R_i^-1)^-1`` and ``z = R sum R_i^-1 z_i``.
     ``n`` must be at least 1.
     """
-    if len(positions) == 0:
+    pos = np.ascontiguousarray(positions, dtype=float)
+    cov = np.ascontiguousarray(covariances, dtype=float)
+    if pos.ndim != 2 or pos.shape[1] != 3 or cov.shape != (len(pos), 3, 3):
+        raise ValueError(f"fuse_detections needs positions (n, 3) and covariances (n, 3, 3), "
+                         f"got {pos.shape} and {cov.shape}")
+    if len(pos) == 0:
         raise ValueError("fuse_detections needs at least one detection")
     z, R = np.empty(3), np.empty((3, 3))
-    fuse_into(np.ascontiguousarray(positions, dtype=float), np.ascontiguousarray(covariances, dtype=float),
-              np.ones(len(positions), dtype=bool), z, R)
+    fuse_into(pos, cov, np.ones(len(pos), dtype=bool), z, R)
     return z, R
 
 
@@ -155,11 +159,9 @@ class SkeletonDetector:
         self.occlusion = bool(occlusion)
         self.check_fov = bool(check_fov)
         self.margin = float(occlusion_margin_m)
-        half_fovy = np.radians(model.cam_fovy[self.cam_ids]) / 2.0
-        self._tan_half_fovy = np.tan(half_fovy)
-        self._tan_half_fovx = aspect * self._tan_half_fovy
-        self._tan_half_fovy = self._tan_half_fovy.tolist()
-        self._tan_half_fovx = self._tan_half_fovx.tolist()
+        tan_half_fovy = np.tan(np.radians(model.cam_fovy[self.cam_ids]) / 2.0)
+        self._tan_half_fovy = tan_half_fovy.tolist()
+        self._tan_half_fovx = (aspect * tan_half_fovy).tolist()
         self._origin = np.zeros(3)
         self._unit = np.zeros(3)
         self._geomid = np.zeros(1, dtype=np.int32)
@@ -179,12 +181,18 @@ class SkeletonDetector:
     def in_view(self, data: mujoco.MjData, k: int, point: FloatArray) -> bool:
         """Whether ``point`` (3,) [m] lies inside camera ``k``'s field of view."""
         cid = self.cam_ids[k]
-        rel = data.cam_xmat[cid].reshape(3, 3).T @ (point - data.cam_xpos[cid])
-        depth = -rel[2]  # MuJoCo cameras look along their -z axis
-        if depth <= 0.0:
-            return False
-        return bool(abs(rel[0]) <= self._tan_half_fovx[k] * depth
-                    and abs(rel[1]) <= self._tan_half_fovy[k] * depth)
+        cx, cy, cz = data.cam_xpos[cid].tolist()
+        px, py, pz = (float(c) for c in point)
+        return self._sees(k, data.cam_xmat[cid].tolist(), px - cx, py - cy, pz - cz)
+
+    def _sees(self, k: int, m: list[float], rx: float, ry: float, rz: float) -> bool:
+        """Field-of-view test of the camera-to-point ray (rx, ry, rz) [m] (world frame) for
+        camera ``k`` with row-major rotation ``m`` (its columns are the camera axes)."""
+        rel0 = m[0] * rx + m[3] * ry + m[6] * rz  # the ray in the camera frame
+        rel1 = m[1] * rx + m[4] * ry + m[7] * rz
+        depth = -(m[2] * rx + m[5] * ry + m[8] * rz)  # MuJoCo cameras look along their -z axis
+        return (depth > 0.0 and abs(rel0) <= self._tan_half_fovx[k] * depth
+                and abs(rel1) <= self._tan_half_fovy[k] * depth)
 
     def line_of_sight(self, data: mujoco.MjData, k: int, point: FloatArray) -> bool:
         """Whether nothing but ignored geoms lies between camera ``k`` and ``point`` (3,) [m]."""
@@ -239,14 +247,7 @@ class SkeletonDetector:
             covariances.append([[lat + exc * ax * ax, exc * ax * ay, exc * ax * az],
                                 [exc * ay * ax, lat + exc * ay * ay, exc * ay * az],
                                 [exc * az * ax, exc * az * ay, lat + exc * az * az]])
-            seen = True
-            if self.check_fov:
-                m = cam_mat[k]  # row-major camera frame axes (columns)
-                rel0 = m[0] * rx + m[3] * ry + m[6] * rz  # ray in the camera frame
-                rel1 = m[1] * rx + m[4] * ry + m[7] * rz
-                depth = -(m[2] * rx + m[5] * ry + m[8] * rz)  # MuJoCo cameras look along -z
-                seen = (depth > 0.0 and abs(rel0) <= self._tan_half_fovx[k] * depth
-                        and abs(rel1) <= self._tan_half_fovy[k] * depth)
+            seen = self._sees(k, cam_mat[k], rx, ry, rz) if self.check_fov else True
             if seen and self.occlusion:
                 seen = self._clear(data, self.cam_ids[k], wx, wy, wz)
             hit = seen and u_drop[k] >= self._dropout[k]

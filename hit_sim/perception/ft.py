@@ -159,7 +159,9 @@ class FTSensor:
         self._force_adr = self._sensor_adr(model, force_sensor)
         self._torque_adr = self._sensor_adr(model, torque_sensor)
         self.noise_model = FTNoiseModel(rng, noise=noise)
-        self._lp = LowPassFilter(cutoff_hz, dt)  # its alpha, on the wrench [force, torque] (6,)
+        # The low-pass of the wrench [force, torque]: LowPassFilter's first-order filter (its
+        # alpha, validated there), its state kept here as six floats.
+        self._alpha = LowPassFilter(cutoff_hz, dt).alpha
         self._y: list[float] | None = None
         self._idx = np.r_[self._force_adr:self._force_adr + 3, self._torque_adr:self._torque_adr + 3]
 
@@ -191,7 +193,7 @@ class FTSensor:
         if y is None:
             y = list(w)
         else:
-            a = self._lp.alpha
+            a = self._alpha
             y0, y1, y2, y3, y4, y5 = y
             w0, w1, w2, w3, w4, w5 = w
             y = [y0 + a * (w0 - y0), y1 + a * (w1 - y1), y2 + a * (w2 - y2),

@@ -55,14 +55,12 @@ class ArmLimits(mink.Limit):
         scalar = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
         if any(int(model.jnt_type[j]) not in scalar for j in limited):
             raise ConfigError("ArmLimits handles hinge and slide joints only")
-        self.configuration_limit = mink.ConfigurationLimit(model)
-        self.velocity_limit = mink.VelocityLimit(model, velocities)
+        lim = mink.ConfigurationLimit(model)
         self._dt = dt
-        cfg = self.configuration_limit.compute_qp_inequalities(mink.Configuration(model), dt)
-        vel = self.velocity_limit.compute_qp_inequalities(None, dt)
+        cfg = lim.compute_qp_inequalities(mink.Configuration(model), dt)
+        vel = mink.VelocityLimit(model, velocities).compute_qp_inequalities(None, dt)
         self._G = np.vstack([cfg.G, vel.G])
         self._h = np.hstack([cfg.h, vel.h])
-        lim = self.configuration_limit
         idx = lim.indices  # dof addresses; one qpos each for hinges and slides
         self._qadr = np.array([model.jnt_qposadr[model.dof_jntid[i]] for i in idx])
         self._gain = lim.gain
@@ -152,6 +150,7 @@ class ArmController:
         self._rest_checks = 0
         self._sense: np.ndarray | None = None
         self._blower = np.empty(0)
+        self._limits_by_scale: dict[float, list[ArmLimits]] = {}
         self.set_speed_scale(speed_scale)
 
     def set_speed_scale(self, speed_scale: float) -> None:
@@ -160,7 +159,10 @@ class ArmController:
             raise ConfigError(f"speed_scale must be in (0, 1], got {speed_scale}")
         self.speed_scale = speed_scale
         vmax = C.UR5E_MAX_JOINT_SPEED * speed_scale
-        self.limits = [ArmLimits(self.ik_model, dict.fromkeys(C.ARM_JOINTS, vmax), self.dt)]
+        if speed_scale not in self._limits_by_scale:  # built once per speed (modes switch often)
+            self._limits_by_scale[speed_scale] = [
+                ArmLimits(self.ik_model, dict.fromkeys(C.ARM_JOINTS, vmax), self.dt)]
+        self.limits = self._limits_by_scale[speed_scale]
         self.max_tcp_speed = C.UR5E_MAX_TCP_SPEED * speed_scale
 
     def tcp_pose(self, q_arm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -189,7 +191,7 @@ class ArmController:
         pos = T.translation()
         goal = np.asarray(target_pos_world, dtype=float) - self.base_pos_world
         step = goal - pos
-        dist = float(norm(step))
+        dist = norm(step)
         if dist < AT_TARGET_POS and self._at_rest(q_arm, T, target_quat):
             return np.zeros(len(self._arm_v))  # holding still: no QP needed
         max_step = vmax * self.dt
@@ -225,7 +227,7 @@ class ArmController:
     def _at_rest(self, q_arm: np.ndarray, T: mink.SE3, target_quat: np.ndarray) -> bool:
         """The tool is at the target orientation and the posture needs no correction."""
         err = (mink.SO3(np.asarray(target_quat, float)).inverse() @ T.rotation()).log()
-        if float(norm(err)) > AT_TARGET_ROT:
+        if norm(err) > AT_TARGET_ROT:
             return False
         self._rest_checks += 1
         return True
@@ -239,7 +241,7 @@ class ArmController:
         """Joint velocities (6,) that realise a TCP linear velocity (3,) [m/s], clipped to the speed limit."""
         pos, _ = self.tcp_pose(q_arm)
         v = np.asarray(tcp_vel_world, dtype=float)
-        speed = float(norm(v))
+        speed = norm(v)
         if speed > self.max_tcp_speed:
             v = v * (self.max_tcp_speed / speed)
         return self.velocities_to_pose(q_arm, pos + v * self.dt, target_quat)

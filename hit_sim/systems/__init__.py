@@ -148,7 +148,7 @@ class HitSystem(System):
                 self._pushed_at = obs.t
             # Not pushing, and the push's reaction has died out of the filtered F/T signal.
             free = obs.t - self._pushed_at > GRAB_SETTLE
-            if cfg.contact_switch and free and float(norm(obs.force_ext)) > cfg.contact_force:
+            if cfg.contact_switch and free and norm(obs.force_ext) > cfg.contact_force:
                 self._touch_since = obs.t if self._touch_since is None else self._touch_since
             else:
                 self._touch_since = None
