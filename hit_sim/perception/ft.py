@@ -36,18 +36,23 @@ TORQUE_NOISE_STD = FT_TORQUE_PRECISION / PRECISION_SIGMAS  # [N m] 0.1
 DEFAULT_CUTOFF_HZ = 10.0  # low-pass cut-off for control use (chosen)
 
 
+def low_pass_alpha(cutoff_hz: float, dt: float) -> float:
+    """Gain ``a = dt / (dt + 1 / (2 pi f_c))`` of the first-order low-pass ``y += a (x - y)``."""
+    if not (math.isfinite(cutoff_hz) and cutoff_hz > 0.0):
+        raise ValueError(f"cutoff_hz must be positive, got {cutoff_hz}")
+    if not (math.isfinite(dt) and dt > 0.0):
+        raise ValueError(f"dt must be positive, got {dt}")
+    return dt / (dt + 1.0 / (2.0 * math.pi * cutoff_hz))
+
+
 class LowPassFilter:
-    """First-order IIR low-pass ``y += a (x - y)``, ``a = dt / (dt + 1 / (2 pi f_c))``.
+    """First-order IIR low-pass ``y += a (x - y)``, ``a = low_pass_alpha(cutoff_hz, dt)``.
 
     Works on arrays of any fixed shape; the first sample initialises the output.
     """
 
     def __init__(self, cutoff_hz: float, dt: float) -> None:
-        if not (math.isfinite(cutoff_hz) and cutoff_hz > 0.0):
-            raise ValueError(f"cutoff_hz must be positive, got {cutoff_hz}")
-        if not (math.isfinite(dt) and dt > 0.0):
-            raise ValueError(f"dt must be positive, got {dt}")
-        self.alpha = dt / (dt + 1.0 / (2.0 * math.pi * cutoff_hz))
+        self.alpha = low_pass_alpha(cutoff_hz, dt)
         self._y: FloatArray | None = None
 
     def reset(self) -> None:
@@ -109,16 +114,13 @@ class FTNoiseModel:
 
     def apply(self, force: ArrayLike, torque: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """Measured ``(force (3,) [N], torque (3,) [N m])`` for the true ones."""
-        w = self.apply_wrench(np.concatenate((np.asarray(force, dtype=float).reshape(3),
-                                              np.asarray(torque, dtype=float).reshape(3))))
+        w = np.array(self.apply_list(np.asarray(force, dtype=float).reshape(3).tolist()
+                                     + np.asarray(torque, dtype=float).reshape(3).tolist()))
         return w[:3], w[3:]
 
-    def apply_wrench(self, wrench: FloatArray) -> FloatArray:
-        """Measured wrench (6,) ``[force, torque]`` for the true one (a new array)."""
-        return np.array(self.apply_list(np.asarray(wrench, dtype=float).tolist()))
-
     def apply_list(self, wrench: list[float]) -> list[float]:
-        """:meth:`apply_wrench` on six Python floats (the sensor's 500 Hz path, unrolled)."""
+        """:meth:`apply` on the six Python floats ``[force, torque]`` (the sensor's 500 Hz path,
+        unrolled)."""
         f0, f1, f2, t0, t1, t2 = wrench
         if self.noise:
             n0, n1, n2, n3, n4, n5 = self._draw()
@@ -159,11 +161,10 @@ class FTSensor:
         self._force_adr = self._sensor_adr(model, force_sensor)
         self._torque_adr = self._sensor_adr(model, torque_sensor)
         self.noise_model = FTNoiseModel(rng, noise=noise)
-        # The low-pass of the wrench [force, torque]: LowPassFilter's first-order filter (its
-        # alpha, validated there), its state kept here as six floats.
-        self._alpha = LowPassFilter(cutoff_hz, dt).alpha
+        # The low-pass of the wrench [force, torque]: LowPassFilter's first-order filter, its
+        # state kept here as six floats.
+        self._alpha = low_pass_alpha(cutoff_hz, dt)
         self._y: list[float] | None = None
-        self._idx = np.r_[self._force_adr:self._force_adr + 3, self._torque_adr:self._torque_adr + 3]
 
     @staticmethod
     def _sensor_adr(model: mujoco.MjModel, name: str) -> int:
@@ -177,8 +178,9 @@ class FTSensor:
 
     def true_values(self, data: mujoco.MjData) -> tuple[FloatArray, FloatArray]:
         """Noise-free ``(force, torque)`` from ``data.sensordata``."""
-        w = data.sensordata[self._idx]  # (fancy indexing: a copy)
-        return w[:3], w[3:]
+        sd = data.sensordata
+        return (sd[self._force_adr:self._force_adr + 3].copy(),
+                sd[self._torque_adr:self._torque_adr + 3].copy())
 
     def read(self, data: mujoco.MjData) -> FTReading:
         """Sample the sensor once (call every physics step so the low-pass sees 500 Hz).
