@@ -158,8 +158,8 @@ class Trial:
                             if self.model.geom_bodyid[g] in robot_bodies and self.model.geom_contype[g]]
         self._human_idx = np.array(self.human_geoms)
         self._robot_idx = np.array(self.robot_geoms)
-        self._rbound_h = self.model.geom_rbound[self._human_idx][:, None]
-        self._rbound_r = self.model.geom_rbound[self._robot_idx][None, :]
+        self._rbound_h = self.model.geom_rbound[self._human_idx]  # bounding-sphere radii [m]
+        self._rbound_r = self.model.geom_rbound[self._robot_idx]
         self._is_human = np.zeros(self.model.ngeom, bool)
         self._is_human[self.human_geoms] = True
         self._is_robot = np.zeros(self.model.ngeom, bool)
@@ -210,14 +210,14 @@ class Trial:
         """
         d = self.data
         best = cap
-        if min_sphere_gap(d.geom_xpos, self._human_idx, self._robot_idx, self._rbound_h[:, 0],
-                          self._rbound_r[0]) >= best:
+        if min_sphere_gap(d.geom_xpos, self._human_idx, self._robot_idx, self._rbound_h,
+                          self._rbound_r) >= best:
             return best  # (the usual case: one compiled pass, no pair can set a new minimum)
         hx = d.geom_xpos[self._human_idx]
         rx = d.geom_xpos[self._robot_idx]
         lower = np.linalg.norm(hx[:, None, :] - rx[None, :, :], axis=2)
-        lower -= self._rbound_h
-        lower -= self._rbound_r
+        lower -= self._rbound_h[:, None]
+        lower -= self._rbound_r[None, :]
         for flat in np.argsort(lower, axis=None):
             i, j = divmod(int(flat), len(self.robot_geoms))
             if lower[i, j] >= best:
@@ -312,7 +312,7 @@ class Trial:
             rows["gt_low"].append(self.human.gt_low)
             rows["gt_high"].append(self.human.gt_high)
             rows["p_low"].append(self.tracker.low_posterior)
-            rows["p_high"].append(p_high.copy())
+            rows["p_high"].append(p_high)  # high_posterior is a fresh copy
             rows["mode"].append(self.system.mode)
             rows["ft_force"].append(f_ext)
             rows["qpos"].append(d.qpos.copy())

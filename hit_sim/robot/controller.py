@@ -148,7 +148,7 @@ class ArmController:
         self.speed_scale = speed_scale
         self.ik_failures = 0
         self._rest_checks = 0
-        self._sense: np.ndarray | None = None
+        self._sense = np.zeros(0, dtype=c_int)  # DAQP's row kinds and lower bounds, sized to h
         self._blower = np.empty(0)
         self._limits_by_scale: dict[float, list[ArmLimits]] = {}
         self.set_speed_scale(speed_scale)
@@ -218,7 +218,7 @@ class ArmController:
         problem = mink.build_ik(self.configuration, [self.tcp_task, self.posture_task], self.dt,
                                 damping=1e-3, limits=self.limits)
         G, h = problem.G, problem.h
-        if self._sense is None or len(self._sense) != len(h):
+        if len(self._sense) != len(h):
             self._sense = np.zeros(len(h), dtype=c_int)
             self._blower = np.full(len(h), _NO_LOWER)
         x, _, exitflag, _ = daqp.solve(problem.P, problem.q, G, h, self._blower, self._sense)
