@@ -13,6 +13,7 @@ import time).
 
 from __future__ import annotations
 
+import gc
 import importlib
 import os
 import sys
@@ -79,20 +80,36 @@ def ensure_gl_backend(default: str = "egl", *, probe: bool = True) -> str:
         raise HitSimError(f"MUJOCO_GL={backend!r} is not a headless-capable backend; "
                           f"use one of: {', '.join(_GL_BACKENDS)}")
     hint = _GL_HINTS[backend]
+    failure = None
+    # A GL context whose construction failed complains from its __del__ when it is freed
+    # ("Exception ignored in ... GLContext.__del__"): free it here, silently, so the error
+    # below stays the one line a user sees.
+    unraisable_hook = sys.unraisablehook
+    sys.unraisablehook = _ignore_unraisable
     try:
-        gl_module = sys.modules.get(_GL_MODULE)
-        if gl_module is None:
-            gl_module = importlib.import_module(_GL_MODULE)
-        elif getattr(gl_module, "_MUJOCO_GL", backend) != backend:
-            gl_module = importlib.reload(gl_module)
-        if probe:
-            context = gl_module.GLContext(1, 1)
-            context.make_current()
-            context.free()
-    except Exception as err:  # noqa: BLE001 - any failure here means "backend unusable"
-        detail = str(err).splitlines()[0] if str(err) else type(err).__name__
-        raise HitSimError(f"{hint} (MUJOCO_GL={backend}: {detail})") from err
+        try:
+            gl_module = sys.modules.get(_GL_MODULE)
+            if gl_module is None:
+                gl_module = importlib.import_module(_GL_MODULE)
+            elif getattr(gl_module, "_MUJOCO_GL", backend) != backend:
+                gl_module = importlib.reload(gl_module)
+            if probe:
+                context = gl_module.GLContext(1, 1)
+                context.make_current()
+                context.free()
+        except Exception as err:  # noqa: BLE001 - any failure here means "backend unusable"
+            detail = str(err).splitlines()[0] if str(err) else type(err).__name__
+            failure = f"{hint} (MUJOCO_GL={backend}: {detail})"
+        gc.collect()  # (the half-built context, once the exception that held it is gone)
+    finally:
+        sys.unraisablehook = unraisable_hook
+    if failure is not None:
+        raise HitSimError(failure)
     return backend
+
+
+def _ignore_unraisable(_: object) -> None:
+    """``sys.unraisablehook`` that drops the report (see :func:`ensure_gl_backend`)."""
 
 
 class OverlayInfo(NamedTuple):

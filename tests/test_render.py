@@ -180,6 +180,13 @@ def _ensure_in_subprocess(env_value: str | None,
                           text=True, timeout=60)
 
 
+def _hit_sim_error_line(stderr: str) -> str:
+    """The traceback's error line (the exception raised by hit_sim), wherever it stands."""
+    lines = [ln for ln in stderr.splitlines() if ln.startswith("hit_sim.errors.")]
+    assert len(lines) == 1, stderr
+    return lines[0]
+
+
 def test_ensure_gl_backend_defaults_to_egl() -> None:
     result = _ensure_in_subprocess(None)
     assert result.returncode == 0, result.stderr
@@ -198,17 +205,19 @@ def test_ensure_gl_backend_names_what_to_install() -> None:
     result = _ensure_in_subprocess("osmesa")
     if result.returncode == 0:
         assert result.stdout.split() == ["osmesa", "osmesa"]
-    else:  # libosmesa6 missing: one line that says what to install
-        last = result.stderr.strip().splitlines()[-1]
-        assert "OSMesa not available: install libosmesa6 (Debian)" in last
+    else:  # libosmesa6 missing: the error says what to install, and nothing follows it
+        line = _hit_sim_error_line(result.stderr)
+        assert line.startswith("hit_sim.errors.HitSimError: OSMesa not available: install libosmesa6 (Debian)")
+        assert result.stderr.strip().endswith(line)
 
 
 def test_unusable_backend_is_one_line_hit_sim_error() -> None:
     # A conflicting PyOpenGL platform makes the OSMesa backend fail to load on any machine.
     result = _ensure_in_subprocess("osmesa", PYOPENGL_PLATFORM="egl")
     assert result.returncode != 0
-    last = result.stderr.strip().splitlines()[-1]
-    assert last.startswith("hit_sim.errors.HitSimError: OSMesa not available: install libosmesa6")
+    line = _hit_sim_error_line(result.stderr)
+    assert line.startswith("hit_sim.errors.HitSimError: OSMesa not available: install libosmesa6")
+    assert result.stderr.strip().endswith(line)
 
 
 def test_real_scene_video(tmp_path: Path) -> None:
