@@ -38,6 +38,11 @@ HOME_KEY = "home"
 ROBOT_BASE_BODY = "base"
 GRIPPER_BODY = "hande"
 GRASP_SITE = "grasp_handle"  # where the human takes hold of the gripper
+ARM_LINK_BODIES: tuple[str, ...] = ("shoulder_link", "upper_arm_link", "forearm_link", "wrist_1_link",
+                                    "wrist_2_link", "wrist_3_link")
+FINGER_BODIES: tuple[str, ...] = ("left_finger", "right_finger")
+# The robot's bodies whose colliding geoms count for separation and contacts with the human.
+ROBOT_COLLISION_BODIES: tuple[str, ...] = (*ARM_LINK_BODIES, GRIPPER_BODY, *FINGER_BODIES)
 
 # --- Scene names --------------------------------------------------------------
 TOP_CAMERA = "top"
@@ -52,6 +57,9 @@ REGION_SITES: tuple[str, ...] = tuple(f"region_{i}" for i in range(1, NUM_PARTS 
 PREP_SITE = "prep_area"
 MALE_BODIES: tuple[str, ...] = tuple(f"male_{i}" for i in range(1, NUM_PARTS + 1))
 FEMALE_BODIES: tuple[str, ...] = tuple(f"female_{i}" for i in range(1, NUM_PARTS + 1))
+# --- Modes (trace column ``mode``) ---------------------------------------------
+COEXISTENCE_MODE = 0  # the coexistence module drives the robot
+COOPERATION_MODE = 1  # the cooperation module (the human guides) drives it
 # --- Physics ------------------------------------------------------------------
 PHYSICS_DT = 0.002  # [s] F/T sensor at 500 Hz (paper §IV-B)
 TRACKING_HZ = 30.0  # [Hz] skeleton tracking and low-level tracker (paper §IV-B, §IV-C)

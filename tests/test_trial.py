@@ -155,14 +155,16 @@ def test_push_loop_force_is_the_external_force_z() -> None:
     """The push loop's float shortcut gives external_force()[2], in every pose of a short trial."""
     import mujoco
 
-    from hit_sim.trial import Trial
+    from hit_sim.env import CellEnv
 
-    trial = Trial(Scenario(system="hit", seed=0, time_limit=1.0))
-    m, d = trial.model, trial.data
+    env = CellEnv(Scenario(system="hit", seed=0, time_limit=1.0))
+    env.reset()
+    w = env.world
+    m, d = w.model, w.data
     rng = np.random.default_rng(0)
     for _ in range(20):
-        d.ctrl[trial.arm.actuators] = rng.uniform(-0.5, 0.5, 6)
+        d.ctrl[w.arm.actuators] = rng.uniform(-0.5, 0.5, 6)
         mujoco.mj_step(m, d, nstep=5)
         f = rng.normal(0.0, 20.0, 3)
-        full = trial.external_force(f)
-        assert trial._external_force_z(f) == pytest.approx(full[2], rel=1e-12, abs=1e-12)
+        full = env.external_force(f)
+        assert env.push.external_force_z(f) == pytest.approx(full[2], rel=1e-12, abs=1e-12)

@@ -11,6 +11,7 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass, field
 from enum import Enum
+from typing import NamedTuple
 
 import numpy as np
 
@@ -28,6 +29,15 @@ RELEASE_FILTER_TAU = 0.1  # [s] low-pass of the force the release detection look
 
 
 @dataclass(frozen=True)
+class PushOutcome:
+    """How a force-controlled push ended (reported by the force loop in the next observation)."""
+
+    t: float  # [s] the physics time at which the force loop stopped the arm
+    tcp_z: float  # [m] TCP height then
+    force_reached: bool  # the push force was reached (else the push sank too deep or timed out)
+
+
+@dataclass(frozen=True)
 class Observation:
     """The robot's view at one 30 Hz tick (world frame)."""
 
@@ -37,6 +47,8 @@ class Observation:
     p_parts: np.ndarray  # (5,) low-level probabilities over parts 1-4 and the prep area
     p_cooperation: float  # P(CO) from the high level (0 where none)
     force_ext: np.ndarray  # (3,) external force on the gripper from the F/T signal [N]
+    push: PushOutcome | None = None  # a push that ended during the last tick
+    assembled: tuple[bool, ...] = ()  # (4,) the pairs latched home (the robot is told of each)
 
 
 @dataclass(frozen=True)
@@ -47,6 +59,26 @@ class TcpCommand:
     velocity: np.ndarray | None = None  # (3,) [m/s]
     pushing: bool = False  # run the force loop at 500 Hz
     speed_scale: float | None = None  # override the module's speed
+    push_floor_z: float | None = None  # [m] a push that sinks the TCP below this ends (overrun)
+
+
+class RobotAction(NamedTuple):
+    """What a policy sends the environment each tick (:class:`hit_sim.env.CellEnv`).
+
+    Attributes:
+        command: the TCP command (a pose target or a linear velocity, and whether the
+            force-controlled push runs).
+        mode: the active module, 0 coexistence or 1 cooperation: recorded in the trace; a change
+            starts the running mean of joint velocities over ``control.smoothing_window`` ticks
+            (paper §IV-E); a tick in coexistence counts toward the automated path.
+        busy: the robot is working on a part on its own. The simulated human, like a co-worker
+            watching the robot, waits for it where it goes, and the trial does not end as
+            "gave up" while it is set.
+    """
+
+    command: TcpCommand
+    mode: int = C.COEXISTENCE_MODE
+    busy: bool = False
 
 
 def repulsion(tcp: np.ndarray, wrist: np.ndarray, radius: float, gain: float) -> np.ndarray:
@@ -171,7 +203,9 @@ class CoexistenceModule:
             above = obs.tcp[2] - (self._goal[2] - cfg.approach_height + 0.01)
             vz = max(cfg.push_speed, min(0.15, 3.0 * above))
             target = np.array([self._goal[0], self._goal[1], obs.tcp[2] - vz * C.PHYSICS_DT * PUSH_LEAD_STEPS])
-            return TcpCommand(target=target, pushing=True)
+            # Past the seated depth the part is not there (or went in without the force).
+            floor = float(self.seated_tops_z[self.target_part]) - 2 * SEATED_DEPTH_TOL
+            return TcpCommand(target=target, pushing=True, push_floor_z=floor)
         # RETRACT
         assert self._goal is not None
         if obs.tcp[2] >= self._goal[2] - 0.005:
@@ -196,13 +230,6 @@ class CoexistenceModule:
             self.requeue(part)
         self.state = CoexState.RETRACT
         return rec
-
-    def push_overrun(self, t: float, tcp_z: float) -> bool:
-        """The push went past the seated depth or took too long without reaching the force."""
-        if self.state != CoexState.PUSH or self.target_part is None:
-            return False
-        too_deep = tcp_z < self.seated_tops_z[self.target_part] - 2 * SEATED_DEPTH_TOL
-        return too_deep or t - self._push_start_t > PUSH_TIMEOUT
 
     def _move(self, obs: Observation, goal: np.ndarray, rep: np.ndarray) -> TcpCommand:
         """Goal attraction plus repulsion from the wrist (the APF; local minima are possible)."""

@@ -80,6 +80,10 @@ class TwoLevelTracker:
         high_prior: (2,) initial P(CE), P(CO); uniform when None.
         mutation_prob, particles_per_intention, window, update_every, tau: MIF parameters
             (LowTrackerConfig).
+        low_cls: the low-level tracker's class (default :class:`MutableIntentionFilter`). A
+            user's class takes the MIF's place: it is built as ``low_cls(goal_centers,
+            goal_half_sizes, rng=rng, <the MIF parameters above>)`` and must offer ``update``,
+            ``reset`` and ``probabilities`` as the MIF does.
     """
 
     def __init__(
@@ -101,13 +105,14 @@ class TwoLevelTracker:
         window: int = 20,
         update_every: int = 2,
         tau: float = 10.0,
+        low_cls: type | None = None,
     ) -> None:
         centers = as_points(goal_centers, "goal_centers", n=len(MIF_LABELS))
         halfs = as_half_sizes(goal_half_sizes, "goal_half_sizes", len(MIF_LABELS))
         rate_hz = check_range(rate_hz, "rate_hz", 1e-6, np.inf)
         low_rate_hz = check_range(low_rate_hz, "low_rate_hz", rate_hz, np.inf)
         self.period_ticks = max(1, int(round(low_rate_hz / rate_hz)))
-        self.mif = MutableIntentionFilter(
+        self.mif = (MutableIntentionFilter if low_cls is None else low_cls)(
             centers, halfs, rng=rng, mutation_prob=mutation_prob,
             particles_per_intention=particles_per_intention, window=window,
             update_every=update_every, tau=tau)
@@ -127,18 +132,20 @@ class TwoLevelTracker:
     @classmethod
     def from_config(cls, low_cfg: LowTrackerConfig, high_cfg: HighTrackerConfig,
                     goal_centers: np.ndarray, goal_half_sizes: float | np.ndarray | None,
-                    rng: np.random.Generator | None) -> TwoLevelTracker:
+                    rng: np.random.Generator | None, *, low_cls: type | None = None) -> TwoLevelTracker:
         """Build from the scenario's tracker sections; ``goal_half_sizes=None`` uses
-        ``low_cfg.goal_half_size``. ``low_cfg.kind`` must be ``"mif"``."""
-        if low_cfg.kind != "mif":
-            raise ConfigError(f"TwoLevelTracker needs tracking.low.kind = 'mif', got {low_cfg.kind!r}")
+        ``low_cfg.goal_half_size``. ``low_cls`` is the class ``low_cfg.kind`` names (resolved by
+        the caller through ``hit_sim.registry.LOW_TRACKERS``); without it the kind must be
+        ``"mif"``."""
+        if low_cls is None and low_cfg.kind != "mif":
+            raise ConfigError(f"TwoLevelTracker needs tracking.low.kind = 'mif' or its class, got {low_cfg.kind!r}")
         return cls(
             goal_centers,
             low_cfg.goal_half_size if goal_half_sizes is None else goal_half_sizes,
             rng=rng,
             alpha_low=high_cfg.alpha_low, alpha_high=high_cfg.alpha_high, sigma=high_cfg.sigma,
             fr_radius=high_cfg.fr_radius, min_speed=high_cfg.min_speed, rate_hz=high_cfg.rate_hz,
-            **low_tracker_params(low_cfg),
+            **low_tracker_params(low_cfg), low_cls=low_cls,
         )
 
     @property

@@ -1,0 +1,319 @@
+"""The trial as a stepped environment: one 30 Hz tick per :meth:`CellEnv.step`.
+
+The lifecycle follows dm_control's ``Environment.step``. A tick reads
+
+    sense -> track -> decide -> act -> advance -> record
+
+where *sense* and *track* (the human's script, the cameras and Kalman filter,
+the F/T sensor, both trackers) end one call and produce the observation, the
+policy *decides* outside the environment (a built-in system, see
+:class:`hit_sim.systems.SystemPolicy`, or a user's), and the next call *acts*
+(mink's IK turns the TCP command into joint velocities), *advances* the physics
+to the next tick and *records* the trace row and the metrics.
+
+The physics between two ticks runs in one ``mj_step`` call, unless a substep
+hook asks for single steps (:mod:`hit_sim.env.substeps`): the push's force
+loop reads the wrist F/T at 500 Hz, the hand coupling applies the human's force
+every 2 ms, and the insertion rules see every contact near a part. No hook
+reaches into a module's internals: the force loop only ever sees the command
+(`TcpCommand.pushing`, ``push_floor_z``) and reports a :class:`PushOutcome`
+in the next observation.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections import defaultdict
+from typing import Any, NamedTuple
+
+import mujoco
+import numpy as np
+
+from hit_sim import constants as C
+from hit_sim.config import Scenario
+from hit_sim.control.modules import Observation, PushOutcome, RobotAction, TcpCommand
+from hit_sim.env.substeps import GuidanceHook, InsertionHook, PushHook, SubstepHook
+from hit_sim.errors import HitSimError
+from hit_sim.human.agent import RobotView
+from hit_sim.metrics import MetricsAccumulator
+from hit_sim.monitors import human_robot_contact, separation
+from hit_sim.trace import TraceRecorder
+from hit_sim.vec import norm
+from hit_sim.world import World, build_world
+
+# MuJoCo flags an unstable state with these warnings (and resets the data); the trial ends "diverged".
+_INSTABILITY_WARNINGS = np.array([mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
+                                  mujoco.mjtWarning.mjWARN_BADQACC], dtype=int)
+
+
+class Timer:
+    """Wall-clock accounting per part of the loop (for the benchmark)."""
+
+    def __init__(self) -> None:
+        self.totals: dict[str, float] = defaultdict(float)
+        self._t = time.perf_counter()
+
+    def lap(self, name: str) -> float:
+        """Charge the time since the last lap to ``name``; returns it [s]."""
+        now = time.perf_counter()
+        elapsed = now - self._t
+        self.totals[name] += elapsed
+        self._t = now
+        return elapsed
+
+    def move(self, seconds: float, src: str, dst: str) -> None:
+        self.totals[src] -= seconds
+        self.totals[dst] += seconds
+
+
+class CellEnv:
+    """The work cell of a scenario as an environment with native actions (:class:`RobotAction`).
+
+    ``reset()`` builds the world from the scenario (its seed) and returns the first
+    observation; ``step(action)`` plays one tick and returns a :class:`Step`; after the last
+    step, :attr:`termination` says why it ended and :meth:`metrics` / :meth:`trace` give the
+    records. The Gymnasium and dm_env faces (:mod:`hit_sim.env`) wrap this class.
+    """
+
+    def __init__(self, scenario: Scenario, *, timer: Timer | None = None) -> None:
+        self.scenario = scenario
+        self.timer = timer if timer is not None else Timer()
+        self.dt_tick = 1.0 / C.TRACKING_HZ
+        self.n_ticks = int(np.floor(scenario.time_limit * C.TRACKING_HZ + 1e-9))
+        self.world: World | None = None
+        self.termination: str | None = None
+
+    # -- lifecycle -----------------------------------------------------------------
+    def reset(self, seed: int | None = None) -> Observation:
+        """Build the world (``seed`` replaces the scenario's) and sense the first tick."""
+        if seed is not None and seed != self.scenario.seed:
+            self.scenario = dataclasses.replace(self.scenario, seed=int(seed))
+        w = self.world = build_world(self.scenario)
+        cls = w.system_cls
+        self.metrics_acc = MetricsAccumulator(has_coexistence=cls.has_coexistence,
+                                              has_cooperation=cls.has_cooperation, dt_physics=w.model.opt.timestep)
+        self.recorder = TraceRecorder()
+        self.push = PushHook(w, self.scenario.control.push_force)
+        self.guidance = GuidanceHook(w, self.metrics_acc)
+        self.insertion_rules = InsertionHook(w)
+        # Order matters after each substep: the guidance's work, then the insertion rules (which may
+        # latch a part), then the push's force test.
+        self.hooks: tuple[SubstepHook, ...] = (self.guidance, self.insertion_rules, self.push)
+        self.tick = 0
+        self.termination = None
+        self._busy = False
+        self._last_mode: int | None = None
+        self._switch_tick = -10**9
+        self._qdot_hist: list[np.ndarray] = []
+        self._acc = np.zeros(6)
+        self._prev_tcp = w.data.site_xpos[w.index.tcp_site].copy()
+        self.timer.lap("setup")
+        self.wall0 = time.perf_counter()
+        return self._sense(None)
+
+    def step(self, action: RobotAction) -> Step:
+        """Act, advance the physics to the next tick, record; then sense the next tick."""
+        if self.world is None or self.termination is not None:
+            raise HitSimError("step() needs reset() first (and a new reset() after the episode ended)")
+        self._act(action)
+        self._record_tick(action)
+        outcome = self._advance(action.command)
+        self._record_after(action)
+        terminated = self._check_end(action)
+        truncated = not terminated and self.tick + 1 >= self.n_ticks
+        if truncated:
+            self.termination = "time_limit"
+        if terminated or truncated:
+            self.wall = time.perf_counter() - self.wall0
+            return Step(self._final_observation(outcome), terminated, truncated)
+        self.tick += 1
+        return Step(self._sense(outcome), False, False)
+
+    # -- sense and track -------------------------------------------------------------
+    def _sense(self, outcome: PushOutcome | None) -> Observation:
+        w, timer = self.world, self.timer
+        m, d, idx = w.model, w.data, w.index
+        t = self.tick * self.dt_tick
+        tcp = d.site_xpos[idx.tcp_site].copy()
+        view = RobotView(tcp=tcp, grasp=d.site_xpos[idx.grasp_site].copy(), busy=self._busy)
+        w.human.tick(t, d, view)
+        w.human.apply(d, t)
+        mujoco.mj_kinematics(m, d)
+        timer.lap("human")
+        est = w.perception.observe(d, t)
+        ft = w.perception.read_ft(d)
+        f_ext = self.external_force(ft.force_filtered)
+        timer.lap("perception")
+        wrist = est.position if est.valid else np.full(3, np.nan)
+        if est.valid:
+            # The failure-recovery goal is a neighbourhood of the end effector (paper §IV-D): the
+            # Hand-E body, which the hand takes hold of, is its centre.
+            w.tracker.step(wrist, d.site_xpos[idx.grasp_site])
+        timer.lap("tracking")
+        self._tcp, self._wrist, self._f_ext = tcp, wrist, f_ext
+        self._p_high = w.tracker.high_posterior
+        return self._observation(outcome)
+
+    def _observation(self, outcome: PushOutcome | None) -> Observation:
+        return Observation(self.tick * self.dt_tick, self._tcp, self._wrist, self.world.tracker.mif_probabilities,
+                           float(self._p_high[1]), self._f_ext, push=outcome,
+                           assembled=tuple(self.world.insertion.assembled))
+
+    def _final_observation(self, outcome: PushOutcome | None) -> Observation:
+        """The observation after the last tick: the robot's own state now, the tracks as last sensed."""
+        d, idx = self.world.data, self.world.index
+        self._tcp = d.site_xpos[idx.tcp_site].copy()
+        return dataclasses.replace(self._observation(outcome), t=float(d.time))
+
+    def external_force(self, force_flange: np.ndarray) -> np.ndarray:
+        """External force on the gripper, world frame [N], from an F/T reading in the flange frame.
+
+        The sensor reads the force the flange exerts on the gripper, ``m (a - g) - F_ext``
+        (world frame, ``R`` the flange rotation). The gripper's weight and inertia are
+        compensated, as the UR controller's payload model does: ``F_ext = m (a - g) - R f``,
+        with ``a`` the gripper's acceleration from the robot's own state (MuJoCo's
+        ``mj_objectAcceleration`` reports ``a - g`` directly: its accelerations include gravity).
+        """
+        m, d, idx = self.world.model, self.world.data, self.world.index
+        R = d.site_xmat[idx.flange_site].reshape(3, 3)
+        mujoco.mj_objectAcceleration(m, d, mujoco.mjtObj.mjOBJ_BODY, idx.gripper_body, self._acc, 0)
+        return idx.gripper_mass * self._acc[3:] - R @ force_flange
+
+    # -- act -------------------------------------------------------------------------
+    def _act(self, action: RobotAction) -> None:
+        """mink's IK turns the TCP command into joint velocities, the actuators' set points."""
+        w = self.world
+        d = w.data
+        cmd = action.command
+        q = d.qpos[w.arm.qpos]
+        scale = cmd.speed_scale or w.coexistence_share
+        if scale != w.controller.speed_scale:
+            w.controller.set_speed_scale(scale)
+        if cmd.target is not None:
+            qdot = w.controller.velocities_to_pose(q, cmd.target)
+        else:
+            qdot = w.controller.velocities_for_tcp_velocity(q, cmd.velocity)
+        # Running mean of joint velocities around a module switch (paper §IV-E).
+        window = self.scenario.control.smoothing_window
+        self._qdot_hist.append(qdot)
+        del self._qdot_hist[:-window]
+        if self._last_mode is None:
+            self._last_mode = action.mode
+        if action.mode != self._last_mode:
+            self._last_mode = action.mode
+            self._switch_tick = self.tick
+        if self.tick - self._switch_tick < window:
+            qdot = np.mean(self._qdot_hist, axis=0)
+        d.ctrl[w.arm.actuators] = qdot
+        self.push.begin_tick(cmd, self.tick * self.dt_tick)
+        self.timer.lap("control")
+
+    # -- record ----------------------------------------------------------------------
+    def _record_tick(self, action: RobotAction) -> None:
+        """The tick's row (the state at the tick's time, before stepping) and the safety monitors."""
+        w = self.world
+        m, d = w.model, w.data
+        self.recorder.record(
+            t=self.tick * self.dt_tick, wrist_true=d.xpos[w.human.hand_body].copy(), wrist_tracked=self._wrist,
+            tcp=self._tcp, gt_low=w.human.gt_low, gt_high=w.human.gt_high, p_low=w.tracker.low_posterior,
+            p_high=self._p_high, mode=action.mode, ft_force=self._f_ext, qpos=d.qpos.copy(),
+            mocap_pos=d.mocap_pos.copy(), mocap_quat=d.mocap_quat.copy())
+        # Separation and unintended contacts count while the human means to coexist: reaching
+        # for and holding the gripper is contact by design.
+        acc = self.metrics_acc
+        coexisting = w.human.gt_high == 0
+        if coexisting:
+            acc.add_separation(separation(m, d, w.index, cap=acc.separation_cap()))
+        acc.add_contact_state(human_robot_contact(m, d, w.index), coexisting)
+        self.timer.lap("logging")
+
+    def _record_after(self, action: RobotAction) -> None:
+        """What the tick did: the human's force, the TCP path, the assemblies."""
+        w = self.world
+        d = w.data
+        human = w.human
+        self.recorder.record(human_force=human.coupling.force.copy() if human.guiding else np.zeros(3))
+        elapsed = self.timer.lap("physics")
+        # "physics" is MuJoCo's time alone; the Python around the steps (the contact loop's
+        # per-step work, the insertion rules) is the contact loop's.
+        self.timer.move(elapsed - self._step_time, "physics", "contact_loop")
+        new_tcp = d.site_xpos[w.index.tcp_site].copy()
+        step_len = norm(new_tcp - self._prev_tcp)
+        self._prev_tcp = new_tcp
+        self.metrics_acc.add_path(step_len, guided=human.guiding,
+                                  automated=action.mode != C.COOPERATION_MODE and w.system_cls.has_coexistence)
+        self.metrics_acc.add_assemblies(sum(w.insertion.assembled), d.time)
+
+    # -- advance ---------------------------------------------------------------------
+    def _advance(self, cmd: TcpCommand) -> PushOutcome | None:
+        """Physics to the next tick: single 2 ms steps with the hooks while any asks for them."""
+        w = self.world
+        m, d = w.model, w.data
+        t0 = self.tick * self.dt_tick
+        t_next = (self.tick + 1) * self.dt_tick
+        fine = any(h.wants_fine_steps(self._tcp) for h in self.hooks)
+        step_time = 0.0
+        if fine:
+            for h in self.hooks:
+                h.begin_advance(t0, t_next)
+            while d.time < t_next - 1e-9:
+                for h in self.hooks:
+                    h.before_substep()
+                t_step = time.perf_counter()
+                mujoco.mj_step(m, d)
+                step_time += time.perf_counter() - t_step
+                for h in self.hooks:
+                    h.after_substep()
+        else:
+            nstep = int(round((t_next - d.time) / m.opt.timestep))
+            t_step = time.perf_counter()
+            mujoco.mj_step(m, d, nstep=nstep)
+            step_time = time.perf_counter() - t_step
+            for h in self.hooks:
+                h.after_coarse_advance()
+        self._step_time = step_time
+        return self.push.take_outcome()
+
+    # -- the records ---------------------------------------------------------------------
+    def trace(self) -> dict[str, np.ndarray]:
+        """The ``trace.npz`` arrays of the ticks played so far."""
+        return self.recorder.arrays()
+
+    def metrics(self, trace: dict[str, np.ndarray] | None = None) -> dict[str, Any]:
+        """The ``metrics.json`` record of the episode so far (``termination`` None while it runs)."""
+        w, sc = self.world, self.scenario
+        events = w.insertion.events
+        return self.metrics_acc.finish(
+            system=w.system_cls.name, subject=sc.human.subject, seed=sc.seed, task_sequence=w.task_sequence,
+            time_limit=sc.time_limit, termination=self.termination or "running", duration=float(w.data.time),
+            ticks=self.tick + 1, n_assembled=sum(w.insertion.assembled), push_attempts=len(events),
+            failed_pushes=sum(1 for e in events if not e.success), adjustments=int(sum(w.human.adjustments)),
+            ik_failures=w.controller.ik_failures, trace=self.trace() if trace is None else trace)
+
+    def _check_end(self, action: RobotAction) -> bool:
+        w = self.world
+        d = w.data
+        self._busy = action.busy
+        self.timer.lap("logging")
+        # One finite sum stands for every entry finite (a NaN or inf anywhere makes it non-finite).
+        if not math.isfinite(float(d.qpos.sum()) + float(d.qvel.sum())) or \
+                d.warning.number[_INSTABILITY_WARNINGS].any():
+            self.termination = "diverged"
+        elif self.metrics_acc.n_assembled == C.NUM_PARTS:
+            self.termination = "completed"
+        elif w.human.state.done and not action.busy:
+            self.termination = "gave_up"
+        return self.termination is not None
+
+
+class Step(NamedTuple):
+    """One :meth:`CellEnv.step`: the next observation, and whether the episode ended."""
+
+    observation: Observation
+    terminated: bool  # completed, gave up or diverged
+    truncated: bool  # the time limit
+
+
+__all__ = ["CellEnv", "RobotAction", "Step", "Timer"]

@@ -1,0 +1,158 @@
+"""The 500 Hz work between two ticks, as substep hooks of :class:`hit_sim.env.cell.CellEnv`.
+
+Between ticks the cell steps the physics in one ``mj_step`` call unless a hook
+asks for single 2 ms steps (:meth:`SubstepHook.wants_fine_steps`); then each
+step runs every hook's ``before_substep``, ``mj_step`` and every hook's
+``after_substep``, in the cell's order (guidance, insertion, push).
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from hit_sim.control.modules import PUSH_TIMEOUT, PushOutcome, TcpCommand
+from hit_sim.insertion import PartState
+from hit_sim.metrics import MetricsAccumulator
+from hit_sim.vec import norm
+from hit_sim.world import World
+
+# Single steps near a part: the TCP within this horizontal distance of a placed part's top ...
+NEAR_PART_XY = 0.04  # [m] (chosen)
+# ... and at most this far above it.
+NEAR_PART_Z = 0.03  # [m] (chosen)
+
+
+class SubstepHook:
+    """Base: a hook that does nothing. Subclasses override what they need."""
+
+    def wants_fine_steps(self, tcp: np.ndarray) -> bool:
+        """Whether the coming advance needs single physics steps (``tcp`` (3,) [m] as sensed)."""
+        return False
+
+    def begin_advance(self, t0: float, t1: float) -> None:
+        """A fine advance from tick time ``t0`` to ``t1`` [s] begins."""
+
+    def before_substep(self) -> None:
+        """Before each ``mj_step`` of a fine advance."""
+
+    def after_substep(self) -> None:
+        """After each ``mj_step`` of a fine advance."""
+
+    def after_coarse_advance(self) -> None:
+        """After the one multi-step ``mj_step`` of a coarse advance."""
+
+
+class GuidanceHook(SubstepHook):
+    """The human's hand on the gripper: the coupling spring every physics step, its force and work measured."""
+
+    def __init__(self, world: World, metrics: MetricsAccumulator) -> None:
+        self.world = world
+        self.metrics = metrics
+        self._span = (0.0, 0.0)
+        self._active = False
+        self._force = np.zeros(3)
+
+    def wants_fine_steps(self, tcp: np.ndarray) -> bool:
+        return self.world.human.guiding
+
+    def begin_advance(self, t0: float, t1: float) -> None:
+        self._span = (t0, t1)
+
+    def before_substep(self) -> None:
+        human, d = self.world.human, self.world.data
+        self._active = human.guiding
+        if self._active:
+            human.apply_between(d, d.time, *self._span)
+            self._force = human.coupling.apply(d)
+
+    def after_substep(self) -> None:
+        if self._active:
+            coupling = self.world.human.coupling
+            self.metrics.add_guidance(self._force, coupling.hold_velocity(self.world.data))
+
+
+class InsertionHook(SubstepHook):
+    """The insertion rules (:class:`hit_sim.insertion.InsertionModel`) after every step near a part."""
+
+    def __init__(self, world: World) -> None:
+        self.world = world
+
+    def wants_fine_steps(self, tcp: np.ndarray) -> bool:
+        """The TCP is close above a placed (or inserting) part: every contact must be seen."""
+        ins, d = self.world.insertion, self.world.data
+        for i, s in enumerate(ins.state):
+            if s in (PartState.PLACED, PartState.INSERTING):
+                top = ins.part_top(d, i)
+                if norm(tcp[:2] - top[:2]) < NEAR_PART_XY and tcp[2] - top[2] < NEAR_PART_Z:
+                    return True
+        return False
+
+    def after_substep(self) -> None:
+        self.world.insertion.step(self.world.data)
+
+    def after_coarse_advance(self) -> None:
+        self.world.insertion.step(self.world.data)
+
+
+class PushHook(SubstepHook):
+    """The force-controlled push: reads the wrist F/T every physics step and stops the arm.
+
+    A push runs while the command says ``pushing``; it starts at the first such tick. It ends
+    when the vertical external force exceeds ``push_force`` [N], when the TCP sinks below the
+    command's ``push_floor_z`` [m], or ``PUSH_TIMEOUT`` s after it started; then the arm's
+    velocity set points are zeroed for the rest of the tick and the outcome is reported.
+    """
+
+    def __init__(self, world: World, push_force: float) -> None:
+        self.world = world
+        self.push_force = push_force
+        self.active = False
+        self._was_pushing = False
+        self._t_start = 0.0
+        self._floor_z: float | None = None
+        self._outcome: PushOutcome | None = None
+        self._acc = np.zeros(6)
+
+    def begin_tick(self, cmd: TcpCommand, t: float) -> None:
+        """The tick's command at tick time ``t`` [s]."""
+        if cmd.pushing and not self._was_pushing:
+            self._t_start = t
+        self.active = self._was_pushing = cmd.pushing
+        self._floor_z = cmd.push_floor_z
+
+    def wants_fine_steps(self, tcp: np.ndarray) -> bool:
+        return self.active
+
+    def after_substep(self) -> None:
+        if not self.active:
+            return
+        w = self.world
+        d = w.data
+        ft = w.perception.read_ft(d)
+        tcp_z = float(d.site_xpos[w.index.tcp_site][2])
+        reached = self.external_force_z(ft.force_filtered) > self.push_force
+        floor = self._floor_z
+        overrun = (floor is not None and tcp_z < floor) or d.time - self._t_start > PUSH_TIMEOUT
+        if reached or overrun:
+            d.ctrl[w.arm.actuators] = 0.0
+            self._outcome = PushOutcome(t=d.time, tcp_z=tcp_z, force_reached=reached)
+            self.active = self._was_pushing = False
+
+    def take_outcome(self) -> PushOutcome | None:
+        """The push that ended during this advance, if any (reported once)."""
+        out, self._outcome = self._outcome, None
+        return out
+
+    def external_force_z(self, force_flange: np.ndarray) -> float:
+        """The vertical component of :meth:`CellEnv.external_force` [N] (every physics step of a
+        push), in floats."""
+        w = self.world
+        m, d, idx = w.model, w.data, w.index
+        R = d.site_xmat[idx.flange_site]
+        mujoco.mj_objectAcceleration(m, d, mujoco.mjtObj.mjOBJ_BODY, idx.gripper_body, self._acc, 0)
+        f0, f1, f2 = force_flange.tolist()
+        return idx.gripper_mass * float(self._acc[5]) - (float(R[6]) * f0 + float(R[7]) * f1 + float(R[8]) * f2)
+
+
+__all__ = ["GuidanceHook", "InsertionHook", "PushHook", "SubstepHook"]

@@ -1,0 +1,118 @@
+"""The ``metrics.json`` contract (DESIGN.md) in one place: what a trial accumulates, and the record.
+
+:class:`MetricsAccumulator` is fed by the loop at three rates: every physics step
+while the human guides (force and energy), every 30 Hz tick (separation,
+contacts, path, assemblies) and once at the end (:meth:`MetricsAccumulator.finish`).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from hit_sim import __version__
+from hit_sim import constants as C
+from hit_sim.vec import norm
+
+TERMINATIONS = ("completed", "gave_up", "time_limit", "diverged")
+RUNNING = "running"  # the termination of an episode that has not ended
+
+
+class MetricsAccumulator:
+    """Running sums of one trial.
+
+    Args:
+        has_coexistence, has_cooperation: the system's modules (a metric of a mode the system
+            lacks is ``None`` in the record).
+        dt_physics: the physics step [s].
+    """
+
+    def __init__(self, *, has_coexistence: bool, has_cooperation: bool, dt_physics: float) -> None:
+        self.has_coexistence = has_coexistence
+        self.has_cooperation = has_cooperation
+        self.dt = dt_physics
+        self.automated_path = 0.0  # [m]
+        self.guided_path = 0.0  # [m]
+        self.force_integral = 0.0  # [N s]
+        self.energy = 0.0  # [J]
+        self.min_separation = np.inf  # [m]
+        self.unintended_contacts = 0
+        self._in_contact = False
+        self.t_last_assembly: float | None = None
+        self.n_assembled = 0
+
+    # -- every physics step while the human guides ---------------------------------
+    def add_guidance(self, force: np.ndarray, hold_velocity: np.ndarray) -> None:
+        """The human's force on the gripper (3,) [N] and the hold point's velocity (3,) [m/s] over one step."""
+        self.force_integral += norm(force) * self.dt
+        self.energy += abs(float(force @ hold_velocity)) * self.dt
+
+    # -- every tick ----------------------------------------------------------------
+    def separation_cap(self) -> float:
+        """The distance [m] below which a separation is a new minimum (1 m before any)."""
+        return min(self.min_separation, 1.0)
+
+    def add_separation(self, distance: float) -> None:
+        self.min_separation = distance
+
+    def add_contact_state(self, touching: bool, coexisting: bool) -> None:
+        """A human-robot contact that begins while the human means to coexist is unintended."""
+        if touching and not self._in_contact and coexisting:
+            self.unintended_contacts += 1
+        self._in_contact = touching
+
+    def add_path(self, step_len: float, *, guided: bool, automated: bool) -> None:
+        """TCP path [m] of one tick, charged to guidance or to the coexistence module."""
+        if guided:
+            self.guided_path += step_len
+        elif automated:
+            self.automated_path += step_len
+
+    def add_assemblies(self, n_assembled: int, t: float) -> bool:
+        """The number of pairs assembled after a tick at time ``t`` [s]; True if it grew."""
+        if n_assembled > self.n_assembled:
+            self.t_last_assembly = t
+            self.n_assembled = n_assembled
+            return True
+        return False
+
+    # -- the record ----------------------------------------------------------------
+    def finish(self, *, system: str, subject: str, seed: int, task_sequence: tuple[int, ...],
+               time_limit: float, termination: str, duration: float, ticks: int, n_assembled: int,
+               push_attempts: int, failed_pushes: int, adjustments: int, ik_failures: int,
+               trace: dict[str, np.ndarray]) -> dict[str, Any]:
+        """The ``metrics.json`` record (JSON-serialisable); the accuracies come from ``trace``."""
+        if termination not in (*TERMINATIONS, RUNNING):
+            raise ValueError(f"termination must be one of {TERMINATIONS}, got {termination!r}")
+        completed = termination == "completed"
+        guided = self.has_cooperation
+        t_last = self.t_last_assembly
+        return {
+            "system": system,
+            "subject": subject,
+            "seed": seed,
+            "task_sequence": list(task_sequence),
+            "completed": completed,
+            "completion_time": float(t_last) if completed and t_last is not None else float(time_limit),
+            "automated_path": self.automated_path if self.has_coexistence else None,
+            "guided_path": self.guided_path if guided else None,
+            "human_force": self.force_integral / max(duration, 1e-9) if guided else None,
+            "human_energy": self.energy if guided else None,
+            "failures": C.NUM_PARTS - n_assembled,
+            "push_attempts": push_attempts,
+            "failed_pushes": failed_pushes,
+            "adjustments": adjustments,
+            "tracking_accuracy_low": float(np.mean(np.argmax(trace["p_low"], axis=1) == trace["gt_low"])),
+            "tracking_accuracy_high": float(np.mean(np.argmax(trace["p_high"], axis=1) == trace["gt_high"])),
+            "min_separation": float(self.min_separation),
+            "unintended_contacts": int(self.unintended_contacts),
+            "ik_failures": int(ik_failures),
+            "termination": termination,
+            "sim_time": duration,
+            "ticks": ticks,
+            "version": __version__,
+        }
+
+
+__all__ = ["RUNNING", "TERMINATIONS", "MetricsAccumulator"]
