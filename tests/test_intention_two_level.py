@@ -145,7 +145,7 @@ def test_two_level_validation() -> None:
         TwoLevelTracker(GOAL_CENTERS[:4])
     with pytest.raises(ConfigError, match=r"alpha_high must be in \[0.0, 1.0\], got 2.0"):
         TwoLevelTracker(GOAL_CENTERS, alpha_high=2.0)
-    with pytest.raises(ConfigError, match="needs tracking.low.kind = 'mif', got 'lstm'"):
+    with pytest.raises(ConfigError, match="needs tracking.low.kind = 'mif' or its class, got 'lstm'"):
         TwoLevelTracker.from_config(LowTrackerConfig(kind="lstm"), HighTrackerConfig(),
                                     GOAL_CENTERS, None, None)
     tr = TwoLevelTracker.from_config(LowTrackerConfig(window=10), HighTrackerConfig(rate_hz=10.0),
