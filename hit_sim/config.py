@@ -158,6 +158,28 @@ class OutputConfig:
 
 
 @dataclass(frozen=True)
+class RewardConfig:
+    """The reward of the Gymnasium and dm_env environments (``hit_sim.env``), per 30 Hz tick.
+
+    r = assembled * (pairs latched this tick) - human_force * (the human's impulse on the robot
+    this tick [N s]) - human_energy * (the human's work on the robot this tick [J])
+    - unintended_contact * (robot-human contacts begun while the human coexists)
+    - separation * max(0, separation_margin - separation [m]) while the human coexists.
+    The weights are chosen. Only the environments read them: a trial's metrics and trace
+    (``run``, ``sweep``) do not depend on them.
+    """
+
+    assembled: float = _f(1.0, "reward per pair latched home (chosen)", 0.0, 1e6)
+    human_force: float = _f(0.01, "cost per N s of the human's force on the robot (chosen)", 0.0, 1e6)
+    human_energy: float = _f(0.01, "cost per J the human spends on the robot (chosen)", 0.0, 1e6)
+    unintended_contact: float = _f(1.0, "cost per robot-human contact begun while the human coexists (chosen)",
+                                   0.0, 1e6)
+    separation: float = _f(1.0, "cost per m the separation falls short of separation_margin, each tick (chosen)",
+                           0.0, 1e6)
+    separation_margin: float = _f(0.1, "separation below which the separation cost applies [m] (chosen)", 0.0, 2.0)
+
+
+@dataclass(frozen=True)
 class Scenario:
     """One trial: scene, subject, hidden sequence, system, parameters, seed."""
 
@@ -171,3 +193,4 @@ class Scenario:
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
     control: ControlConfig = field(default_factory=ControlConfig)
     output: OutputConfig = field(default_factory=OutputConfig)
+    reward: RewardConfig = field(default_factory=RewardConfig)

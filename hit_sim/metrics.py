@@ -17,6 +17,16 @@ from hit_sim.vec import norm
 
 TERMINATIONS = ("completed", "gave_up", "time_limit", "diverged")
 RUNNING = "running"  # the termination of an episode that has not ended
+STOPPED = "stopped"  # the termination of a run its user stopped (the viewer closed)
+
+
+def _accuracy(p: np.ndarray, gt: np.ndarray) -> float | None:
+    """Share of ticks whose most likely intention is the ground truth, over the ticks that have one
+    (a label of -1 is unknown); None where none has."""
+    known = gt >= 0
+    if not known.any():
+        return None
+    return float(np.mean(np.argmax(p[known], axis=1) == gt[known]))
 
 
 class MetricsAccumulator:
@@ -83,7 +93,7 @@ class MetricsAccumulator:
                push_attempts: int, failed_pushes: int, adjustments: int, ik_failures: int,
                trace: dict[str, np.ndarray]) -> dict[str, Any]:
         """The ``metrics.json`` record (JSON-serialisable); the accuracies come from ``trace``."""
-        if termination not in (*TERMINATIONS, RUNNING):
+        if termination not in (*TERMINATIONS, RUNNING, STOPPED):
             raise ValueError(f"termination must be one of {TERMINATIONS}, got {termination!r}")
         completed = termination == "completed"
         guided = self.has_cooperation
@@ -103,8 +113,8 @@ class MetricsAccumulator:
             "push_attempts": push_attempts,
             "failed_pushes": failed_pushes,
             "adjustments": adjustments,
-            "tracking_accuracy_low": float(np.mean(np.argmax(trace["p_low"], axis=1) == trace["gt_low"])),
-            "tracking_accuracy_high": float(np.mean(np.argmax(trace["p_high"], axis=1) == trace["gt_high"])),
+            "tracking_accuracy_low": _accuracy(trace["p_low"], trace["gt_low"]),
+            "tracking_accuracy_high": _accuracy(trace["p_high"], trace["gt_high"]),
             "min_separation": float(self.min_separation),
             "unintended_contacts": int(self.unintended_contacts),
             "ik_failures": int(ik_failures),
@@ -115,4 +125,4 @@ class MetricsAccumulator:
         }
 
 
-__all__ = ["RUNNING", "TERMINATIONS", "MetricsAccumulator"]
+__all__ = ["RUNNING", "STOPPED", "TERMINATIONS", "MetricsAccumulator"]

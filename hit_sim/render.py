@@ -349,6 +349,39 @@ def render_frames(model: mujoco.MjModel, states: Iterable[FrameState],
             renderer.close()
 
 
+class ViewRenderer:
+    """Renders live ``MjData`` from the configured cameras, side by side (an environment's ``render``).
+
+    The GL backend is ``MUJOCO_GL``'s, or EGL where it is unset (chosen at the first render).
+    """
+
+    def __init__(self, model: mujoco.MjModel, cfg: OutputConfig | None = None) -> None:
+        import mujoco
+
+        ensure_gl_backend()
+        self.cfg = cfg or OutputConfig()
+        _check_views(model, self.cfg.views)
+        self.model = model
+        render_model = model
+        if model.vis.global_.offwidth < self.cfg.width or model.vis.global_.offheight < self.cfg.height:
+            render_model = _with_offscreen(model, self.cfg.width, self.cfg.height)
+        self._renderers = [mujoco.Renderer(render_model, height=self.cfg.height, width=self.cfg.width)
+                           for _ in self.cfg.views]
+
+    def render(self, data: mujoco.MjData) -> np.ndarray:
+        """(height, width * views, 3) uint8 of ``data`` as it is (no forward pass)."""
+        images = []
+        for renderer, camera in zip(self._renderers, self.cfg.views, strict=True):
+            renderer.update_scene(data, camera=camera)
+            images.append(renderer.render())
+        return np.concatenate(images, axis=1)
+
+    def close(self) -> None:
+        for renderer in self._renderers:
+            renderer.close()
+        self._renderers = []
+
+
 def _with_offscreen(model: mujoco.MjModel, width: int, height: int) -> mujoco.MjModel:
     """A copy of the model whose offscreen buffer holds width x height pixels."""
     import copy

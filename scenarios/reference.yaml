@@ -148,3 +148,17 @@ output:
   height: 360
   # cameras shown side by side [a list of string]
   views: [top, side]
+# The reward of the Gymnasium and dm_env environments (``hit_sim.env``), per 30 Hz tick.
+reward:
+  # reward per pair latched home (chosen) [float; 0.0 <= value <= 1000000.0]
+  assembled: 1.0
+  # cost per N s of the human's force on the robot (chosen) [float; 0.0 <= value <= 1000000.0]
+  human_force: 0.01
+  # cost per J the human spends on the robot (chosen) [float; 0.0 <= value <= 1000000.0]
+  human_energy: 0.01
+  # cost per robot-human contact begun while the human coexists (chosen) [float; 0.0 <= value <= 1000000.0]
+  unintended_contact: 1.0
+  # cost per m the separation falls short of separation_margin, each tick (chosen) [float; 0.0 <= value <= 1000000.0]
+  separation: 1.0
+  # separation below which the separation cost applies [m] (chosen) [float; 0.0 <= value <= 2.0]
+  separation_margin: 0.1

@@ -26,6 +26,7 @@ import dataclasses
 import math
 import time
 from collections import defaultdict
+from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import mujoco
@@ -72,13 +73,16 @@ class CellEnv:
     """The work cell of a scenario as an environment with native actions (:class:`RobotAction`).
 
     ``reset()`` builds the world from the scenario (its seed) and returns the first
-    observation; ``step(action)`` plays one tick and returns a :class:`Step`; after the last
+    observation (``human``, given, replaces the scripted human: ``human(world)`` returns an
+    object with :class:`~hit_sim.human.agent.HumanAgent`'s interface); ``step(action)`` plays one tick and returns a :class:`Step`; after the last
     step, :attr:`termination` says why it ended and :meth:`metrics` / :meth:`trace` give the
     records. The Gymnasium and dm_env faces (:mod:`hit_sim.env`) wrap this class.
     """
 
-    def __init__(self, scenario: Scenario, *, timer: Timer | None = None) -> None:
+    def __init__(self, scenario: Scenario, *, timer: Timer | None = None,
+                 human: Callable[[World], Any] | None = None) -> None:
         self.scenario = scenario
+        self.human_factory = human
         self.timer = timer if timer is not None else Timer()
         self.dt_tick = 1.0 / C.TRACKING_HZ
         self.n_ticks = int(np.floor(scenario.time_limit * C.TRACKING_HZ + 1e-9))
@@ -91,6 +95,8 @@ class CellEnv:
         if seed is not None and seed != self.scenario.seed:
             self.scenario = dataclasses.replace(self.scenario, seed=int(seed))
         w = self.world = build_world(self.scenario)
+        if self.human_factory is not None:  # e.g. a person at the mouse (hit_sim.human.puppet)
+            w.human = self.human_factory(w)
         cls = w.system_cls
         self.metrics_acc = MetricsAccumulator(has_coexistence=cls.has_coexistence,
                                               has_cooperation=cls.has_cooperation, dt_physics=w.model.opt.timestep)
@@ -130,6 +136,11 @@ class CellEnv:
             return Step(self._final_observation(outcome), terminated, truncated)
         self.tick += 1
         return Step(self._sense(outcome), False, False)
+
+    @property
+    def p_high(self) -> np.ndarray:
+        """(2,) the high-level posterior as last sensed."""
+        return self._p_high
 
     # -- sense and track -------------------------------------------------------------
     def _sense(self, outcome: PushOutcome | None) -> Observation:
@@ -223,7 +234,7 @@ class CellEnv:
         # Separation and unintended contacts count while the human means to coexist: reaching
         # for and holding the gripper is contact by design.
         acc = self.metrics_acc
-        coexisting = w.human.gt_high == 0
+        coexisting = w.human.gt_high != C.COOPERATION_MODE  # (an unknown intention counts as coexisting)
         if coexisting:
             acc.add_separation(separation(m, d, w.index, cap=acc.separation_cap()))
         acc.add_contact_state(human_robot_contact(m, d, w.index), coexisting)
@@ -280,6 +291,14 @@ class CellEnv:
     def trace(self) -> dict[str, np.ndarray]:
         """The ``trace.npz`` arrays of the ticks played so far."""
         return self.recorder.arrays()
+
+    def running_metrics(self) -> dict[str, Any]:
+        """The metrics accumulated so far, without building the trace (cheap: for every step)."""
+        acc, ins = self.metrics_acc, self.world.insertion
+        return {"assembled": acc.n_assembled, "automated_path": acc.automated_path, "guided_path": acc.guided_path,
+                "human_impulse": acc.force_integral, "human_energy": acc.energy,
+                "min_separation": float(acc.min_separation), "unintended_contacts": acc.unintended_contacts,
+                "push_attempts": len(ins.events), "failed_pushes": sum(1 for e in ins.events if not e.success)}
 
     def metrics(self, trace: dict[str, np.ndarray] | None = None) -> dict[str, Any]:
         """The ``metrics.json`` record of the episode so far (``termination`` None while it runs)."""

@@ -1,0 +1,112 @@
+"""The work cell as a ``dm_env.Environment``, built on dm_control's ``Physics``.
+
+Same ticks, action and observation as the Gymnasium face (:mod:`hit_sim.env.interface`),
+with dm_env's conventions: ``reset()`` returns a FIRST time step, ``step()`` after a
+LAST one starts a new episode, and the specs are ``dm_env.specs`` arrays. The
+episode's MuJoCo state is wrapped in a ``dm_control.mujoco.Physics``
+(:attr:`HitDmEnv.physics`): it renders the views (:meth:`HitDmEnv.render`) and
+names the state for users and dm_control tools (``physics.named.data.site_xpos["tcp"]``).
+
+A time limit ends the episode with a LAST step whose discount is 1 (the episode
+could have gone on); completion, giving up and divergence end it with discount 0.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import dm_env
+import numpy as np
+from dm_control.mujoco import Physics
+from dm_control.mujoco import wrapper as mj_wrapper
+from dm_env import specs
+
+from hit_sim.config import Scenario
+from hit_sim.env.cell import CellEnv
+from hit_sim.env.gym_env import load
+from hit_sim.env.interface import ACTION_FIELDS, OBSERVATION_FIELDS, Field, action_from_dict, observation_to_dict
+from hit_sim.env.reward import RewardTracker
+
+
+def _spec(f: Field) -> specs.Array:
+    if f.discrete:
+        return specs.DiscreteArray(int(f.high) + 1, dtype=np.int64, name=f.name)
+    if f.name == "part_assembled":
+        return specs.BoundedArray(f.shape, np.int8, 0, 1, name=f.name)
+    if np.isinf(f.low) or np.isinf(f.high):
+        return specs.Array(f.shape, np.float64, name=f.name)
+    return specs.BoundedArray(f.shape, np.float64, f.low, f.high, name=f.name)
+
+
+class HitDmEnv(dm_env.Environment):
+    """dm_env face of the work cell.
+
+    Args:
+        scenario: a scenario file, a :class:`Scenario`, or None for the defaults (HIT).
+        overrides: dotted-key overrides, as for :class:`hit_sim.env.HitEnv`.
+        seed: the first episode's seed (default: the scenario's); each later episode takes the next.
+    """
+
+    def __init__(self, scenario: str | Path | Scenario | None = None, *, overrides: Any = (),
+                 seed: int | None = None) -> None:
+        self.scenario = load(scenario, overrides)
+        self.cell = CellEnv(self.scenario)
+        self._seed = self.scenario.seed if seed is None else int(seed)
+        self._episode = 0
+        self._need_reset = True
+        self.physics: Physics | None = None
+        self._action_spec = {f.name: _spec(f) for f in ACTION_FIELDS}
+        self._observation_spec = {f.name: _spec(f) for f in OBSERVATION_FIELDS}
+
+    def reset(self) -> dm_env.TimeStep:
+        obs = self.cell.reset(seed=self._seed + self._episode)
+        self._episode += 1
+        w = self.cell.world
+        self.physics = Physics(mj_wrapper.MjData(w.data))  # the episode's own MjModel and MjData, wrapped
+        self.reward = RewardTracker(self.cell, self.scenario.reward)
+        self._need_reset = False
+        return dm_env.restart(self._observation(obs))
+
+    def step(self, action: Any) -> dm_env.TimeStep:
+        if self._need_reset:
+            return self.reset()
+        result = self.cell.step(action_from_dict(action))
+        reward = self.reward.step()
+        obs = self._observation(result.observation)
+        if result.terminated:
+            self._need_reset = True
+            return dm_env.termination(reward, obs)
+        if result.truncated:
+            self._need_reset = True
+            return dm_env.truncation(reward, obs)
+        return dm_env.transition(reward, obs)
+
+    def _observation(self, obs: Any) -> dict[str, np.ndarray]:
+        return {k: np.asarray(v, dtype=self._observation_spec[k].dtype)
+                for k, v in observation_to_dict(obs, self.cell).items()}
+
+    def action_spec(self) -> dict[str, specs.Array]:
+        return self._action_spec
+
+    def observation_spec(self) -> dict[str, specs.Array]:
+        return self._observation_spec
+
+    def render(self, camera: str = "top") -> np.ndarray:
+        """One view of the current state, (output.height, output.width, 3) uint8, through dm_control."""
+        if self.physics is None:
+            raise RuntimeError("render() needs reset() first")
+        out = self.scenario.output
+        return self.physics.render(height=out.height, width=out.width, camera_id=camera)
+
+    @property
+    def termination(self) -> str | None:
+        """Why the last episode ended (``hit_sim.metrics.TERMINATIONS``), None while it runs."""
+        return self.cell.termination
+
+    def metrics(self) -> dict[str, Any]:
+        """The episode's ``metrics.json`` record so far."""
+        return self.cell.metrics()
+
+
+__all__ = ["HitDmEnv"]

@@ -1,0 +1,84 @@
+"""A person at the mouse in place of the scripted human (``python -m hit_sim.view --drive``).
+
+:class:`PuppetHuman` offers the interface the environment reads from the
+simulated human (:class:`hit_sim.human.agent.HumanAgent`), but its wrist follows
+a target that the viewer sets from the mouse. There is no script, so there is
+no ground truth: its intention labels are -1 (unknown) and a trial's tracking
+accuracies are then ``None``. It never holds the gripper through the coupling
+spring; its hand touches the robot only by contact.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from hit_sim import constants as C
+from hit_sim.human.agent import RobotView
+
+UNKNOWN = -1  # intention label of a person whose intention nobody scripted
+# The dragged wrist moves toward the mouse's point at most this fast (chosen: the fast end of
+# human reaching speeds, so a mouse jump becomes a reach rather than a teleport).
+MAX_WRIST_SPEED = 1.5  # [m/s]
+
+
+@dataclass
+class PuppetState:
+    done: bool = False  # a person at the mouse never gives up; closing the viewer ends the run
+
+
+class PuppetHuman:
+    """The human's wrist (mocap body ``human_wrist``) driven toward :attr:`target` [m], world frame.
+
+    Args:
+        model: the work cell.
+        shoulder: (3,) the person's right shoulder [m]; the forearm points away from it.
+        max_speed: the wrist's speed limit toward the target [m/s].
+    """
+
+    def __init__(self, model: mujoco.MjModel, shoulder: tuple[float, float, float],
+                 max_speed: float = MAX_WRIST_SPEED) -> None:
+        self.hand_body = model.body(C.HUMAN_WRIST_BODY).id
+        self.mocap = int(model.body_mocapid[self.hand_body])
+        self.shoulder_xy = (float(shoulder[0]), float(shoulder[1]))
+        self.max_speed = max_speed
+        self.state = PuppetState()
+        self.adjustments = [0] * C.NUM_PARTS
+        self.guiding = False
+        self.gt_low = UNKNOWN
+        self.gt_high = UNKNOWN
+        self.target: np.ndarray | None = None
+        self._pos: np.ndarray | None = None
+        self._t = 0.0
+
+    def set_target(self, position: np.ndarray) -> None:
+        """Where the wrist should go (3,) [m] (the mouse's point)."""
+        self.target = np.array(position, dtype=float)
+
+    def tick(self, t: float, data: mujoco.MjData, view: RobotView) -> None:
+        """Move the wrist toward the target, at most ``max_speed`` since the last tick."""
+        if self._pos is None:
+            self._pos = data.mocap_pos[self.mocap].copy()
+        if self.target is not None:
+            step = self.target - self._pos
+            dist = float(np.linalg.norm(step))
+            reach = self.max_speed * max(t - self._t, 0.0)
+            self._pos = self.target.copy() if dist <= reach else self._pos + step * (reach / dist)
+        self._t = t
+
+    def apply(self, data: mujoco.MjData, t: float) -> None:
+        """Set the mocap wrist pose: at the wrist's position, the forearm pointing away from the shoulder."""
+        if self._pos is None:
+            return
+        data.mocap_pos[self.mocap] = self._pos
+        yaw = math.atan2(self._pos[1] - self.shoulder_xy[1], self._pos[0] - self.shoulder_xy[0])
+        data.mocap_quat[self.mocap] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
+
+    def apply_between(self, data: mujoco.MjData, t: float, t0: float, t1: float) -> None:
+        self.apply(data, t)
+
+
+__all__ = ["MAX_WRIST_SPEED", "UNKNOWN", "PuppetHuman"]
