@@ -25,7 +25,13 @@ from dm_env import specs
 from hit_sim.config import Scenario
 from hit_sim.env.cell import CellEnv
 from hit_sim.env.gym_env import load
-from hit_sim.env.interface import ACTION_FIELDS, OBSERVATION_FIELDS, Field, action_from_dict, observation_to_dict
+from hit_sim.env.interface import (
+    ACTION_FIELDS,
+    OBSERVATION_FIELDS,
+    Field,
+    action_from_dict,
+    observation_to_dict,
+)
 from hit_sim.env.reward import RewardTracker
 
 

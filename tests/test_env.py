@@ -1,0 +1,158 @@
+"""The stepped environment and its Gymnasium and dm_env faces."""
+
+from __future__ import annotations
+
+import unittest
+import warnings
+
+import gymnasium
+import numpy as np
+import pytest
+from dm_env import StepType, test_utils
+
+import hit_sim.env
+from hit_sim.config import Scenario
+from hit_sim.env import HitEnv
+from hit_sim.env.dm import HitDmEnv
+from hit_sim.scenario import load_scenario
+from hit_sim.trial import run_trial
+
+
+def _same(a: dict, b: dict) -> bool:
+    return a.keys() == b.keys() and all(np.array_equal(np.asarray(a[k]), np.asarray(b[k])) for k in a)
+
+
+def test_registered_and_made_from_a_scenario_file() -> None:
+    env = gymnasium.make(hit_sim.env.ENV_ID, scenario="scenarios/cooperation.yaml", overrides=["time_limit=1"])
+    obs, info = env.reset(seed=3)
+    assert env.observation_space.contains(obs)
+    assert env.unwrapped.cell.scenario.system == "cooperation" and env.unwrapped.cell.scenario.seed == 3
+    assert info["low_labels"][info["gt_low"]] == "prep_area"  # the human starts at rest
+
+
+def test_gymnasium_env_checker_passes() -> None:
+    from gymnasium.utils.env_checker import check_env
+
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*infinity.*")  # forces and velocities have no bound
+        warnings.filterwarnings("ignore", message=".*spec.*")
+        check_env(HitEnv(overrides=["time_limit=2"], render_mode="rgb_array"), skip_render_check=False)
+
+
+def test_same_seed_same_actions_same_episode() -> None:
+    env = HitEnv(overrides=["time_limit=4"])
+    env.action_space.seed(7)
+    actions = [env.action_space.sample() for _ in range(100)]
+    episodes = []
+    for _ in range(2):
+        obs, _ = env.reset(seed=11)
+        frames = [obs]
+        for a in actions:
+            obs, r, term, trunc, info = env.step(a)
+            frames.append({**obs, "reward": r})
+            if term or trunc:
+                break
+        episodes.append(frames)
+    assert len(episodes[0]) == len(episodes[1]) > 50
+    assert all(_same(a, b) for a, b in zip(*episodes, strict=True))
+    # ... and another seed is another episode.
+    obs, _ = env.reset(seed=12)
+    for a in actions[:30]:
+        obs, *_ = env.step(a)
+    assert not _same(obs, episodes[0][30])
+
+
+def test_a_random_policy_plays_an_episode_to_its_end() -> None:
+    env = HitEnv(overrides=["time_limit=8"])
+    env.action_space.seed(0)
+    obs, _ = env.reset(seed=0)
+    steps = 0
+    while True:
+        obs, reward, term, trunc, info = env.step(env.action_space.sample())
+        steps += 1
+        assert env.observation_space.contains(obs) and np.isfinite(reward)
+        if term or trunc:
+            break
+    assert trunc and not term and steps == 240 and info["termination"] == "time_limit"
+    assert info["metrics"]["ticks"] == 240
+    with pytest.raises(Exception, match="reset"):
+        env.step(env.action_space.sample())
+
+
+@pytest.mark.parametrize("system", ["hit", "cooperation"])
+def test_the_system_as_a_policy_on_the_gym_face_is_run_trial(system: str) -> None:
+    """The built-in system through the mappings gives run_trial's trial, metrics and trace, to the bit."""
+    sc = load_scenario(f"scenarios/{system}.yaml", ["time_limit=25", "seed=2", "human.subject=s3"])
+    env = HitEnv(sc)
+    obs, _ = env.reset()
+    policy = env.system_policy()
+    while True:
+        obs, _, term, trunc, info = env.step(policy(obs))
+        if term or trunc:
+            break
+    ref = run_trial(sc)
+    mine = {k: v for k, v in info["metrics"].items()}
+    assert mine == ref.metrics
+    assert _same(env.cell.trace(), ref.trace)
+
+
+def test_reward_terms_add_up_to_the_metrics() -> None:
+    sc = load_scenario("scenarios/cooperation.yaml", ["time_limit=40", "seed=0"])
+    totals = {}
+    for term in ("assembled", "human_force", "human_energy"):
+        weights = {k: 0.0 for k in ("assembled", "human_force", "human_energy", "unintended_contact", "separation")}
+        weights[term] = 1.0
+        env = HitEnv(sc, overrides={f"reward.{k}": v for k, v in weights.items()})
+        obs, _ = env.reset()
+        policy = env.system_policy()
+        total = 0.0
+        while True:
+            obs, r, term_, trunc, info = env.step(policy(obs))
+            total += r
+            if term_ or trunc:
+                break
+        totals[term] = total
+        metrics = info["metrics"]
+    assert totals["assembled"] == 4 - metrics["failures"] > 0
+    assert -totals["human_force"] == pytest.approx(metrics["human_force"] * metrics["sim_time"], rel=1e-9)
+    assert -totals["human_energy"] == pytest.approx(metrics["human_energy"], rel=1e-9)
+
+
+def test_render_shows_both_views() -> None:
+    env = HitEnv(overrides=["time_limit=1"], render_mode="rgb_array")
+    env.reset(seed=0)
+    frame = env.render()
+    out = env.scenario.output
+    assert frame.shape == (out.height, out.width * len(out.views), 3) and frame.dtype == np.uint8
+    assert frame[:, : out.width].std() > 10 and frame[:, out.width:].std() > 10
+    assert not np.array_equal(frame[:, : out.width], frame[:, out.width:])
+    env.close()
+    assert HitEnv(overrides=["time_limit=1"]).render() is None
+
+
+class DmEnvContract(test_utils.EnvironmentTestMixin, unittest.TestCase):
+    """dm_env's own interface tests, with episodes long enough to end."""
+
+    def make_object_under_test(self) -> HitDmEnv:
+        return HitDmEnv(Scenario(time_limit=0.4))
+
+    def make_action_sequence(self):  # noqa: ANN201 - dm_env's signature
+        for _ in range(30):  # 12 ticks an episode: two and a half episodes
+            yield self.make_action()
+
+
+def test_dm_env_episode_ends_by_truncation_with_discount_one_and_renders() -> None:
+    env = HitDmEnv(Scenario(time_limit=0.5), seed=4)
+    ts = env.reset()
+    assert ts.step_type == StepType.FIRST and env.physics.named.data.qpos.shape[0] == env.physics.model.nq
+    action = {k: s.generate_value() for k, s in env.action_spec().items()}
+    n = 0
+    while not ts.last():
+        ts = env.step(action)
+        n += 1
+    assert n == 15 and ts.discount == 1.0 and env.termination == "time_limit"
+    assert env.metrics()["ticks"] == 15
+    frame = env.render("side")
+    assert frame.shape == (env.scenario.output.height, env.scenario.output.width, 3) and frame.std() > 10
+    assert env.step(action).step_type == StepType.FIRST  # the next episode
+    assert env.cell.scenario.seed == 5
