@@ -130,6 +130,36 @@ def bench_trials(repeats: int = 3, time_limit: float = 60.0,
     return out
 
 
+def bench_env(repeats: int = 3, time_limit: float = 30.0) -> dict[str, Any]:
+    """Environment steps (30 Hz ticks) per second of the Gymnasium face, under a random policy
+    (the action space's own seeded sampler) and under the HIT system through the mappings, and
+    of the native loop (``run_trial``) on the same HIT trials. Medians over ``repeats`` seeds."""
+    from hit_sim.config import Scenario
+    from hit_sim.env import HitEnv
+    from hit_sim.trial import run_trial
+
+    def episode(env: HitEnv, seed: int, policy: Callable[[Any], Any] | None) -> float:
+        obs, _ = env.reset(seed=seed)
+        act = env.system_policy() if policy is None else policy
+        n, t0 = 0, time.perf_counter()
+        while True:
+            obs, _, term, trunc, _ = env.step(act(obs))
+            n += 1
+            if term or trunc:
+                return n / (time.perf_counter() - t0)
+
+    env = HitEnv(Scenario(system="hit", time_limit=time_limit))
+    env.action_space.seed(0)
+    random, hit, native = [], [], []
+    for seed in range(repeats):
+        random.append(episode(env, seed, lambda _obs: env.action_space.sample()))
+        hit.append(episode(env, seed, None))
+        r = run_trial(Scenario(system="hit", seed=seed, time_limit=time_limit))
+        native.append(r.metrics["ticks"] / r.timings["wall"])
+    return {"random_policy_steps_per_s": _stats(random), "hit_policy_steps_per_s": _stats(hit),
+            "run_trial_ticks_per_s": _stats(native)}
+
+
 def bench_trackers() -> dict[str, Any]:
     from hit_sim.intention.bench import benchmark_updates
 
@@ -216,6 +246,8 @@ def run_all(quick: bool = False, progress: Callable[[str], None] | None = None) 
     report["physics"] = bench_physics(repeats=3 if quick else 5)
     say("trials")
     report["trials"] = bench_trials(repeats=1 if quick else 3, time_limit=20.0 if quick else 60.0)
+    say("environment")
+    report["env"] = bench_env(repeats=1 if quick else 3, time_limit=10.0 if quick else 30.0)
     say("trackers")
     report["trackers"] = bench_trackers()
     say("render")
@@ -267,6 +299,10 @@ def format_report(r: dict[str, Any]) -> str:
         lines.append(f"trial {system}: {rt['median']:.1f}x real time ({rt['min']:.1f}..{rt['max']:.1f}); "
                      f"wall/bare physics {ra['median']:.2f} ({ra['min']:.2f}..{ra['max']:.2f}), "
                      f"wall/own physics {ro['median']:.2f}; time: {share}")
+    ev = r["env"]
+    lines.append(f"environment: {ev['random_policy_steps_per_s']['median']:.0f} steps/s under a random policy, "
+                 f"{ev['hit_policy_steps_per_s']['median']:.0f} under the HIT system (Gymnasium face); "
+                 f"run_trial {ev['run_trial_ticks_per_s']['median']:.0f} ticks/s")
     tr = r["trackers"]
     lines.append(f"tracker updates: low {tr['low_update_ms']:.3f} ms, high {tr['high_update_ms']:.3f} ms (median)")
     rd = r["render"]

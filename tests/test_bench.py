@@ -31,6 +31,8 @@ def test_targets_and_report_name_what_is_missed() -> None:
               "physics": {"steps_per_s": {"median": 5e4, "min": 4e4, "max": 6e4, "n": 1},
                           "realtime_factor": 100.0, "steps_per_s_arm_still": {"median": 6e4}},
               "trials": {"hit": trial},
+              "env": {"random_policy_steps_per_s": {"median": 180.0}, "hit_policy_steps_per_s": {"median": 540.0},
+                      "run_trial_ticks_per_s": {"median": 550.0}},
               "trackers": {"low_update_ms": 0.02, "high_update_ms": 0.06},
               "render": {"error": "no GL"},
               "sweep": {"cores": 2, "trials_per_min_1w": 100.0, "trials_per_min_2w": 190.0, "speedup": 1.9,
@@ -47,3 +49,4 @@ def test_targets_and_report_name_what_is_missed() -> None:
     assert "target hit_realtime_30x: MISSED (20.00)" in text
     assert "of the rest of the loop (besides MuJoCo's step): control" in text
     assert "render: unavailable (no GL)" in text
+    assert "environment: 180 steps/s under a random policy, 540 under the HIT system" in text
