@@ -111,3 +111,25 @@ def test_viewer_shows_the_cell_and_the_dragged_wrist_is_recorded(tmp_path: Path)
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["tracking_accuracy_low"] is None  # a person at the mouse has no ground truth
     assert set(trace["gt_low"].tolist()) == {-1}
+
+
+def test_keys_pause_and_change_the_speed_within_bounds() -> None:
+    from hit_sim.view import SPEEDS, Controls
+
+    c = Controls()
+    c.key(Controls.SPACE)
+    assert c.paused
+    c.key(Controls.SPACE)
+    assert not c.paused
+    c.key(Controls.MINUS)
+    assert c.speed == 0.5
+    for _ in range(10):
+        c.key(Controls.MINUS)
+    assert c.speed == SPEEDS[0]  # slow motion bottoms out
+    for _ in range(20):
+        c.key(Controls.EQUAL)
+    assert c.speed == SPEEDS[-1]
+    c.key(Controls.ZERO)
+    assert c.speed == 1.0
+    c.key(ord("A"))  # other keys belong to the viewer
+    assert c.speed == 1.0 and not c.paused
