@@ -67,8 +67,9 @@ class System:
             self.coex.mark_done(part)
 
 
-def _coex(ctx: SystemContext) -> CoexistenceModule:
+def coexistence_module(ctx: SystemContext) -> CoexistenceModule:
+    """The coexistence module a system composes, built from its context."""
     return CoexistenceModule(ctx.cfg, ctx.part_tops, ctx.seated_tops_z, ctx.home, ctx.rng)
 
 
-__all__ = ["COEXISTENCE_MODE", "COOPERATION_MODE", "System", "SystemContext"]
+__all__ = ["COEXISTENCE_MODE", "COOPERATION_MODE", "System", "SystemContext", "coexistence_module"]

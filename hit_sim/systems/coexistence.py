@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from hit_sim.control.modules import Observation, TcpCommand
 from hit_sim.registry import SYSTEMS
-from hit_sim.systems.base import System, SystemContext, _coex
+from hit_sim.systems.base import System, SystemContext, coexistence_module
 
 
 @SYSTEMS.register("coexistence")
@@ -16,7 +16,7 @@ class CoexistenceSystem(System):
 
     def __init__(self, ctx: SystemContext) -> None:
         super().__init__(ctx)
-        self.coex = _coex(ctx)
+        self.coex = coexistence_module(ctx)
 
     def step(self, obs: Observation, dt: float) -> TcpCommand:
         assert self.coex is not None

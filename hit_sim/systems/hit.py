@@ -7,7 +7,7 @@ import numpy as np
 from hit_sim.constants import COEXISTENCE_MODE, COOPERATION_MODE
 from hit_sim.control.modules import CoexState, CooperationModule, CoopState, Observation, TcpCommand
 from hit_sim.registry import SYSTEMS
-from hit_sim.systems.base import System, SystemContext, _coex
+from hit_sim.systems.base import System, SystemContext, coexistence_module
 from hit_sim.vec import norm
 
 GRAB_HOLD = 0.2  # [s] a contact force held this long outside a push is a hand on the gripper (chosen)
@@ -24,7 +24,7 @@ class HitSystem(System):
 
     def __init__(self, ctx: SystemContext) -> None:
         super().__init__(ctx)
-        self.coex = _coex(ctx)
+        self.coex = coexistence_module(ctx)
         self.coop = CooperationModule(ctx.cfg, approach=True)
         self._co_since: float | None = None
         self._touch_since: float | None = None
