@@ -10,7 +10,7 @@ solved by DAQP as ``mink.solve_ik`` would solve it) with a frame task on
 TCP's linear speed is capped at ``speed_scale`` × 1 m/s (UR5e datasheet) by
 limiting the step towards the target. (The trial's coexistence share is the
 paper's 30 % slider times URScript's 0.25 m/s tool speed: 0.075; see
-``hit_sim.trial``.) The resulting velocities are written to the
+``hit_sim.world.build_world``.) The resulting velocities are written to the
 arm's velocity actuators; MuJoCo's actuators track them against contacts and
 external forces.
 """
