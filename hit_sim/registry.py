@@ -55,8 +55,7 @@ class Registry(Generic[T]):
     Args:
         kind: what the registry holds, singular, used in messages ("system").
         modules: modules that register the built-ins; imported on the first
-            lookup. A module that does not exist (yet) is skipped; one that
-            exists but fails to import raises, because that is a bug.
+            lookup. One that fails to import raises: that is a bug.
     """
 
     def __init__(self, kind: str, modules: Sequence[str] = ()) -> None:
@@ -66,7 +65,6 @@ class Registry(Generic[T]):
         self._modules = tuple(modules)
         self._entries: dict[str, T] = {}
         self._loaded = False
-        self._missing_modules: list[str] = []
 
     # -- registration ------------------------------------------------------
     def register(self, name: str) -> Callable[[T], T]:
@@ -95,14 +93,7 @@ class Registry(Generic[T]):
             return
         self._loaded = True
         for module in self._modules:
-            try:
-                importlib.import_module(module)
-            except ModuleNotFoundError as exc:
-                # Only tolerate the module itself (or a parent package) being absent.
-                if exc.name is not None and (module == exc.name or module.startswith(exc.name + ".")):
-                    self._missing_modules.append(module)
-                else:
-                    raise
+            importlib.import_module(module)
 
     def names(self) -> tuple[str, ...]:
         """Registered names, sorted."""
@@ -141,10 +132,7 @@ class Registry(Generic[T]):
     def describe_allowed(self) -> str:
         """Human-readable list of what ``get`` accepts, for error messages."""
         names = ", ".join(self.names()) or "none registered"
-        text = f"registered {self.kind}s: {names}, or an import path 'package.module:Name'"
-        if self._missing_modules:
-            text += f" (not importable yet: {', '.join(self._missing_modules)})"
-        return text
+        return f"registered {self.kind}s: {names}, or an import path 'package.module:Name'"
 
     def __repr__(self) -> str:
         return f"Registry({self.kind!r}, names={list(self._entries)})"
@@ -155,5 +143,5 @@ def _qualname(obj: Any) -> str:
 
 
 SYSTEMS: Registry[Any] = Registry("system", modules=("hit_sim.systems",))
-LOW_TRACKERS: Registry[Any] = Registry("low-level tracker", modules=("hit_sim.intention",))
+LOW_TRACKERS: Registry[Any] = Registry("low-level tracker", modules=("hit_sim.intention.mif",))
 SUBJECTS: Registry[Any] = Registry("subject", modules=("hit_sim.human.subjects",))

@@ -13,7 +13,8 @@ def test_trial_figures_account_for_the_wall_time() -> None:
     # The loop's parts (setup aside) cover the trial's wall time, and nothing is counted twice.
     assert 0.95 <= sum(share.values()) <= 1.0 + 1e-9
     assert out["costliest"] == max(share, key=share.get)
-    assert out["costliest_besides_physics"] != "physics"
+    rest = {k: v for k, v in share.items() if k != "physics"}
+    assert out["costliest_besides_physics"] == max(rest, key=rest.get)
     rtf = out["realtime_factor"]["median"]
     own = out["wall_over_trial_physics"]["median"]
     assert rtf > 0.0 and math.isfinite(rtf)

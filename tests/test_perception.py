@@ -17,11 +17,11 @@ from hit_sim.perception import (
     ConstantVelocityKF,
     FTNoiseModel,
     FTSensor,
-    LowPassFilter,
     Perception,
     SkeletonDetector,
     fuse_detections,
 )
+from hit_sim.perception.ft import low_pass_alpha
 
 # Two cameras looking at a mocap wrist at (0, 0, 0.5): "top" from 1.5 m above
 # (MuJoCo cameras look along -z), "side" from 2 m along +x. The forearm sticks
@@ -131,6 +131,25 @@ def test_detection_noise_is_larger_along_the_viewing_axis(scene) -> None:
     np.testing.assert_allclose(std_side, [0.02, 0.01, 0.01], rtol=0.06)
     cov = det.detect(data).covariances
     np.testing.assert_allclose(np.diag(cov[0]), [1e-4, 1e-4, 4e-4], rtol=1e-9)
+
+
+def test_detect_agrees_with_its_numpy_twin(scene) -> None:
+    """The float path of detect and detect_reference draw the same numbers and agree."""
+    model, data = scene
+    rng = np.random.default_rng(11)
+    fast = SkeletonDetector(model, np.random.default_rng(5), dropout=(0.2, 0.3))
+    ref = SkeletonDetector(model, np.random.default_rng(5), dropout=(0.2, 0.3))
+    seen = set()
+    for _ in range(300):
+        blocker = tuple(rng.uniform([-1.2, -1.2, 0.2], [1.2, 1.2, 1.3]))
+        _place(model, data, rng.uniform([-0.6, -1.4, 0.1], [0.6, 1.4, 1.0]), blocker=blocker)
+        a, b = fast.detect(data), ref.detect_reference(data)
+        np.testing.assert_array_equal(a.visible, b.visible)
+        np.testing.assert_array_equal(a.detected, b.detected)
+        np.testing.assert_allclose(a.positions, b.positions, rtol=0.0, atol=1e-15)
+        np.testing.assert_allclose(a.covariances, b.covariances, rtol=1e-15, atol=1e-20)
+        seen.update(map(tuple, np.stack([a.visible, a.detected], axis=1).tolist()))
+    assert seen >= {(True, True), (True, False), (False, False)}  # seen, dropped, hidden
 
 
 def test_dropout_rate_and_determinism(scene) -> None:
@@ -279,19 +298,17 @@ def test_missing_camera_lists_available_cameras(scene) -> None:
 def test_ft_noise_matches_the_datasheet() -> None:
     assert FORCE_NOISE_STD == pytest.approx(3.5 / 2) and TORQUE_NOISE_STD == pytest.approx(0.2 / 2)
     noise = FTNoiseModel(np.random.default_rng(0))
-    samples = [noise.apply([0.0, 5.0, -10.0], [0.0, 1.0, -2.0]) for _ in range(20000)]
-    f = np.array([s[0] for s in samples])
-    tau = np.array([s[1] for s in samples])
+    samples = np.array([noise.apply([0.0, 5.0, -10.0, 0.0, 1.0, -2.0]) for _ in range(20000)])
+    f, tau = samples[:, :3], samples[:, 3:]
     np.testing.assert_allclose(f.std(axis=0), FORCE_NOISE_STD, rtol=0.03)
     np.testing.assert_allclose(tau.std(axis=0), TORQUE_NOISE_STD, rtol=0.03)
     np.testing.assert_allclose(f.mean(axis=0), [0.0, 5.0, -10.0], atol=0.05)
     # Saturation at the range: 50 N, 10 N m.
-    f_sat, tau_sat = FTNoiseModel(np.random.default_rng(0), noise=False).apply([80.0, -60.0, 3.0], [0.0, 20.0, -11.0])
-    np.testing.assert_array_equal(f_sat, [50.0, -50.0, 3.0])
-    np.testing.assert_array_equal(tau_sat, [0.0, 10.0, -10.0])
-    a = FTNoiseModel(np.random.default_rng(7)).apply(np.zeros(3), np.zeros(3))
-    b = FTNoiseModel(np.random.default_rng(7)).apply(np.zeros(3), np.zeros(3))
-    np.testing.assert_array_equal(a[0], b[0])
+    saturated = FTNoiseModel(np.random.default_rng(0), noise=False).apply([80.0, -60.0, 3.0, 0.0, 20.0, -11.0])
+    assert saturated == [50.0, -50.0, 3.0, 0.0, 10.0, -10.0]
+    a = FTNoiseModel(np.random.default_rng(7)).apply([0.0] * 6)
+    b = FTNoiseModel(np.random.default_rng(7)).apply([0.0] * 6)
+    assert a == b
 
 
 def test_ft_sensor_reads_the_model_and_low_passes() -> None:
@@ -306,10 +323,12 @@ def test_ft_sensor_reads_the_model_and_low_passes() -> None:
     low = np.array([r.force_filtered for r in readings])[500:]
     np.testing.assert_allclose(low.mean(axis=0), exact.force, atol=0.1)
     assert np.all(low.std(axis=0) < 0.3 * raw.std(axis=0))
-    lp = LowPassFilter(10.0, 0.002)
-    assert lp.value is None
-    np.testing.assert_array_equal(lp([1.0, 2.0]), [1.0, 2.0])
-    assert lp([0.0, 0.0])[0] == pytest.approx(1.0 - lp.alpha)
+    # The first sample starts the filter; the next moves it by the gain toward the input.
+    step = FTSensor(model, np.random.default_rng(0), noise=False)
+    first = step.read(data).force_filtered.copy()
+    data.sensordata[:] = 0.0
+    second = step.read(data).force_filtered
+    np.testing.assert_allclose(second, (1.0 - low_pass_alpha(10.0, 0.002)) * first, rtol=1e-15)
     with pytest.raises(ModelError, match="sensor 'nope' does not exist"):
         FTSensor(model, np.random.default_rng(0), force_sensor="nope")
 

@@ -68,21 +68,21 @@ def test_lazy_modules(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """))
     (tmp_path / "broken_reg_mod.py").write_text("import no_such_dependency_xyz\n")
     holder = type(sys)("tests_lazy_holder")
-    reg: Registry[type] = Registry("widget", modules=("absent_reg_mod_xyz", "lazy_reg_mod"))
+    reg: Registry[type] = Registry("widget", modules=("lazy_reg_mod",))
     holder.REG = reg  # type: ignore[attr-defined]
     monkeypatch.setitem(sys.modules, "tests_lazy_holder", holder)
     monkeypatch.syspath_prepend(str(tmp_path))
     assert "lazy_reg_mod" not in sys.modules  # nothing imported at construction
-    assert reg.names() == ("lazy",)  # absent module tolerated, the other one imported
-    assert "absent_reg_mod_xyz" in reg.describe_allowed()
+    assert reg.names() == ("lazy",)  # imported on the first lookup
 
-    broken: Registry[type] = Registry("widget", modules=("broken_reg_mod",))
-    with pytest.raises(ModuleNotFoundError, match="no_such_dependency_xyz"):
-        broken.names()  # a module that exists but fails to import is a bug, not tolerated
+    for module in ("absent_reg_mod_xyz", "broken_reg_mod"):
+        broken: Registry[type] = Registry("widget", modules=(module,))
+        with pytest.raises(ModuleNotFoundError):
+            broken.names()  # a built-in module that does not import is a bug, not tolerated
     monkeypatch.delitem(sys.modules, "lazy_reg_mod", raising=False)
 
 
 def test_builtin_registries_kinds() -> None:
     assert (SYSTEMS.kind, LOW_TRACKERS.kind, SUBJECTS.kind) == ("system", "low-level tracker", "subject")
     for reg in (SYSTEMS, LOW_TRACKERS, SUBJECTS):
-        reg.names()  # the built-in modules import (or do not exist yet) without error
+        assert reg.names()  # the built-in modules import and register something

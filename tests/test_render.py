@@ -28,6 +28,7 @@ from hit_sim.render import (
     states_from_trace,
     write_video,
 )
+from hit_sim.scene import build_model
 
 # Another test module may have imported mujoco before MUJOCO_GL was set; mujoco
 # reads it once, so switch its GL backend explicitly (as the CLI does).
@@ -222,8 +223,7 @@ def test_unusable_backend_is_one_line_hit_sim_error() -> None:
 
 def test_real_scene_video(tmp_path: Path) -> None:
     """The work cell from hit_sim.scene renders through both contract cameras."""
-    scene = pytest.importorskip("hit_sim.scene")
-    model = scene.build_model()
+    model = build_model()
     n = 6
     data = mujoco.MjData(model)
     mocap_pos = np.repeat(data.mocap_pos[None], n, axis=0)

@@ -17,14 +17,7 @@ from hit_sim.errors import ModelError
 from hit_sim.robot.controller import ArmController
 
 HUMAN_REACH = 0.85  # [m] shoulder to hand, adult arm (chosen bound for the layout)
-# Known layout bug: with the shoulder default (0.15, 1.05, 1.30), region_1 lies 0.90 m
-# away. The marker lapses by itself once SceneConfig.human_shoulder is moved.
-_OLD_SHOULDER = SceneConfig().human_shoulder == (0.15, 1.05, 1.30)
-REACH_CASES = [
-    pytest.param(s, marks=pytest.mark.xfail(_OLD_SHOULDER and s == "region_1", strict=True,
-                                            reason="region_1 is 0.90 m from the default shoulder"))
-    for s in C.REGION_SITES + (C.PREP_SITE,)
-]
+REACH_CASES = C.REGION_SITES + (C.PREP_SITE,)
 
 
 @pytest.fixture(scope="module")

@@ -1,7 +1,8 @@
 """Intention tracking (paper §III, §IV-C, §IV-D); numpy and numba, no MuJoCo.
 
 - ``transition_matrix`` (Eq. 2), ``BayesFilter`` (Eqs. 1, 3), ``PredictionModel`` (Eqs. 4-6);
-- ``MutableIntentionFilter``: the low-level particle filter with the ILM;
+- ``MutableIntentionFilter``: the low-level particle filter with the ILM (registered as
+  the low-level tracker ``mif``);
 - ``GaussianILM``: Eq. 12 likelihoods, including the moving failure-recovery goal;
 - ``HierarchicalTracker`` (Eqs. 7-11, any number of levels);
 - ``TwoLevelTracker``: the closed loop's instance (parts + prep / CE, CO).
@@ -15,10 +16,6 @@ from hit_sim.intention.hierarchy import HierarchicalTracker, Level
 from hit_sim.intention.mif import MutableIntentionFilter
 from hit_sim.intention.transition import transition_matrix
 from hit_sim.intention.two_level import HIGH_LABELS, LOW_LABELS, MIF_LABELS, TwoLevelTracker
-from hit_sim.registry import LOW_TRACKERS
-
-# The low-level tracker a scenario names with ``tracking.low.kind: mif``.
-LOW_TRACKERS.register("mif")(MutableIntentionFilter)
 
 __all__ = [
     "HIGH_LABELS",

@@ -35,6 +35,7 @@ from hit_sim.intention._checks import (
     check_range,
 )
 from hit_sim.intention._kernels import mif_step, mutate_into
+from hit_sim.registry import LOW_TRACKERS
 
 #: Extra ILM steps U{2..9} added to floor(d / v̄) (authors' heuristic, DESIGN.md).
 ILM_EXTRA_STEPS = (2, 9)
@@ -43,6 +44,7 @@ MIN_STEP_M = 1e-9
 ESTIMATES = ("weights", "share")
 
 
+@LOW_TRACKERS.register("mif")  # the tracker a scenario names with tracking.low.kind: mif
 class MutableIntentionFilter:
     """Particle filter over k goal regions; one wrist position per call.
 

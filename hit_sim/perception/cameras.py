@@ -29,6 +29,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from hit_sim.config import PerceptionConfig
 from hit_sim.constants import CAMERAS, HUMAN_GEOMS, HUMAN_WRIST_BODY
 from hit_sim.errors import ModelError
 from hit_sim.perception._kernels import fuse_into
@@ -40,6 +41,7 @@ DEFAULT_DEPTH_RATIO = 2.0  # depth std / lateral std (chosen)
 DEFAULT_OCCLUSION_MARGIN = 0.03  # [m] hits this close to the wrist do not occlude it (chosen)
 DEFAULT_ASPECT = 4.0 / 3.0  # image width / height for the field-of-view test (chosen, RealSense 640x480)
 _MAX_RAY_HOPS = 8  # rays pass through at most this many ignored geoms
+_DEFAULTS = PerceptionConfig()  # the scenario's defaults are the detector's
 
 
 @dataclass(frozen=True)
@@ -94,8 +96,8 @@ class SkeletonDetector:
         model: compiled model with the cameras and the wrist body.
         rng: generator for noise and dropouts.
         cameras: camera names, e.g. ``("top", "side")``.
-        noise_std: lateral detection std per camera [m].
-        dropout: per-camera probability of missing a frame.
+        noise_std: lateral detection std per camera [m]; default ``PerceptionConfig``'s top, side.
+        dropout: per-camera probability of missing a frame; default likewise.
         depth_ratio: depth std / lateral std (>= 1 is typical).
         occlusion: if False, line of sight is not checked.
         check_fov: if True, a wrist outside the camera's field of view is not visible.
@@ -107,8 +109,8 @@ class SkeletonDetector:
 
     def __init__(self, model: mujoco.MjModel, rng: np.random.Generator, *,
                  cameras: Sequence[str] = CAMERAS,
-                 noise_std: Sequence[float] = (0.012, 0.015),
-                 dropout: Sequence[float] = (0.03, 0.05),
+                 noise_std: Sequence[float] = (_DEFAULTS.noise_top, _DEFAULTS.noise_side),
+                 dropout: Sequence[float] = (_DEFAULTS.dropout_top, _DEFAULTS.dropout_side),
                  depth_ratio: float = DEFAULT_DEPTH_RATIO,
                  occlusion: bool = True,
                  check_fov: bool = True,
@@ -227,7 +229,8 @@ class SkeletonDetector:
         """Detections for the current kinematics of ``data`` (after mj_forward / mj_step).
 
         Written per view in Python floats: a frame is a handful of 3-vectors, for which
-        numpy's per-call cost exceeds the arithmetic.
+        numpy's per-call cost exceeds the arithmetic. :meth:`detect_reference` is the same
+        model in numpy; ``tests/test_perception.py`` checks that the two agree.
         """
         n = len(self.cameras)
         wx, wy, wz = data.xpos[self.wrist_id].tolist()
@@ -255,7 +258,7 @@ class SkeletonDetector:
             detected.append(hit)
             if hit:
                 n0, n1, n2, n3 = noise[k]
-                along = (n0 * ax + n2 * az) + n1 * ay  # numpy's einsum order, to the bit
+                along = (n0 * ax + n2 * az) + n1 * ay  # the noise's component along the ray
                 s_lat, s_dep = self._noise_std[k], self._depth_std[k] * n3
                 positions.append([wx + s_lat * (n0 - along * ax) + s_dep * ax,
                                   wy + s_lat * (n1 - along * ay) + s_dep * ay,
@@ -264,3 +267,34 @@ class SkeletonDetector:
                 positions.append([nan, nan, nan])
         return ViewDetections(self.cameras, np.array(positions), np.array(covariances),
                               np.array(visible), np.array(detected))
+
+    def detect_reference(self, data: mujoco.MjData) -> ViewDetections:
+        """:meth:`detect` written with numpy arrays (the readable form; draws the same numbers).
+
+        Per view with unit viewing direction ``a`` (camera to wrist) and standard normals
+        ``n`` (3,) and ``m``: position = wrist + s_lat (n - (n . a) a) + s_dep m a, covariance
+        = c_lat^2 I + (c_dep^2 - c_lat^2) a a^T.
+        """
+        n = len(self.cameras)
+        wrist = data.xpos[self.wrist_id].copy()
+        u_drop = self.rng.random(n)
+        noise = self.rng.standard_normal((n, 4))
+        ray = wrist - data.cam_xpos[self.cam_ids]  # (n, 3) camera -> wrist
+        axis = ray / np.maximum(np.linalg.norm(ray, axis=1), 1e-9)[:, None]
+        lateral_var = np.array(self._lateral_var)
+        excess_var = np.array(self._depth_excess_var)
+        covariances = (lateral_var[:, None, None] * np.eye(3)
+                       + excess_var[:, None, None] * axis[:, :, None] * axis[:, None, :])
+        visible = np.ones(n, dtype=bool)
+        for k in range(n):
+            if self.check_fov:
+                visible[k] = self.in_view(data, k, wrist)
+            if visible[k] and self.occlusion:
+                visible[k] = self.line_of_sight(data, k, wrist)
+        detected = visible & (u_drop >= self.dropout)
+        along = np.sum(noise[:, :3] * axis, axis=1)
+        lateral = noise[:, :3] - along[:, None] * axis
+        positions = (wrist + self.noise_std[:, None] * lateral
+                     + (self.depth_std * noise[:, 3])[:, None] * axis)
+        positions[~detected] = np.nan
+        return ViewDetections(self.cameras, positions, covariances, visible, detected)

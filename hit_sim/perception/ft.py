@@ -11,11 +11,12 @@ code that thresholds forces should use the low-passed reading.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import mujoco
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
 from hit_sim.constants import (
     FT_FORCE_PRECISION,
@@ -43,33 +44,6 @@ def low_pass_alpha(cutoff_hz: float, dt: float) -> float:
     if not (math.isfinite(dt) and dt > 0.0):
         raise ValueError(f"dt must be positive, got {dt}")
     return dt / (dt + 1.0 / (2.0 * math.pi * cutoff_hz))
-
-
-class LowPassFilter:
-    """First-order IIR low-pass ``y += a (x - y)``, ``a = low_pass_alpha(cutoff_hz, dt)``.
-
-    Works on arrays of any fixed shape; the first sample initialises the output.
-    """
-
-    def __init__(self, cutoff_hz: float, dt: float) -> None:
-        self.alpha = low_pass_alpha(cutoff_hz, dt)
-        self._y: FloatArray | None = None
-
-    def reset(self) -> None:
-        self._y = None
-
-    @property
-    def value(self) -> FloatArray | None:
-        """Last output, ``None`` before the first sample."""
-        return None if self._y is None else self._y.copy()
-
-    def __call__(self, x: ArrayLike) -> FloatArray:
-        x_a = np.asarray(x, dtype=float)
-        if self._y is None:
-            self._y = x_a.copy()
-        else:
-            self._y = self._y + self.alpha * (x_a - self._y)
-        return self._y.copy()
 
 
 _NOISE_BLOCK = 512  # normals drawn at once
@@ -112,15 +86,9 @@ class FTNoiseModel:
         self._next += 1
         return row
 
-    def apply(self, force: ArrayLike, torque: ArrayLike) -> tuple[FloatArray, FloatArray]:
-        """Measured ``(force (3,) [N], torque (3,) [N m])`` for the true ones."""
-        w = np.array(self.apply_list(np.asarray(force, dtype=float).reshape(3).tolist()
-                                     + np.asarray(torque, dtype=float).reshape(3).tolist()))
-        return w[:3], w[3:]
-
-    def apply_list(self, wrench: list[float]) -> list[float]:
-        """:meth:`apply` on the six Python floats ``[force, torque]`` (the sensor's 500 Hz path,
-        unrolled)."""
+    def apply(self, wrench: Sequence[float]) -> list[float]:
+        """Measured ``[force (3) [N], torque (3) [N m]]`` for the true six numbers (500 Hz:
+        Python floats)."""
         f0, f1, f2, t0, t1, t2 = wrench
         if self.noise:
             n0, n1, n2, n3, n4, n5 = self._draw()
@@ -161,8 +129,7 @@ class FTSensor:
         self._force_adr = self._sensor_adr(model, force_sensor)
         self._torque_adr = self._sensor_adr(model, torque_sensor)
         self.noise_model = FTNoiseModel(rng, noise=noise)
-        # The low-pass of the wrench [force, torque]: LowPassFilter's first-order filter, its
-        # state kept here as six floats.
+        # The first-order low-pass y += a (x - y) of the wrench [force, torque], as six floats.
         self._alpha = low_pass_alpha(cutoff_hz, dt)
         self._y: list[float] | None = None
 
@@ -185,12 +152,12 @@ class FTSensor:
     def read(self, data: mujoco.MjData) -> FTReading:
         """Sample the sensor once (call every physics step so the low-pass sees 500 Hz).
 
-        Six numbers at 500 Hz: the noise, the saturation and the low-pass (``LowPassFilter``'s
-        ``y += a (x - y)``, its state kept here as floats) run on Python floats.
+        Six numbers at 500 Hz: the noise, the saturation and the low-pass ``y += a (x - y)``
+        run on Python floats.
         """
         sd = data.sensordata
         fa, ta = self._force_adr, self._torque_adr
-        w = self.noise_model.apply_list(sd[fa:fa + 3].tolist() + sd[ta:ta + 3].tolist())
+        w = self.noise_model.apply(sd[fa:fa + 3].tolist() + sd[ta:ta + 3].tolist())
         y = self._y
         if y is None:
             y = list(w)
