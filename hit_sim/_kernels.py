@@ -12,7 +12,8 @@ import numpy as np
 def min_sphere_gap(xpos: np.ndarray, a: np.ndarray, b: np.ndarray, radius_a: np.ndarray,
                    radius_b: np.ndarray) -> float:
     """Smallest gap [m] between the bounding spheres of geoms ``a`` and geoms ``b``: centre
-    distance minus both radii, over all pairs (a lower bound on their distance)."""
+    distance minus both radii, over all pairs (a lower bound on their distance).
+    :func:`min_sphere_gap_reference` is the same in numpy."""
     best = np.inf
     for i in range(a.shape[0]):
         ax, ay, az = xpos[a[i], 0], xpos[a[i], 1], xpos[a[i], 2]
@@ -21,3 +22,10 @@ def min_sphere_gap(xpos: np.ndarray, a: np.ndarray, b: np.ndarray, radius_a: np.
             gap = math.sqrt(dx * dx + dy * dy + dz * dz) - radius_a[i] - radius_b[j]
             best = min(best, gap)
     return best
+
+
+def min_sphere_gap_reference(xpos: np.ndarray, a: np.ndarray, b: np.ndarray, radius_a: np.ndarray,
+                             radius_b: np.ndarray) -> float:
+    """:func:`min_sphere_gap` written with numpy arrays (the readable form)."""
+    centre_dist = np.linalg.norm(xpos[a][:, None, :] - xpos[b][None, :, :], axis=2)
+    return float(np.min(centre_dist - radius_a[:, None] - radius_b[None, :], initial=np.inf))

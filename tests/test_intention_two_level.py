@@ -144,10 +144,34 @@ def test_two_level_validation() -> None:
     with pytest.raises(ConfigError, match=r"goal_centers must have shape \(5, 3\)"):
         TwoLevelTracker(GOAL_CENTERS[:4])
     with pytest.raises(ConfigError, match=r"alpha_high must be in \[0.0, 1.0\], got 2.0"):
-        TwoLevelTracker(GOAL_CENTERS, alpha_high=2.0)
+        TwoLevelTracker(GOAL_CENTERS, high=HighTrackerConfig(alpha_high=2.0))
     with pytest.raises(ConfigError, match="needs tracking.low.kind = 'mif' or its class, got 'lstm'"):
         TwoLevelTracker.from_config(LowTrackerConfig(kind="lstm"), HighTrackerConfig(),
                                     GOAL_CENTERS, None, None)
     tr = TwoLevelTracker.from_config(LowTrackerConfig(window=10), HighTrackerConfig(rate_hz=10.0),
                                      GOAL_CENTERS, None, None)
     assert tr.period_ticks == 3 and tr.mif.window == 10
+
+
+@pytest.mark.parametrize("nearest", [True, False])
+def test_gilm_kernel_agrees_with_its_numpy_twin(nearest: bool) -> None:
+    from hit_sim.intention._kernels import gilm_sq_errors
+    from hit_sim.intention.gilm import gilm_sq_errors_reference
+
+    rng = np.random.default_rng(3)
+    lo = GOAL_CENTERS - GOAL_HALF_SIZES
+    hi = GOAL_CENTERS + GOAL_HALF_SIZES
+    for trial in range(200):
+        t = int(rng.integers(2, 25))
+        n = int(rng.integers(1, t))
+        hist = GOAL_CENTERS[rng.integers(len(GOAL_CENTERS))] + np.cumsum(rng.normal(0, 0.02, (t, 3)), axis=0)
+        if trial % 5 == 0:
+            hist[:] = hist[0]  # at rest: zero steps and, inside a box, zero distances
+        near = hist + rng.normal(0.0, 0.05, (t, 3))
+        tcp = (np.zeros((0, 3)), near, hist.copy())[trial % 3]  # no FR goal, FR nearby, FR on the hand
+        fr = float(rng.uniform(0.02, 0.2))
+        min_step = float(rng.choice([0.0, 0.01]))
+        out = np.empty(len(GOAL_CENTERS) + (len(tcp) > 0))
+        gilm_sq_errors(hist, lo, hi, GOAL_CENTERS, nearest, tcp, fr, n, min_step, out)
+        ref = gilm_sq_errors_reference(hist, lo, hi, GOAL_CENTERS, nearest, tcp, fr, n, min_step)
+        np.testing.assert_allclose(out, ref, rtol=1e-12, atol=1e-18)

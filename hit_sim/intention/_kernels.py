@@ -125,6 +125,8 @@ def gilm_sq_errors(hist: np.ndarray, lo: np.ndarray, hi: np.ndarray, centers: np
                    out: np.ndarray) -> None:
     """Squared prediction errors of the Gaussian ILM (Eq. 12; see ``gilm.py``) per goal.
 
+    ``hit_sim.intention.gilm.gilm_sq_errors_reference`` is the same in numpy.
+
     Args:
         hist: (T, 3) wrist history, oldest first [m]; the last ``n`` transitions are scored
             and d̃ is the mean step over all T - 1 (floored at ``min_step``).

@@ -112,3 +112,37 @@ class GaussianILM:
         if not np.isfinite(tcp).all():
             raise ValueError("robot_state must be finite")
         return np.ascontiguousarray(tcp)
+
+
+def gilm_sq_errors_reference(hist: np.ndarray, lo: np.ndarray, hi: np.ndarray, centers: np.ndarray,
+                             nearest: bool, tcp: np.ndarray, fr_radius: float, n: int,
+                             min_step: float) -> np.ndarray:
+    """The compiled ``gilm_sq_errors`` written with numpy arrays (the readable form).
+
+    Args and units as ``hit_sim.intention._kernels.gilm_sq_errors``; returns the (k,) or
+    (k + 1,) summed squared errors [m^2] instead of writing them into an array.
+    ``tests/test_intention_two_level.py`` checks that the two agree.
+    """
+    d_mean = max(float(np.mean(np.linalg.norm(np.diff(hist, axis=0), axis=1))), min_step)
+    x, x_next = hist[-n - 1:-1], hist[-n:]  # (n, 3) the scored transitions x_t -> x_{t+1}
+
+    def toward(goal: np.ndarray) -> np.ndarray:
+        """Mean of x_{t+1}: a step of min(d̃, |g - x_t|) toward the goal points (n, 3)."""
+        v = goal - x
+        dist = np.linalg.norm(v, axis=1)
+        step = np.minimum(d_mean, dist) / np.where(dist > 0.0, dist, 1.0)
+        return x + step[:, None] * v
+
+    errors = []
+    for j in range(len(centers)):
+        goal = np.clip(x, lo[j], hi[j]) if nearest else np.broadcast_to(centers[j], x.shape)
+        errors.append(np.sum((x_next - toward(goal)) ** 2))
+    if len(tcp):
+        # FR: the nearest point of the ball around the TCP; inside it the hand moves with the TCP.
+        c, c_next = tcp[-n - 1:-1], tcp[-n:]
+        off = x - c
+        r = np.linalg.norm(off, axis=1)
+        surface = c + fr_radius * off / np.where(r > 0.0, r, 1.0)[:, None]
+        mean = np.where((r <= fr_radius)[:, None], x + (c_next - c), toward(surface))
+        errors.append(np.sum((x_next - mean) ** 2))
+    return np.array(errors)

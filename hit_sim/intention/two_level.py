@@ -26,10 +26,10 @@ It is refreshed at 30 Hz with the latest high-level posterior.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 
+from hit_sim.config import HighTrackerConfig, LowTrackerConfig
+from hit_sim.constants import TRACKING_HZ
 from hit_sim.errors import ConfigError
 from hit_sim.intention._checks import (
     as_distribution,
@@ -42,19 +42,21 @@ from hit_sim.intention.gilm import GaussianILM
 from hit_sim.intention.hierarchy import HierarchicalTracker, Level
 from hit_sim.intention.mif import MutableIntentionFilter
 from hit_sim.intention.transition import transition_matrix
+from hit_sim.labels import (
+    COEXISTENCE,
+    COOPERATION,
+    FAILURE_RECOVERY,
+    HIGH_LABELS,
+    LOW_LABELS,
+    MIF_LABELS,
+)
 
-if TYPE_CHECKING:
-    from hit_sim.config import HighTrackerConfig, LowTrackerConfig
+# The label orders (hit_sim.labels): LOW_LABELS of ``low_posterior``, HIGH_LABELS of
+# ``high_posterior``, MIF_LABELS of ``goal_centers``.
+FR_INDEX = FAILURE_RECOVERY
+CE, CO = COEXISTENCE, COOPERATION
 
-#: Low-level labels, the order of ``low_posterior`` (index 5 = failure recovery).
-LOW_LABELS: tuple[str, ...] = ("part_1", "part_2", "part_3", "part_4", "prep_area",
-                               "failure_recovery")
-#: High-level labels, the order of ``high_posterior`` (0 = CE, 1 = CO, as trace ``mode``).
-HIGH_LABELS: tuple[str, ...] = ("coexistence", "cooperation")
-#: Intentions tracked by the MIF (the CE intentions), the order of ``goal_centers``.
-MIF_LABELS: tuple[str, ...] = LOW_LABELS[:5]
-FR_INDEX = 5
-CE, CO = 0, 1
+__all__ = ["HIGH_LABELS", "LOW_LABELS", "MIF_LABELS", "TwoLevelTracker", "low_tracker_params"]
 
 
 def low_tracker_params(cfg: LowTrackerConfig) -> dict[str, float | int]:
@@ -66,87 +68,71 @@ def low_tracker_params(cfg: LowTrackerConfig) -> dict[str, float | int]:
 class TwoLevelTracker:
     """Two-level Hierarchical Intention Tracker: MIF at 30 Hz, CE/CO at 5 Hz.
 
+    Its parameters are the scenario's tracker sections, defaults included.
+
     Args:
         goal_centers: (5, 3) centres of part regions 1..4 and the prep area, world [m].
-        goal_half_sizes: their half sizes [m]: scalar, (3,) or (5, 3). Used for the MIF's
-            goal samples and the Gaussian ILM's boxes.
+        goal_half_sizes: their half sizes [m]: scalar, (3,) or (5, 3); ``None`` uses
+            ``low.goal_half_size``. Used for the MIF's goal samples and the Gaussian ILM's boxes.
+        low: ``tracking.low``: the low-level tracker's parameters; ``low.kind`` must be ``"mif"``
+            unless ``low_cls`` is given.
+        high: ``tracking.high``: ``alpha_low``, ``alpha_high`` (Eq. 2 of the two levels), the
+            Gaussian ILM's ``sigma`` [m] per 30 Hz sample and ``min_speed`` [m/s] (the floor on
+            its average speed d̃, see GaussianILM.min_step), the failure-recovery ball's
+            ``fr_radius`` [m] around the TCP and the high level's ``rate_hz``.
         rng: generator for the MIF; ``np.random.default_rng(0)`` when None.
-        alpha_low, alpha_high: Eq. 2 parameters of the two levels (HighTrackerConfig).
-        sigma: Gaussian ILM noise std per 30 Hz sample [m].
-        fr_radius: radius of the failure-recovery ball around the TCP [m].
-        min_speed: floor on the Gaussian ILM's average speed d̃ [m/s] (see GaussianILM.min_step).
-        rate_hz: high-level rate [Hz]; low_rate_hz: wrist sample rate [Hz]. The high level
-            scores the last T_p = round(low_rate_hz / rate_hz) transitions.
+        low_rate_hz: wrist sample rate [Hz]. The high level scores the last
+            T_p = round(low_rate_hz / high.rate_hz) transitions.
         high_prior: (2,) initial P(CE), P(CO); uniform when None.
-        mutation_prob, particles_per_intention, window, update_every, tau: MIF parameters
-            (LowTrackerConfig).
-        low_cls: the low-level tracker's class (default :class:`MutableIntentionFilter`). A
-            user's class takes the MIF's place: it is built as ``low_cls(goal_centers,
-            goal_half_sizes, rng=rng, <the MIF parameters above>)`` and must offer ``update``,
-            ``reset`` and ``probabilities`` as the MIF does.
+        low_cls: the low-level tracker's class (default :class:`MutableIntentionFilter`), the
+            class ``low.kind`` names (resolved by the caller through
+            ``hit_sim.registry.LOW_TRACKERS``). A user's class takes the MIF's place: it is built as
+            ``low_cls(goal_centers, goal_half_sizes, rng=rng, <the MIF parameters of low>)`` and
+            must offer ``update``, ``reset`` and ``probabilities`` as the MIF does.
     """
 
     def __init__(
         self,
         goal_centers: np.ndarray,
-        goal_half_sizes: float | np.ndarray = 0.05,
+        goal_half_sizes: float | np.ndarray | None = None,
         *,
+        low: LowTrackerConfig = LowTrackerConfig(),  # noqa: B008 - frozen dataclass
+        high: HighTrackerConfig = HighTrackerConfig(),  # noqa: B008 - frozen dataclass
         rng: np.random.Generator | None = None,
-        alpha_low: float = 0.9,
-        alpha_high: float = 0.97,
-        sigma: float = 0.02,
-        fr_radius: float = 0.08,
-        min_speed: float = 0.0,
-        rate_hz: float = 5.0,
-        low_rate_hz: float = 30.0,
+        low_rate_hz: float = TRACKING_HZ,
         high_prior: np.ndarray | None = None,
-        mutation_prob: float = 0.01,
-        particles_per_intention: int = 40,
-        window: int = 20,
-        update_every: int = 2,
-        tau: float = 10.0,
         low_cls: type | None = None,
     ) -> None:
+        if low_cls is None and low.kind != "mif":
+            raise ConfigError(f"TwoLevelTracker needs tracking.low.kind = 'mif' or its class, got {low.kind!r}")
         centers = as_points(goal_centers, "goal_centers", n=len(MIF_LABELS))
-        halfs = as_half_sizes(goal_half_sizes, "goal_half_sizes", len(MIF_LABELS))
-        rate_hz = check_range(rate_hz, "rate_hz", 1e-6, np.inf)
+        halfs = as_half_sizes(low.goal_half_size if goal_half_sizes is None else goal_half_sizes,
+                              "goal_half_sizes", len(MIF_LABELS))
+        rate_hz = check_range(high.rate_hz, "rate_hz", 1e-6, np.inf)
         low_rate_hz = check_range(low_rate_hz, "low_rate_hz", rate_hz, np.inf)
         self.period_ticks = max(1, int(round(low_rate_hz / rate_hz)))
         self.mif = (MutableIntentionFilter if low_cls is None else low_cls)(
-            centers, halfs, rng=rng, mutation_prob=mutation_prob,
-            particles_per_intention=particles_per_intention, window=window,
-            update_every=update_every, tau=tau)
-        self.gilm = GaussianILM(centers, halfs, sigma=sigma, fr_radius=fr_radius, min_step=min_speed / low_rate_hz,
-                                n_predict=self.period_ticks)
-        self.alpha_low = check_range(alpha_low, "alpha_low", 0.0, 1.0)
-        self.alpha_high = check_range(alpha_high, "alpha_high", 0.0, 1.0)
+            centers, halfs, rng=rng, **low_tracker_params(low))
+        self.gilm = GaussianILM(centers, halfs, sigma=high.sigma, fr_radius=high.fr_radius,
+                                min_step=high.min_speed / low_rate_hz, n_predict=self.period_ticks)
+        self.alpha_low = check_range(high.alpha_low, "alpha_low", 0.0, 1.0)
+        self.alpha_high = check_range(high.alpha_high, "alpha_high", 0.0, 1.0)
         self._low_transition = transition_matrix(len(MIF_LABELS), self.alpha_low)
         prior = None if high_prior is None else as_distribution(high_prior, "high_prior", 2)
         self.hierarchy = HierarchicalTracker([
-            Level(LOW_LABELS, alpha_low, conditional=None, update_conditional=False),
-            Level(HIGH_LABELS, alpha_high, prior=prior),
+            Level(LOW_LABELS, self.alpha_low, conditional=None, update_conditional=False),
+            Level(HIGH_LABELS, self.alpha_high, prior=prior),
         ])
-        self.history_len = max(window + 1, self.period_ticks + 1)
+        self.history_len = max(low.window + 1, self.period_ticks + 1)
         self.reset()
 
     @classmethod
     def from_config(cls, low_cfg: LowTrackerConfig, high_cfg: HighTrackerConfig,
                     goal_centers: np.ndarray, goal_half_sizes: float | np.ndarray | None,
                     rng: np.random.Generator | None, *, low_cls: type | None = None) -> TwoLevelTracker:
-        """Build from the scenario's tracker sections; ``goal_half_sizes=None`` uses
-        ``low_cfg.goal_half_size``. ``low_cls`` is the class ``low_cfg.kind`` names (resolved by
-        the caller through ``hit_sim.registry.LOW_TRACKERS``); without it the kind must be
-        ``"mif"``."""
-        if low_cls is None and low_cfg.kind != "mif":
-            raise ConfigError(f"TwoLevelTracker needs tracking.low.kind = 'mif' or its class, got {low_cfg.kind!r}")
-        return cls(
-            goal_centers,
-            low_cfg.goal_half_size if goal_half_sizes is None else goal_half_sizes,
-            rng=rng,
-            alpha_low=high_cfg.alpha_low, alpha_high=high_cfg.alpha_high, sigma=high_cfg.sigma,
-            fr_radius=high_cfg.fr_radius, min_speed=high_cfg.min_speed, rate_hz=high_cfg.rate_hz,
-            **low_tracker_params(low_cfg), low_cls=low_cls,
-        )
+        """``TwoLevelTracker(goal_centers, goal_half_sizes, low=low_cfg, high=high_cfg, rng=rng,
+        low_cls=low_cls)``."""
+        return cls(goal_centers, goal_half_sizes, low=low_cfg, high=high_cfg, rng=rng, low_cls=low_cls)
 
     @property
     def mif_probabilities(self) -> np.ndarray:
