@@ -6,7 +6,7 @@ rectangular preparation area (``prep_area``) holding the four male connectors
 as free bodies; the ``top`` and ``side`` cameras of the paper; and the human's
 right wrist as a mocap body (``human_wrist``) with a hand and forearm that can
 touch the robot, carry a part (weld ``carry_i``) and pull the gripper through a
-force-limited spring-damper (``hit_sim.human.agent.HandCoupling``).
+force-limited spring-damper (``hit_sim.coupling.HandCoupling``).
 
 Collision groups (bit masks; a pair collides when ``contype`` of one meets
 ``conaffinity`` of the other):

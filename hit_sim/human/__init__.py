@@ -1,4 +1,12 @@
-"""The simulated human: motion primitives, subject profiles (and the agent built on them)."""
+"""The simulated human (DESIGN.md, "human agent").
+
+- ``motion``: minimum-jerk reaches, holds, alignment dwells, tremor, the wrist's ``Trajectory``;
+- ``subjects``: the five subject profiles and their per-trial variation;
+- ``agent``: ``HumanAgent``, the task script, built on
+- ``body`` (the arm's geometry), ``robot_view`` (what it sees of the robot) and ``events`` (its log).
+
+The hand's coupling to the gripper is ``hit_sim.coupling.HandCoupling``.
+"""
 
 from __future__ import annotations
 

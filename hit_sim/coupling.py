@@ -1,0 +1,122 @@
+"""The human's hand holding the gripper: a force-limited spring-damper on the robot.
+
+DESIGN.md, "Human force". While engaged, the force ``F = k (palm - hold) - d v_hold``,
+clipped to the subject's force limit, acts at the hold point on the gripper's side (via
+``xfrc_applied`` on the Hand-E body, with its moment), so the wrist F/T sensor measures
+it; it is recomputed every 2 ms physics step. The hand's own collision geoms are switched
+off while it holds on: the coupling is the hand-gripper contact.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from hit_sim import constants as C
+
+HOLD_OFFSET = 0.045  # [m] hold point on the gripper's side, from the handle site toward the human (chosen)
+
+__all__ = ["HOLD_OFFSET", "HandCoupling"]
+
+
+class HandCoupling:
+    """The spring-damper between the palm (site ``human_grip``) and the hold point on the gripper.
+
+    Args:
+        model: the work cell (body ``hande``, sites ``human_grip`` and ``grasp_handle``).
+        stiffness: spring constant k [N/m].
+        damping: damping d on the hold point's velocity [N s/m].
+        force_limit: the largest force the hand applies [N].
+    """
+
+    def __init__(self, model: mujoco.MjModel, *, stiffness: float, damping: float,
+                 force_limit: float) -> None:
+        self.model = model
+        self.body = model.body(C.GRIPPER_BODY).id
+        self.palm_site = model.site(C.HUMAN_GRIP_SITE).id
+        self.grasp_site = model.site(C.GRASP_SITE).id
+        self.stiffness = stiffness
+        self.damping = damping
+        self.force_limit = force_limit
+        # The handle site sits on the gripper's axis; the hold point is on the side that faces the
+        # human when the tool points down (body -y is world +y then).
+        self.hold_local = np.array([0.0, -HOLD_OFFSET, 0.0])
+        self.human_geoms = np.array([model.geom(g).id for g in C.HUMAN_GEOMS])
+        self._contype = model.geom_contype[self.human_geoms].copy()
+        self._conaffinity = model.geom_conaffinity[self.human_geoms].copy()
+        self.engaged = False
+        self.force = np.zeros(3)
+        self._vel = np.zeros(6)
+
+    def hold_point(self, data: mujoco.MjData) -> tuple[float, float, float]:
+        """World hold point (x, y, z) [m]: on the handle frame's y axis (``hold_local``).
+
+        Python floats: it is needed every physics step while guiding.
+        """
+        R = data.site_xmat[self.grasp_site].tolist()
+        g = data.site_xpos[self.grasp_site].tolist()
+        hy = float(self.hold_local[1])
+        return (g[0] + R[1] * hy, g[1] + R[4] * hy, g[2] + R[7] * hy)
+
+    def hold_velocity(self, data: mujoco.MjData) -> np.ndarray:
+        """Linear velocity (3,) [m/s] of the handle site, world frame."""
+        mujoco.mj_objectVelocity(self.model, data, mujoco.mjtObj.mjOBJ_SITE, self.grasp_site, self._vel, 0)
+        return self._vel[3:].copy()
+
+    def engage(self, data: mujoco.MjData) -> None:
+        """Take hold: the coupling acts from the next :meth:`apply`; the hand's collisions go off."""
+        self.engaged = True
+        self.model.geom_contype[self.human_geoms] = 0
+        self.model.geom_conaffinity[self.human_geoms] = 0
+
+    def disengage(self, data: mujoco.MjData) -> None:
+        """Let go. The hand's collisions stay off until :meth:`restore_collisions` (once clear)."""
+        self.engaged = False
+        self.force = np.zeros(3)
+        data.xfrc_applied[self.body] = 0.0
+
+    def restore_collisions(self) -> None:
+        self.model.geom_contype[self.human_geoms] = self._contype
+        self.model.geom_conaffinity[self.human_geoms] = self._conaffinity
+
+    def apply(self, data: mujoco.MjData) -> np.ndarray:
+        """Compute the force for the current state and write it into ``xfrc_applied``; returns it (3,) [N].
+
+        Runs every physics step while engaged, so it is written with scalar arithmetic;
+        :meth:`wrench_reference` is the same in numpy, and a test checks that they agree.
+        """
+        if not self.engaged:
+            return self.force
+        hold = self.hold_point(data)
+        mujoco.mj_objectVelocity(self.model, data, mujoco.mjtObj.mjOBJ_SITE, self.grasp_site, self._vel, 0)
+        palm = data.site_xpos[self.palm_site].tolist()
+        k, c, v = self.stiffness, self.damping, self._vel.tolist()
+        fx = k * (palm[0] - hold[0]) - c * v[3]
+        fy = k * (palm[1] - hold[1]) - c * v[4]
+        fz = k * (palm[2] - hold[2]) - c * v[5]
+        norm = math.sqrt(fx * fx + fy * fy + fz * fz)
+        if norm > self.force_limit:
+            scale = self.force_limit / norm
+            fx, fy, fz = fx * scale, fy * scale, fz * scale
+        c0 = data.xipos[self.body].tolist()
+        rx, ry, rz = hold[0] - c0[0], hold[1] - c0[1], hold[2] - c0[2]
+        out = data.xfrc_applied[self.body]
+        out[0], out[1], out[2] = fx, fy, fz
+        out[3], out[4], out[5] = ry * fz - rz * fy, rz * fx - rx * fz, rx * fy - ry * fx
+        self.force = np.array([fx, fy, fz])
+        return self.force
+
+    def wrench_reference(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """What :meth:`apply` writes, in numpy: ``(force (3,) [N], torque (3,) [N m])`` about the
+        gripper body's centre of mass, world frame; nothing is written."""
+        R = data.site_xmat[self.grasp_site].reshape(3, 3)
+        hold = data.site_xpos[self.grasp_site] + R @ self.hold_local
+        vel = np.zeros(6)
+        mujoco.mj_objectVelocity(self.model, data, mujoco.mjtObj.mjOBJ_SITE, self.grasp_site, vel, 0)
+        force = self.stiffness * (data.site_xpos[self.palm_site] - hold) - self.damping * vel[3:]
+        magnitude = np.linalg.norm(force)
+        if magnitude > self.force_limit:
+            force *= self.force_limit / magnitude
+        return force, np.cross(hold - data.xipos[self.body], force)

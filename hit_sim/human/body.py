@@ -1,0 +1,103 @@
+"""The human's right arm as the script moves it: the mocap wrist, the palm, the shoulder's yaw.
+
+The wrist body ``human_wrist`` is a mocap body; the palm (site ``human_grip``, the
+front of the fingers) sits at a fixed offset in the wrist's frame, and the forearm
+points from the shoulder to the wrist (a yaw about the vertical). The script plans
+palm poses (where the hand must hold a part or the gripper); this module turns them
+into wrist poses and writes them into the mocap.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from hit_sim import constants as C
+from hit_sim.config import SceneConfig
+from hit_sim.coupling import HandCoupling
+from hit_sim.vec import norm
+
+WRIST_FOR_PALM_ITERATIONS = 3  # fixed-point iterations of the yaw, enough at arm's length (chosen)
+
+__all__ = ["HumanBody"]
+
+
+class HumanBody:
+    """The arm's geometry in the work cell.
+
+    Args:
+        model: the work cell (mocap body ``human_wrist``, site ``human_grip``).
+        shoulder: the right shoulder, world frame [m]; the scene's default.
+    """
+
+    def __init__(self, model: mujoco.MjModel,
+                 shoulder: tuple[float, float, float] = SceneConfig().human_shoulder) -> None:
+        self.shoulder = np.asarray(shoulder, float)
+        self._shoulder_xy = (float(self.shoulder[0]), float(self.shoulder[1]))
+        self.hand_body = model.body(C.HUMAN_WRIST_BODY).id
+        self.mocap = int(model.body_mocapid[self.hand_body])
+        self.palm_site = model.site(C.HUMAN_GRIP_SITE).id
+        self.palm_offset = model.site_pos[self.palm_site].copy()  # in the wrist's frame [m]
+
+    def set_wrist(self, data: mujoco.MjData, pos: np.ndarray) -> None:
+        """Put the mocap wrist at ``pos`` (3,) [m], its forearm along the shoulder-wrist line."""
+        data.mocap_pos[self.mocap] = pos
+        x, y, _ = pos.tolist()
+        sx, sy = self._shoulder_xy
+        yaw = math.atan2(y - sy, x - sx)
+        data.mocap_quat[self.mocap] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
+
+    def held_back(self, data: mujoco.MjData, wrist: np.ndarray, coupling: HandCoupling) -> np.ndarray:
+        """The wrist for a planned ``wrist`` (3,) [m] while the hand holds the gripper.
+
+        A hand cannot run ahead of what it holds: its palm stays within the stretch at which
+        the coupling pulls with the subject's force limit, measured from the hold point. A plan
+        that goes faster than the robot gives is followed that much behind (the force stays at
+        the limit).
+        """
+        # The palm's offset from the wrist as of the last kinematics (the yaw changes slowly).
+        # Every physics step while guiding: in floats, palm = wrist + (palm_site - mocap),
+        # stretch = palm - hold.
+        w0, w1, w2 = wrist.tolist()
+        s0, s1, s2 = data.site_xpos[self.palm_site].tolist()
+        m0, m1, m2 = data.mocap_pos[self.mocap].tolist()
+        h0, h1, h2 = coupling.hold_point(data)
+        stretch = np.array([(w0 + (s0 - m0)) - h0, (w1 + (s1 - m1)) - h1, (w2 + (s2 - m2)) - h2])
+        dist = norm(stretch)
+        limit = coupling.force_limit / coupling.stiffness
+        if dist <= limit:
+            return wrist
+        return wrist - stretch * (1.0 - limit / dist)
+
+    def palm(self, data: mujoco.MjData) -> np.ndarray:
+        """The palm (3,) [m] as of the last kinematics (a view into ``data``)."""
+        return data.site_xpos[self.palm_site]
+
+    def palm_to_wrist(self, palm_world: np.ndarray, yaw: float) -> np.ndarray:
+        """The wrist (3,) [m] whose palm is at ``palm_world`` with the forearm at ``yaw`` [rad]."""
+        c, s = np.cos(yaw), np.sin(yaw)
+        off = np.array([c * self.palm_offset[0] - s * self.palm_offset[1],
+                        s * self.palm_offset[0] + c * self.palm_offset[1], self.palm_offset[2]])
+        return palm_world - off
+
+    def yaw_at(self, wrist: np.ndarray) -> float:
+        """The forearm's yaw [rad] with the wrist at ``wrist`` (3,) [m]."""
+        d = wrist - self.shoulder
+        return float(np.arctan2(d[1], d[0]))
+
+    def wrist_for_palm(self, palm_world: np.ndarray) -> np.ndarray:
+        """The wrist (3,) [m] that puts the palm at ``palm_world``.
+
+        The yaw depends on the wrist position: a few fixed-point iterations.
+        """
+        wrist = palm_world.copy()
+        for _ in range(WRIST_FOR_PALM_ITERATIONS):
+            wrist = self.palm_to_wrist(palm_world, self.yaw_at(wrist))
+        return wrist
+
+    def toward_human(self, point: np.ndarray) -> np.ndarray:
+        """Horizontal unit vector (2,) from ``point`` (3,) [m] toward the shoulder."""
+        u = self.shoulder[:2] - point[:2]
+        return u / max(norm(u), 1e-9)
