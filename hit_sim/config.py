@@ -146,6 +146,21 @@ class ControlConfig:
 
 
 @dataclass(frozen=True)
+class InsertionConfig:
+    """Tolerances of the insertion model (``hit_sim.insertion``; DESIGN.md, "Insertion and failure")."""
+
+    insertion_force: float = _f(8.0, "the seal gives way above this push force on the part [N] (chosen)", 0.1, 100.0)
+    capture_tolerance: float = _f(0.0015, "a part is seated within this lateral offset from its socket axis [m] "
+                                          "(chosen: the reach of the socket mouth's chamfer)", 0.0, 0.02)
+    yaw_tolerance_deg: float = _f(5.0, "... and within this yaw [deg] (chosen)", 0.0, 45.0)
+    seat_height_tolerance: float = _f(0.003, "... and within this height of its aligned pose [m] (chosen)",
+                                      0.0, 0.02)
+    jam_offset: float = _f(0.003, "a push inserts when its axis lies within this of the part's axis [m] (chosen)",
+                           0.0, 0.02)
+    knock_distance: float = _f(0.005, "how far a jammed part is displaced sideways [m] (chosen)", 0.0, 0.05)
+
+
+@dataclass(frozen=True)
 class OutputConfig:
     """What a run writes besides metrics.json and trace.npz."""
 
@@ -192,5 +207,6 @@ class Scenario:
     perception: PerceptionConfig = field(default_factory=PerceptionConfig)
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
     control: ControlConfig = field(default_factory=ControlConfig)
+    insertion: InsertionConfig = field(default_factory=InsertionConfig)
     output: OutputConfig = field(default_factory=OutputConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)

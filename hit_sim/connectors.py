@@ -26,8 +26,8 @@ the male *aligned*, its plug tip ``lead_in`` deep in the socket mouth
 (:func:`aligned_offset`); the robot pushes it down ``insertion_travel`` until
 the housing shoulder rests on the socket rim (:func:`seated_offset`). The
 lateral play of the plug in the socket is ``clearance`` per side; a chamfered
-mouth (not modelled in the boxes) captures a plug whose axis is off by up to
-``capture_tolerance``.
+mouth (not modelled in the boxes) captures a plug whose axis is off by up to the
+insertion model's ``capture_tolerance`` (``hit_sim.config.InsertionConfig``).
 """
 
 from __future__ import annotations
@@ -91,14 +91,8 @@ class ConnectorGeometry:
         plug_height: height of the male plug below its housing shoulder [m].
         male_housing_size: (x, y, z) size of the male housing above the plug [m].
         lead_in: depth of the plug tip in the socket mouth when aligned [m].
-        capture_tolerance: lateral offset of the push axis the chamfered mouth
-            still guides into the socket [m].
         male_mass: [kg].
         female_mass: [kg].
-        seal_force: force [N] the waterproof seal resists insertion with, once
-            the plug is past the lead-in; what keeps an aligned male from
-            dropping into the socket on its own (model it as friction loss on
-            the insertion axis, or in the push logic).
     """
 
     female_size: tuple[float, float, float] = (0.028, 0.020, 0.016)  # chosen
@@ -111,10 +105,8 @@ class ConnectorGeometry:
     plug_height: float = 0.010  # chosen
     male_housing_size: tuple[float, float, float] = (0.028, 0.020, 0.010)  # chosen: flush with the female
     lead_in: float = 0.002  # chosen
-    capture_tolerance: float = 0.0015  # chosen: chamfer of the socket mouth
     male_mass: float = 0.004  # chosen [kg], a few grams of PA66
     female_mass: float = 0.007  # chosen [kg]
-    seal_force: float = 12.0  # chosen [N]: friction of the rubber seal along the insertion
 
     def __post_init__(self) -> None:
         for name in ("female_size", "male_housing_size"):
@@ -122,8 +114,7 @@ class ConnectorGeometry:
             if len(size) != 3 or min(size) <= 0.0:
                 raise ValueError(f"{name} must be three positive lengths [m], got {size!r}")
         positive = ("female_wall", "female_floor", "key_width", "key_depth", "clearance",
-                    "plug_height", "lead_in", "capture_tolerance", "male_mass", "female_mass",
-                    "seal_force")
+                    "plug_height", "lead_in", "male_mass", "female_mass")
         for name in positive:
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")

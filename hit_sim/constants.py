@@ -45,6 +45,7 @@ FINGER_BODIES: tuple[str, ...] = ("left_finger", "right_finger")
 ROBOT_COLLISION_BODIES: tuple[str, ...] = (*ARM_LINK_BODIES, GRIPPER_BODY, *FINGER_BODIES)
 
 # --- Scene names --------------------------------------------------------------
+TABLE_BODY = "table"
 TOP_CAMERA = "top"
 SIDE_CAMERA = "side"
 CAMERAS: tuple[str, ...] = (TOP_CAMERA, SIDE_CAMERA)
@@ -57,14 +58,44 @@ REGION_SITES: tuple[str, ...] = tuple(f"region_{i}" for i in range(1, NUM_PARTS 
 PREP_SITE = "prep_area"
 MALE_BODIES: tuple[str, ...] = tuple(f"male_{i}" for i in range(1, NUM_PARTS + 1))
 FEMALE_BODIES: tuple[str, ...] = tuple(f"female_{i}" for i in range(1, NUM_PARTS + 1))
-# --- Modes (trace column ``mode``) ---------------------------------------------
-COEXISTENCE_MODE = 0  # the coexistence module drives the robot
-COOPERATION_MODE = 1  # the cooperation module (the human guides) drives it
+SEAL_GEOMS: tuple[str, ...] = tuple(f"{f}_seal" for f in FEMALE_BODIES)  # resists insertion
+SEAT_GEOMS: tuple[str, ...] = tuple(f"{f}_seat" for f in FEMALE_BODIES)  # where a seated male rests
+CAVITY_GEOM_PREFIXES: tuple[str, ...] = tuple(f"{f}_cavity_" for f in FEMALE_BODIES)  # socket walls
+CARRY_WELDS: tuple[str, ...] = tuple(f"carry_{i}" for i in range(1, NUM_PARTS + 1))  # hand holds male i
+LATCH_WELDS: tuple[str, ...] = tuple(f"latch_{i}" for i in range(1, NUM_PARTS + 1))  # male i latched home
+
+# --- Intention labels and modes ---------------------------------------------------
+# Low level (paper §IV-C, §IV-D): the order of the trace's ``p_low`` and ``gt_low``; high level:
+# the order of ``p_high`` and ``gt_high``, and the values of the trace column ``mode``.
+LOW_LABELS: tuple[str, ...] = ("part_1", "part_2", "part_3", "part_4", "prep_area", "failure_recovery")
+HIGH_LABELS: tuple[str, ...] = ("coexistence", "cooperation")
+MIF_LABELS: tuple[str, ...] = LOW_LABELS[:5]  # the coexistence intentions the MIF tracks
+PREP_LABEL = LOW_LABELS.index("prep_area")  # 4
+FAILURE_RECOVERY_LABEL = LOW_LABELS.index("failure_recovery")  # 5
+COEXISTENCE_MODE = HIGH_LABELS.index("coexistence")  # 0: the coexistence module drives the robot
+COOPERATION_MODE = HIGH_LABELS.index("cooperation")  # 1: the cooperation module (the human guides) drives it
+
+# --- Collision bits (contype / conaffinity masks; a pair collides when the contype of one
+# meets the conaffinity of the other). hit_sim.scene's docstring tabulates who meets whom.
+WORLD_BITS = 1  # table, floor
+ROBOT_BITS = 2
+MALE_BITS = 4
+HUMAN_BITS = 8  # hand, forearm
+SEAL_BITS = 16  # seal, seat and socket walls (switched by the insertion model)
+FEMALE_BITS = 32  # female housings
+
 # --- Physics ------------------------------------------------------------------
 PHYSICS_DT = 0.002  # [s] F/T sensor at 500 Hz (paper §IV-B)
 TRACKING_HZ = 30.0  # [Hz] skeleton tracking and low-level tracker (paper §IV-B, §IV-C)
 HIGH_LEVEL_HZ = 5.0  # [Hz] high-level tracker (paper §IV-D)
 GRAVITY = 9.81  # [m/s^2]
+
+# --- Robot poses --------------------------------------------------------------
+# Home pose: elbow up, tool pointing down, TCP about 0.4 m in front of the base
+# and 0.3 m above the table (chosen; with the base yawed in the scene so that
+# "in front" faces the task regions).
+HOME_QPOS = (-math.pi / 2, -1.9, 1.9, -1.5708, -1.5708, 0.0)  # [rad]
+TCP_TO_FINGERTIP = 0.004  # [m] the fingertips reach this far past the tcp site (chosen)
 
 # --- UR5e (Universal Robots, "DH parameters for calculations of kinematics and dynamics") ---
 UR5E_DH_A = (0.0, -0.425, -0.3922, 0.0, 0.0, 0.0)  # [m]

@@ -23,8 +23,8 @@ fingertips) at some lateral offset from the part's axis:
 So a push fails because of where and how hard the robot pushes relative to
 the part's seat, and whether the part was still seated, never by a coin flip;
 the uniform noise on the robot's push goal (paper §IV-E) and the human's
-alignment error set how often. Tolerances are chosen values (scenario keys
-under ``insertion``).
+alignment error set how often. Tolerances are chosen values, the scenario keys
+under ``insertion`` (:class:`hit_sim.config.InsertionConfig`).
 """
 
 from __future__ import annotations
@@ -37,9 +37,12 @@ import numpy as np
 
 from hit_sim import connectors
 from hit_sim import constants as C
+from hit_sim.config import InsertionConfig
+from hit_sim.constants import SEAL_BITS
 
-SEAL_BITS = 16  # hit_sim.scene's collision bit of seal, seat and socket walls
 RELEASE_FORCE = 1.0  # [N] below this the gripper has let go of a part (chosen)
+PLACE_HEIGHT = 0.0005  # [m] a part is put down this far above its aligned pose, to settle (chosen)
+LATCH_MARGIN = 0.0005  # [m] the latch engages this close above the seated pose (chosen)
 
 
 class PartState(IntEnum):
@@ -48,17 +51,6 @@ class PartState(IntEnum):
     PLACED = 2  # resting on its female, seal closed
     INSERTING = 3  # seal open, on its way to the seat
     ASSEMBLED = 4  # latched
-
-
-@dataclass(frozen=True)
-class InsertionParams:
-    """Tolerances of the insertion model (chosen; see module docstring)."""
-
-    insertion_force: float = 8.0  # [N] seal breakaway force
-    capture_tolerance: float = connectors.DEFAULT_GEOMETRY.capture_tolerance  # [m]
-    yaw_tolerance: float = np.deg2rad(5.0)  # [rad]
-    jam_offset: float = 0.003  # [m] centre-of-pressure offset that still inserts
-    knock_distance: float = 0.005  # [m] how far a jammed part is displaced
 
 
 @dataclass
@@ -82,24 +74,24 @@ def quat_yaw(q: np.ndarray) -> float:
 class InsertionModel:
     """Tracks the four connector pairs and applies the insertion rules."""
 
-    def __init__(self, model: mujoco.MjModel, params: InsertionParams | None = None,
+    def __init__(self, model: mujoco.MjModel, params: InsertionConfig | None = None,
                  geometry: connectors.ConnectorGeometry = connectors.DEFAULT_GEOMETRY) -> None:
         self.model = model
-        self.params = params or InsertionParams()
+        self.params = params or InsertionConfig()
+        self._yaw_tolerance = float(np.deg2rad(self.params.yaw_tolerance_deg))  # [rad]
         self.geometry = geometry
         n = C.NUM_PARTS
         self.male_body = np.array([model.body(b).id for b in C.MALE_BODIES])
         self.female_body = np.array([model.body(b).id for b in C.FEMALE_BODIES])
         self.male_qpos = np.array([model.jnt_qposadr[model.body_jntadr[b]] for b in self.male_body])
         self.male_qvel = np.array([model.jnt_dofadr[model.body_jntadr[b]] for b in self.male_body])
-        self.seal_geom = np.array([model.geom(f"female_{i + 1}_seal").id for i in range(n)])
+        self.seal_geom = np.array([model.geom(name).id for name in C.SEAL_GEOMS])
         self.cavity_geoms = [np.array([g for g in range(model.ngeom)
                                        if (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or "")
-                                       .startswith(f"female_{i + 1}_cavity_")]) for i in range(n)]
-        self.latch_eq = np.array([model.equality(f"latch_{i + 1}").id for i in range(n)])
-        self.carry_eq = np.array([model.equality(f"carry_{i + 1}").id for i in range(n)])
-        gripper_bodies = {model.body(C.GRIPPER_BODY).id, model.body("left_finger").id,
-                          model.body("right_finger").id}
+                                       .startswith(prefix)]) for prefix in C.CAVITY_GEOM_PREFIXES]
+        self.latch_eq = np.array([model.equality(name).id for name in C.LATCH_WELDS])
+        self.carry_eq = np.array([model.equality(name).id for name in C.CARRY_WELDS])
+        gripper_bodies = {model.body(b).id for b in (C.GRIPPER_BODY, *C.FINGER_BODIES)}
         self.gripper_geom = np.array([g for g in range(model.ngeom) if model.geom_bodyid[g] in gripper_bodies
                                       and model.geom_contype[g]])
         self._geom_part = np.full(model.ngeom, -1)
@@ -155,13 +147,14 @@ class InsertionModel:
         """Male ``i`` rests aligned on its female within the capture tolerance."""
         lateral, yaw, dz = self.misalignment(data, i)
         p = self.params
-        return lateral <= p.capture_tolerance and yaw <= p.yaw_tolerance and abs(dz) < 0.003
+        return (lateral <= p.capture_tolerance and yaw <= self._yaw_tolerance
+                and abs(dz) < p.seat_height_tolerance)
 
     # -- human actions ----------------------------------------------------------
     def place(self, data: mujoco.MjData, i: int, error_xy: np.ndarray, yaw: float = 0.0) -> None:
         """Put male ``i`` on its female with lateral error ``error_xy`` (2,) [m] and ``yaw`` [rad]."""
         data.eq_active[self.carry_eq[i]] = 0
-        pos = self.aligned_pose(data, i) + np.array([error_xy[0], error_xy[1], 0.0005])
+        pos = self.aligned_pose(data, i) + np.array([error_xy[0], error_xy[1], PLACE_HEIGHT])
         qa, va = self.male_qpos[i], self.male_qvel[i]
         data.qpos[qa:qa + 3] = pos
         data.qpos[qa + 3:qa + 7] = (np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2))
@@ -236,7 +229,7 @@ class InsertionModel:
             elif state == PartState.INSERTING:
                 z = self.male_pos(data, i)[2]
                 seated_z = self.female_pos(data, i)[2] + self.seated_offset[2]
-                if z <= seated_z + 0.0005:
+                if z <= seated_z + LATCH_MARGIN:
                     self._latch(data, i)
         self.events.extend(new)
         return new

@@ -8,8 +8,8 @@ right wrist as a mocap body (``human_wrist``) with a hand and forearm that can
 touch the robot, carry a part (weld ``carry_i``) and pull the gripper through a
 force-limited spring-damper (``hit_sim.coupling.HandCoupling``).
 
-Collision groups (bit masks; a pair collides when ``contype`` of one meets
-``conaffinity`` of the other):
+Collision groups (the bit masks of ``hit_sim.constants``; a pair collides when
+``contype`` of one meets ``conaffinity`` of the other):
 
 ====  ===================  ==================================================
 bit   what                 collides with
@@ -35,17 +35,19 @@ import numpy as np
 from hit_sim import connectors
 from hit_sim import constants as C
 from hit_sim.config import SceneConfig
+from hit_sim.constants import (
+    FEMALE_BITS,
+    HOME_QPOS,
+    HUMAN_BITS,
+    MALE_BITS,
+    ROBOT_BITS,
+    SEAL_BITS,
+    WORLD_BITS,
+)
 from hit_sim.errors import ModelError
-from hit_sim.robot.ur5e_model import HOME_QPOS
 
-WORLD_BITS = 1
-ROBOT_BITS = 2
-MALE_BITS = 4
-HUMAN_BITS = 8
-SEAL_BITS = 16
 # Contacts that carry the push through a few-gram part must be stiff (chosen): impedance close to 1.
 STIFF_SOLIMP = [0.99, 0.9999, 0.0005, 0.5, 2]
-FEMALE_BITS = 32
 
 TABLE_HALF = (0.6, 0.6, 0.02)  # [m] table top half sizes (chosen)
 TABLE_CENTER_Y = 0.35  # [m] table spans y in [-0.25, 0.95]
@@ -143,7 +145,7 @@ def build_spec(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
     world.add_light(name="fill_light", pos=[-1.0, 1.5, 2.0], dir=[0.4, -0.5, -0.7], diffuse=[0.3, 0.3, 0.3],
                     castshadow=False)
 
-    table = world.add_body(name="table", pos=[0.0, TABLE_CENTER_Y, lay.table_z - TABLE_HALF[2]])
+    table = world.add_body(name=C.TABLE_BODY, pos=[0.0, TABLE_CENTER_Y, lay.table_z - TABLE_HALF[2]])
     table.add_geom(name="table_top", type=mujoco.mjtGeom.mjGEOM_BOX, size=TABLE_HALF, rgba=[0.55, 0.45, 0.35, 1],
                    contype=WORLD_BITS, conaffinity=ROBOT_BITS | MALE_BITS, friction=[0.6, 0.005, 0.0001])
     for sx in (-1, 1):
@@ -176,11 +178,11 @@ def build_spec(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
         # Seal: holds an aligned male with its plug tip lead_in deep in the mouth until a
         # push opens it; seat: where the male's plug bottom rests when fully inserted.
         margin = 0.004
-        fem.add_geom(name=f"female_{i + 1}_seal", type=mujoco.mjtGeom.mjGEOM_BOX,
+        fem.add_geom(name=C.SEAL_GEOMS[i], type=mujoco.mjtGeom.mjGEOM_BOX,
                      size=[fx / 2 + margin, fy / 2 + margin, (aligned_z - seated_z) / 2],
                      pos=[0, 0, (aligned_z + seated_z) / 2], contype=SEAL_BITS, conaffinity=0,
                      group=3, rgba=[0.2, 0.8, 0.2, 0.2], solref=[0.004, 1.0], solimp=STIFF_SOLIMP)
-        fem.add_geom(name=f"female_{i + 1}_seat", type=mujoco.mjtGeom.mjGEOM_BOX,
+        fem.add_geom(name=C.SEAT_GEOMS[i], type=mujoco.mjtGeom.mjGEOM_BOX,
                      size=[fx / 2, fy / 2, seated_z / 2], pos=[0, 0, seated_z / 2],
                      contype=SEAL_BITS, conaffinity=0, group=3, rgba=[0.8, 0.2, 0.2, 0.2],
                      solref=[0.004, 1.0], solimp=STIFF_SOLIMP)
@@ -188,7 +190,7 @@ def build_spec(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
         for box in connectors.female_collision_boxes(geo):
             if box.name == "floor":
                 continue
-            fem.add_geom(name=f"female_{i + 1}_cavity_{box.name}", type=mujoco.mjtGeom.mjGEOM_BOX,
+            fem.add_geom(name=C.CAVITY_GEOM_PREFIXES[i] + box.name, type=mujoco.mjtGeom.mjGEOM_BOX,
                          size=box.half_size, pos=box.pos, contype=0, conaffinity=0, group=3,
                          rgba=[0.5, 0.5, 0.9, 0.2], solref=[0.004, 1.0], solimp=STIFF_SOLIMP)
         fem.add_site(name=f"female_{i + 1}_axis", pos=[0, 0, fz], size=[0.002, 0, 0], group=4)
@@ -230,10 +232,10 @@ def build_spec(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
                    contype=HUMAN_BITS, conaffinity=ROBOT_BITS, solref=[0.02, 1.0])
 
     for i in range(C.NUM_PARTS):
-        spec.add_equality(name=f"carry_{i + 1}", type=mujoco.mjtEq.mjEQ_WELD, name1=C.HUMAN_WRIST_BODY,
+        spec.add_equality(name=C.CARRY_WELDS[i], type=mujoco.mjtEq.mjEQ_WELD, name1=C.HUMAN_WRIST_BODY,
                           name2=C.MALE_BODIES[i], objtype=mujoco.mjtObj.mjOBJ_BODY, active=False,
                           solref=[0.01, 1.0])
-        spec.add_equality(name=f"latch_{i + 1}", type=mujoco.mjtEq.mjEQ_WELD, name1=C.FEMALE_BODIES[i],
+        spec.add_equality(name=C.LATCH_WELDS[i], type=mujoco.mjtEq.mjEQ_WELD, name1=C.FEMALE_BODIES[i],
                           name2=C.MALE_BODIES[i], objtype=mujoco.mjtObj.mjOBJ_BODY, active=False,
                           solref=[0.01, 1.0])
 

@@ -22,12 +22,11 @@ from hit_sim import constants as C
 from hit_sim.config import Scenario
 from hit_sim.human.agent import HumanAgent
 from hit_sim.human.subjects import draw_task_sequence, get_subject, sample_trial_subject
-from hit_sim.insertion import InsertionModel, InsertionParams
+from hit_sim.insertion import InsertionModel
 from hit_sim.intention.two_level import TwoLevelTracker
 from hit_sim.perception import Perception
 from hit_sim.registry import LOW_TRACKERS, SUBJECTS, SYSTEMS
 from hit_sim.robot.controller import ArmController, ArmIndices
-from hit_sim.robot.ur5e_model import TCP_TO_FINGERTIP
 from hit_sim.scene import Layout, build_model
 from hit_sim.systems import System, SystemContext
 
@@ -135,7 +134,7 @@ def build_world(scenario: Scenario) -> World:
     mujoco.mj_resetDataKeyframe(model, data, model.key(C.HOME_KEY).id)
     mujoco.mj_forward(model, data)
     layout = Layout.from_config(scenario.scene)
-    insertion = InsertionModel(model, InsertionParams())
+    insertion = InsertionModel(model, scenario.insertion)
     subject = sample_trial_subject(_resolve_subject(scenario.human.subject), scenario.human.variation, human_rng)
     seq = scenario.human.task_sequence
     task_sequence = tuple(seq) if seq is not None else draw_task_sequence(human_rng)
@@ -143,8 +142,8 @@ def build_world(scenario: Scenario) -> World:
     # TCP heights when the fingertips rest on a part's top (aligned / seated).
     part_tops = np.array([insertion.aligned_pose(data, i) + [0, 0, insertion.geometry.male_height]
                           for i in range(C.NUM_PARTS)])
-    part_tops[:, 2] += TCP_TO_FINGERTIP
-    seated_z = np.array([insertion.seated_top_z(data, i) for i in range(C.NUM_PARTS)]) + TCP_TO_FINGERTIP
+    part_tops[:, 2] += C.TCP_TO_FINGERTIP
+    seated_z = np.array([insertion.seated_top_z(data, i) for i in range(C.NUM_PARTS)]) + C.TCP_TO_FINGERTIP
     arm = ArmIndices.from_model(model)
     # Coexistence speed (paper §IV-B, "30 %"): the teach pendant's speed slider scales the
     # program's speeds; the program's tool speed is URScript's movel default, 0.25 m/s, so the

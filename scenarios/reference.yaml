@@ -134,6 +134,20 @@ control:
   contact_switch: true
   # running mean of joint velocities over this many ticks (paper §IV-E) [int; 1 <= value <= 100]
   smoothing_window: 5
+# Tolerances of the insertion model (``hit_sim.insertion``; DESIGN.md, "Insertion and failure").
+insertion:
+  # the seal gives way above this push force on the part [N] (chosen) [float; 0.1 <= value <= 100.0]
+  insertion_force: 8.0
+  # a part is seated within this lateral offset from its socket axis [m] (chosen: the reach of the socket mouth's chamfer) [float; 0.0 <= value <= 0.02]
+  capture_tolerance: 0.0015
+  # ... and within this yaw [deg] (chosen) [float; 0.0 <= value <= 45.0]
+  yaw_tolerance_deg: 5.0
+  # ... and within this height of its aligned pose [m] (chosen) [float; 0.0 <= value <= 0.02]
+  seat_height_tolerance: 0.003
+  # a push inserts when its axis lies within this of the part's axis [m] (chosen) [float; 0.0 <= value <= 0.02]
+  jam_offset: 0.003
+  # how far a jammed part is displaced sideways [m] (chosen) [float; 0.0 <= value <= 0.05]
+  knock_distance: 0.005
 # What a run writes besides metrics.json and trace.npz.
 output:
   # write the tracking and trajectory/force figures [true/false]

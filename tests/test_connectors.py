@@ -11,6 +11,7 @@ import pytest
 import trimesh
 
 from hit_sim import connectors
+from hit_sim.config import InsertionConfig
 from hit_sim.connectors import (
     DEFAULT_GEOMETRY,
     Box,
@@ -47,7 +48,7 @@ def test_sizes_and_masses_in_range() -> None:
     assert 0.01 <= max(G.female_size) <= 0.06
     assert 0.01 <= G.male_height <= 0.06
     assert G.insertion_travel == pytest.approx(G.plug_height - G.lead_in)
-    assert G.capture_tolerance > G.clearance
+    assert InsertionConfig().capture_tolerance > G.clearance  # the chamfer reaches past the play
 
 
 def test_offsets_differ_by_the_insertion_travel() -> None:

@@ -40,6 +40,10 @@ import numpy as np
 
 from hit_sim import constants as C
 from hit_sim.config import HumanConfig, SceneConfig
+from hit_sim.constants import COEXISTENCE_MODE as COEXISTENCE
+from hit_sim.constants import COOPERATION_MODE as COOPERATION
+from hit_sim.constants import FAILURE_RECOVERY_LABEL as FAILURE_RECOVERY
+from hit_sim.constants import PREP_LABEL as PREP
 from hit_sim.coupling import HandCoupling
 from hit_sim.human.body import HumanBody
 from hit_sim.human.events import EventLog
@@ -47,7 +51,6 @@ from hit_sim.human.motion import Hold, Trajectory
 from hit_sim.human.robot_view import RobotView, RobotWatcher
 from hit_sim.human.subjects import SubjectProfile
 from hit_sim.insertion import InsertionModel, PartState
-from hit_sim.labels import COEXISTENCE, COOPERATION, FAILURE_RECOVERY, PREP
 from hit_sim.vec import norm
 
 __all__ = ["COEXISTENCE", "COOPERATION", "FAILURE_RECOVERY", "PREP", "Guidance", "HandCoupling",
@@ -111,7 +114,8 @@ _HUMAN_DEFAULTS = HumanConfig()
 
 @dataclass
 class HumanState:
-    """The script's state: the ground-truth intentions (``hit_sim.labels``) and the guiding flag."""
+    """The script's state: the ground-truth intentions (label indices of ``hit_sim.constants``) and
+    the guiding flag."""
 
     low: int = PREP
     high: int = COEXISTENCE

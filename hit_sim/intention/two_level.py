@@ -29,7 +29,15 @@ from __future__ import annotations
 import numpy as np
 
 from hit_sim.config import HighTrackerConfig, LowTrackerConfig
-from hit_sim.constants import TRACKING_HZ
+from hit_sim.constants import (
+    COEXISTENCE_MODE,
+    COOPERATION_MODE,
+    FAILURE_RECOVERY_LABEL,
+    HIGH_LABELS,
+    LOW_LABELS,
+    MIF_LABELS,
+    TRACKING_HZ,
+)
 from hit_sim.errors import ConfigError
 from hit_sim.intention._checks import (
     as_distribution,
@@ -42,19 +50,11 @@ from hit_sim.intention.gilm import GaussianILM
 from hit_sim.intention.hierarchy import HierarchicalTracker, Level
 from hit_sim.intention.mif import MutableIntentionFilter
 from hit_sim.intention.transition import transition_matrix
-from hit_sim.labels import (
-    COEXISTENCE,
-    COOPERATION,
-    FAILURE_RECOVERY,
-    HIGH_LABELS,
-    LOW_LABELS,
-    MIF_LABELS,
-)
 
-# The label orders (hit_sim.labels): LOW_LABELS of ``low_posterior``, HIGH_LABELS of
+# The label orders (hit_sim.constants): LOW_LABELS of ``low_posterior``, HIGH_LABELS of
 # ``high_posterior``, MIF_LABELS of ``goal_centers``.
-FR_INDEX = FAILURE_RECOVERY
-CE, CO = COEXISTENCE, COOPERATION
+FR_INDEX = FAILURE_RECOVERY_LABEL
+CE, CO = COEXISTENCE_MODE, COOPERATION_MODE
 
 __all__ = ["HIGH_LABELS", "LOW_LABELS", "MIF_LABELS", "TwoLevelTracker", "low_tracker_params"]
 
