@@ -310,12 +310,13 @@ def box_union_mesh(boxes: Sequence[Box]) -> tuple[np.ndarray, np.ndarray]:
     return np.array(vertices, dtype=float), np.array(faces, dtype=np.int64)
 
 
-def _write_obj(path: Path, vertices: np.ndarray, faces: np.ndarray, name: str) -> None:
-    lines = [f"# hit_sim connector mesh '{name}', metres, z up; regenerate with "
-             "`python -m hit_sim.connectors`", f"o {name}"]
-    lines += [f"v {x:.7f} {y:.7f} {z:.7f}" for x, y, z in vertices]
-    lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in faces]
-    path.write_text("\n".join(lines) + "\n", encoding="ascii", newline="\n")
+def _write_obj(path: Path, vertices: np.ndarray, faces: np.ndarray) -> None:
+    """Write the mesh with trimesh's OBJ exporter, as ``robot/ur5e_model.py`` writes the robot's."""
+    import trimesh  # only the mesh generator needs it (the simulation reads the files)
+
+    mesh = trimesh.Trimesh(vertices, faces, process=False)
+    path.write_text(trimesh.exchange.obj.export_obj(mesh, include_normals=False), encoding="ascii",
+                    newline="\n")
 
 
 def mesh_paths(directory: Path = CONNECTOR_DIR) -> dict[str, Path]:
@@ -338,7 +339,7 @@ def generate(out_dir: Path | str = CONNECTOR_DIR,
     for name, boxes in (("male", male_collision_boxes(geom)),
                         ("female", female_collision_boxes(geom))):
         vertices, faces = box_union_mesh(boxes)
-        _write_obj(paths[name], vertices, faces, name)
+        _write_obj(paths[name], vertices, faces)
     return paths
 
 
