@@ -9,6 +9,8 @@ import pytest
 from hit_sim.config import ControlConfig, Scenario
 from hit_sim.trial import Trial
 
+pytestmark = pytest.mark.slow  # whole trials
+
 
 @pytest.fixture(scope="module")
 def coop_trial() -> tuple[Trial, dict, dict]:

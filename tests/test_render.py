@@ -94,6 +94,7 @@ def test_frame_indices_resample_by_time() -> None:
         frame_indices(np.array([0.0, 0.1, 0.1]), 30.0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fps", [30.0, 15.0])
 def test_write_video_reads_back(model: mujoco.MjModel, tmp_path: Path, fps: float) -> None:
     trace = _trace(model)
@@ -114,6 +115,7 @@ def test_write_video_reads_back(model: mujoco.MjModel, tmp_path: Path, fps: floa
         np.testing.assert_array_equal(trace[key], value)
 
 
+@pytest.mark.slow
 def test_write_video_from_npz_without_overlay(model: mujoco.MjModel, tmp_path: Path) -> None:
     trace = _trace(model, n=12)
     npz = tmp_path / "trace.npz"
@@ -221,6 +223,7 @@ def test_unusable_backend_is_one_line_hit_sim_error() -> None:
     assert result.stderr.strip().endswith(line)
 
 
+@pytest.mark.slow
 def test_real_scene_video(tmp_path: Path) -> None:
     """The work cell from hit_sim.scene renders through both contract cameras."""
     model = build_model()

@@ -138,6 +138,7 @@ def test_default_out_dir_is_fresh(tmp_path: Path) -> None:
     assert run_mod.default_out_dir("my scenario/x", 3, tmp_path) != a
 
 
+@pytest.mark.slow
 def test_real_trial_cli_and_rerun(tmp_path: Path) -> None:
     """The real trial through the command line; its resolved scenario reruns to the same metrics."""
     out = tmp_path / "real"

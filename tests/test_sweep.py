@@ -159,6 +159,7 @@ def test_out_folder_rules(tmp_path: Path) -> None:
         run_sweep(spec, tmp_path / "y", workers=-1, runner=RUNNER)
 
 
+@pytest.mark.slow
 def test_kill_and_resume(tmp_path: Path, reference: Path) -> None:
     ids = [t.trial_id for t in expand(load_sweep(SMALL))]
     out = tmp_path / "killed"
@@ -194,6 +195,7 @@ def test_kill_and_resume(tmp_path: Path, reference: Path) -> None:
     assert record["overrides"] == {"system": "coexistence", "human.subject": "s1", "seed": 0}
 
 
+@pytest.mark.slow
 def test_ray_executor_same_rows(tmp_path: Path, reference: Path) -> None:
     ray = pytest.importorskip("ray", reason="Ray is not installed (pip install hit_sim[ray])")
     spec = load_sweep(SMALL)

@@ -76,6 +76,7 @@ def test_no_guidance_means_zero_human_effort_in_hit() -> None:
     assert not np.any(r.trace["mode"] == 1)
 
 
+@pytest.mark.slow
 def test_high_goal_noise_hit_recovers_through_cooperation() -> None:
     r = _run("hit", 2, time_limit=150.0, push_goal_noise=0.012)
     _check_consistency(r)
@@ -93,6 +94,7 @@ def test_high_goal_noise_hit_recovers_through_cooperation() -> None:
     assert m["failures"] == 0, m
 
 
+@pytest.mark.slow
 def test_high_goal_noise_coexistence_needs_realignment() -> None:
     r = _run("coexistence", 2, time_limit=150.0, push_goal_noise=0.012)
     _check_consistency(r)
@@ -102,6 +104,7 @@ def test_high_goal_noise_coexistence_needs_realignment() -> None:
     assert np.all(r.trace["mode"] == 0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", [0, 1])
 def test_coexistence_keeps_away_from_the_wrist(seed: int) -> None:
     r = _run("coexistence", seed)

@@ -9,6 +9,9 @@ from pathlib import Path
 
 import imageio.v3 as iio
 import numpy as np
+import pytest
+
+pytestmark = pytest.mark.slow  # whole trials
 
 REPO = Path(__file__).resolve().parents[1]
 ARGS = ["--seed", "2", "--set", "time_limit=2.0", "--set", "output.width=160", "--set", "output.height=120"]
