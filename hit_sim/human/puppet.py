@@ -10,14 +10,14 @@ spring; its hand touches the robot only by contact.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
 from hit_sim import constants as C
-from hit_sim.human.agent import RobotView
+from hit_sim.human.body import HumanBody
+from hit_sim.human.robot_view import RobotView
 
 UNKNOWN = -1  # intention label of a person whose intention nobody scripted
 # The dragged wrist moves toward the mouse's point at most this fast (chosen: the fast end of
@@ -41,9 +41,9 @@ class PuppetHuman:
 
     def __init__(self, model: mujoco.MjModel, shoulder: tuple[float, float, float],
                  max_speed: float = MAX_WRIST_SPEED) -> None:
-        self.hand_body = model.body(C.HUMAN_WRIST_BODY).id
-        self.mocap = int(model.body_mocapid[self.hand_body])
-        self.shoulder_xy = (float(shoulder[0]), float(shoulder[1]))
+        self.body = HumanBody(model, shoulder)
+        self.hand_body = self.body.hand_body
+        self.mocap = self.body.mocap
         self.max_speed = max_speed
         self.state = PuppetState()
         self.adjustments = [0] * C.NUM_PARTS
@@ -73,9 +73,7 @@ class PuppetHuman:
         """Set the mocap wrist pose: at the wrist's position, the forearm pointing away from the shoulder."""
         if self._pos is None:
             return
-        data.mocap_pos[self.mocap] = self._pos
-        yaw = math.atan2(self._pos[1] - self.shoulder_xy[1], self._pos[0] - self.shoulder_xy[0])
-        data.mocap_quat[self.mocap] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
+        self.body.set_wrist(data, self._pos)
 
     def apply_between(self, data: mujoco.MjData, t: float, t0: float, t1: float) -> None:
         self.apply(data, t)
