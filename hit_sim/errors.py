@@ -8,7 +8,8 @@ class HitSimError(Exception):
 
 
 class ConfigError(HitSimError, ValueError):
-    """A scenario, sweep file or parameter that does not validate.
+    """A scenario, sweep file or parameter that does not validate (a constructor's argument
+    included; run-time misuse of an object, such as time running backwards, stays ValueError).
 
     The message is one line naming the file, the key path, the bad value and
     what is allowed.
@@ -17,7 +18,3 @@ class ConfigError(HitSimError, ValueError):
 
 class ModelError(HitSimError):
     """A MuJoCo model that cannot be built or lacks a required element."""
-
-
-class SimulationDiverged(HitSimError):
-    """The physics produced non-finite state or MuJoCo reported instability."""

@@ -307,9 +307,7 @@ def _check_semantics(s: Scenario, source: str) -> None:
             except ConfigError as exc:
                 raise _error(source, key, f"import path does not resolve: {exc}", name,
                              "'package.module:Name'") from None
-        elif len(registry) and name not in registry:
-            # An empty registry means its built-in modules do not exist yet
-            # (development); the trial then reports the name at run time.
+        elif name not in registry:
             close = difflib.get_close_matches(name, registry.names(), n=1)
             hint = f"; did you mean {close[0]!r}?" if close else ""
             raise _error(source, key, f"unknown {registry.kind}{hint}", name,

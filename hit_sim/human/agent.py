@@ -45,6 +45,7 @@ from hit_sim.constants import COOPERATION_MODE as COOPERATION
 from hit_sim.constants import FAILURE_RECOVERY_LABEL as FAILURE_RECOVERY
 from hit_sim.constants import PREP_LABEL as PREP
 from hit_sim.coupling import HandCoupling
+from hit_sim.errors import ConfigError
 from hit_sim.human.body import HumanBody
 from hit_sim.human.events import EventLog
 from hit_sim.human.motion import Hold, Trajectory
@@ -146,9 +147,9 @@ class HumanAgent:
                  react_to_robot: bool = True, max_adjustments: int | None = None,
                  shoulder: tuple[float, float, float] = SceneConfig().human_shoulder) -> None:
         if sorted(task_sequence) != list(range(1, C.NUM_PARTS + 1)):
-            raise ValueError(f"task_sequence must be a permutation of 1..{C.NUM_PARTS}, got {task_sequence}")
+            raise ConfigError(f"task_sequence must be a permutation of 1..{C.NUM_PARTS}, got {task_sequence}")
         if guidance not in ("none", "recovery", "always"):
-            raise ValueError(f"guidance must be 'none', 'recovery' or 'always', got {guidance!r}")
+            raise ConfigError(f"guidance must be 'none', 'recovery' or 'always', got {guidance!r}")
         if max_adjustments is None:
             max_adjustments = (_HUMAN_DEFAULTS.max_adjustments if guidance == "none"
                                else _HUMAN_DEFAULTS.max_guided_adjustments)

@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 
 from hit_sim.config import PerceptionConfig
 from hit_sim.constants import CAMERAS, HUMAN_GEOMS, HUMAN_WRIST_BODY
-from hit_sim.errors import ModelError
+from hit_sim.errors import ConfigError, ModelError
 from hit_sim.perception._kernels import fuse_into
 
 FloatArray = NDArray[np.float64]
@@ -121,23 +121,23 @@ class SkeletonDetector:
         self.cameras = tuple(cameras)
         n = len(self.cameras)
         if n == 0:
-            raise ValueError("SkeletonDetector needs at least one camera")
+            raise ConfigError("SkeletonDetector needs at least one camera")
         if len(noise_std) != n or len(dropout) != n:
-            raise ValueError(
+            raise ConfigError(
                 f"noise_std and dropout need one value per camera ({n}), got {len(noise_std)} and {len(dropout)}"
             )
         for name, value in zip(self.cameras, noise_std, strict=True):
             if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"noise_std of camera {name!r} must be >= 0 m, got {value}")
+                raise ConfigError(f"noise_std of camera {name!r} must be >= 0 m, got {value}")
         for name, value in zip(self.cameras, dropout, strict=True):
             if not 0.0 <= value <= 1.0:
-                raise ValueError(f"dropout of camera {name!r} must be in [0, 1], got {value}")
+                raise ConfigError(f"dropout of camera {name!r} must be in [0, 1], got {value}")
         if not (math.isfinite(depth_ratio) and depth_ratio > 0.0):
-            raise ValueError(f"depth_ratio must be positive, got {depth_ratio}")
+            raise ConfigError(f"depth_ratio must be positive, got {depth_ratio}")
         if not occlusion_margin_m >= 0.0:
-            raise ValueError(f"occlusion_margin_m must be >= 0 m, got {occlusion_margin_m}")
+            raise ConfigError(f"occlusion_margin_m must be >= 0 m, got {occlusion_margin_m}")
         if not aspect > 0.0:
-            raise ValueError(f"aspect must be positive, got {aspect}")
+            raise ConfigError(f"aspect must be positive, got {aspect}")
         self.model = model
         self.rng = rng
         self.cam_ids = np.array([self._id(mujoco.mjtObj.mjOBJ_CAMERA, c, "camera") for c in self.cameras])

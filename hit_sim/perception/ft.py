@@ -27,7 +27,7 @@ from hit_sim.constants import (
     WRIST_FORCE_SENSOR,
     WRIST_TORQUE_SENSOR,
 )
-from hit_sim.errors import ModelError
+from hit_sim.errors import ConfigError, ModelError
 
 FloatArray = NDArray[np.float64]
 
@@ -40,9 +40,9 @@ DEFAULT_CUTOFF_HZ = 10.0  # low-pass cut-off for control use (chosen)
 def low_pass_alpha(cutoff_hz: float, dt: float) -> float:
     """Gain ``a = dt / (dt + 1 / (2 pi f_c))`` of the first-order low-pass ``y += a (x - y)``."""
     if not (math.isfinite(cutoff_hz) and cutoff_hz > 0.0):
-        raise ValueError(f"cutoff_hz must be positive, got {cutoff_hz}")
+        raise ConfigError(f"cutoff_hz must be positive, got {cutoff_hz}")
     if not (math.isfinite(dt) and dt > 0.0):
-        raise ValueError(f"dt must be positive, got {dt}")
+        raise ConfigError(f"dt must be positive, got {dt}")
     return dt / (dt + 1.0 / (2.0 * math.pi * cutoff_hz))
 
 
@@ -64,10 +64,10 @@ class FTNoiseModel:
                  torque_range: float = FT_TORQUE_RANGE, noise: bool = True) -> None:
         for label, value in (("force_std", force_std), ("torque_std", torque_std)):
             if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"{label} must be >= 0, got {value}")
+                raise ConfigError(f"{label} must be >= 0, got {value}")
         for label, value in (("force_range", force_range), ("torque_range", torque_range)):
             if not value > 0.0:
-                raise ValueError(f"{label} must be positive, got {value}")
+                raise ConfigError(f"{label} must be positive, got {value}")
         self.rng = rng
         self.force_std = float(force_std)
         self.torque_std = float(torque_std)

@@ -21,6 +21,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from hit_sim.errors import ConfigError
 from hit_sim.perception._kernels import kf_predict, kf_update
 
 FloatArray = NDArray[np.float64]
@@ -38,9 +39,9 @@ class ConstantVelocityKF:
 
     def __init__(self, accel_std: float, *, init_vel_std: float = 1.0) -> None:
         if not (math.isfinite(accel_std) and accel_std > 0.0):
-            raise ValueError(f"accel_std must be a positive number of m/s^2, got {accel_std}")
+            raise ConfigError(f"accel_std must be a positive number of m/s^2, got {accel_std}")
         if not (math.isfinite(init_vel_std) and init_vel_std > 0.0):
-            raise ValueError(f"init_vel_std must be a positive number of m/s, got {init_vel_std}")
+            raise ConfigError(f"init_vel_std must be a positive number of m/s, got {init_vel_std}")
         self.accel_std = float(accel_std)
         self.init_vel_std = float(init_vel_std)
         self.reset()

@@ -25,7 +25,7 @@ from hit_sim.constants import (
     WRIST_FORCE_SENSOR,
     WRIST_TORQUE_SENSOR,
 )
-from hit_sim.errors import ModelError
+from hit_sim.errors import ConfigError, ModelError
 from hit_sim.perception._kernels import fuse_into
 from hit_sim.perception.cameras import DEFAULT_DEPTH_RATIO, SkeletonDetector, ViewDetections
 from hit_sim.perception.ft import FTReading, FTSensor
@@ -79,7 +79,7 @@ class Perception:
                  wrist_body: str = HUMAN_WRIST_BODY, ignore_geoms: tuple[str, ...] = HUMAN_GEOMS,
                  depth_ratio: float = DEFAULT_DEPTH_RATIO, check_fov: bool = True) -> None:
         if not (math.isfinite(cfg.rate_hz) and cfg.rate_hz > 0.0):
-            raise ValueError(f"perception rate_hz must be positive, got {cfg.rate_hz}")
+            raise ConfigError(f"perception rate_hz must be positive, got {cfg.rate_hz}")
         self.cfg = cfg
         cam_seed, ft_seed = (int(s) for s in rng.integers(0, 2**63 - 1, size=2))
         self.detector = SkeletonDetector(
