@@ -79,6 +79,7 @@ def test_a_random_policy_plays_an_episode_to_its_end() -> None:
         env.step(env.action_space.sample())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("system", ["hit", "cooperation"])
 def test_the_system_as_a_policy_on_the_gym_face_is_run_trial(system: str) -> None:
     """The built-in system through the mappings gives run_trial's trial, metrics and trace, to the bit."""
@@ -96,6 +97,7 @@ def test_the_system_as_a_policy_on_the_gym_face_is_run_trial(system: str) -> Non
     assert _same(env.cell.trace(), ref.trace)
 
 
+@pytest.mark.slow
 def test_reward_terms_add_up_to_the_metrics() -> None:
     sc = load_scenario("scenarios/cooperation.yaml", ["time_limit=40", "seed=0"])
     totals = {}

@@ -43,6 +43,7 @@ def _check_consistency(r: TrialResult) -> None:
     assert sorted(m["task_sequence"]) == [1, 2, 3, 4]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("system", ["coexistence", "hit", "cooperation"])
 def test_short_trial_completes_with_consistent_metrics(system: str) -> None:
     # Seed 3 completes in under a minute simulated for every system (the coexistence baseline
@@ -65,6 +66,7 @@ def test_short_trial_completes_with_consistent_metrics(system: str) -> None:
         assert np.all(r.trace["mode"] == 0)
 
 
+@pytest.mark.slow
 def test_no_guidance_means_zero_human_effort_in_hit() -> None:
     # Without push noise every push of this seed lands and every part is noticed, so the human
     # never has to recover anything (a failed or an unnoticed part is what brings guidance in HIT).
