@@ -26,8 +26,8 @@ the male *aligned*, its plug tip ``lead_in`` deep in the socket mouth
 (:func:`aligned_offset`); the robot pushes it down ``insertion_travel`` until
 the housing shoulder rests on the socket rim (:func:`seated_offset`). The
 lateral play of the plug in the socket is ``clearance`` per side; a chamfered
-mouth (not modelled in the boxes) captures a plug whose axis is off by up to
-``capture_tolerance``.
+mouth (not modelled in the boxes) captures a plug whose axis is off by up to the
+insertion model's ``capture_tolerance`` (``hit_sim.config.InsertionConfig``).
 """
 
 from __future__ import annotations
@@ -91,14 +91,8 @@ class ConnectorGeometry:
         plug_height: height of the male plug below its housing shoulder [m].
         male_housing_size: (x, y, z) size of the male housing above the plug [m].
         lead_in: depth of the plug tip in the socket mouth when aligned [m].
-        capture_tolerance: lateral offset of the push axis the chamfered mouth
-            still guides into the socket [m].
         male_mass: [kg].
         female_mass: [kg].
-        seal_force: force [N] the waterproof seal resists insertion with, once
-            the plug is past the lead-in; what keeps an aligned male from
-            dropping into the socket on its own (model it as friction loss on
-            the insertion axis, or in the push logic).
     """
 
     female_size: tuple[float, float, float] = (0.028, 0.020, 0.016)  # chosen
@@ -111,10 +105,8 @@ class ConnectorGeometry:
     plug_height: float = 0.010  # chosen
     male_housing_size: tuple[float, float, float] = (0.028, 0.020, 0.010)  # chosen: flush with the female
     lead_in: float = 0.002  # chosen
-    capture_tolerance: float = 0.0015  # chosen: chamfer of the socket mouth
     male_mass: float = 0.004  # chosen [kg], a few grams of PA66
     female_mass: float = 0.007  # chosen [kg]
-    seal_force: float = 12.0  # chosen [N]: friction of the rubber seal along the insertion
 
     def __post_init__(self) -> None:
         for name in ("female_size", "male_housing_size"):
@@ -122,8 +114,7 @@ class ConnectorGeometry:
             if len(size) != 3 or min(size) <= 0.0:
                 raise ValueError(f"{name} must be three positive lengths [m], got {size!r}")
         positive = ("female_wall", "female_floor", "key_width", "key_depth", "clearance",
-                    "plug_height", "lead_in", "capture_tolerance", "male_mass", "female_mass",
-                    "seal_force")
+                    "plug_height", "lead_in", "male_mass", "female_mass")
         for name in positive:
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
@@ -319,12 +310,13 @@ def box_union_mesh(boxes: Sequence[Box]) -> tuple[np.ndarray, np.ndarray]:
     return np.array(vertices, dtype=float), np.array(faces, dtype=np.int64)
 
 
-def _write_obj(path: Path, vertices: np.ndarray, faces: np.ndarray, name: str) -> None:
-    lines = [f"# hit_sim connector mesh '{name}', metres, z up; regenerate with "
-             "`python -m hit_sim.connectors`", f"o {name}"]
-    lines += [f"v {x:.7f} {y:.7f} {z:.7f}" for x, y, z in vertices]
-    lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in faces]
-    path.write_text("\n".join(lines) + "\n", encoding="ascii", newline="\n")
+def _write_obj(path: Path, vertices: np.ndarray, faces: np.ndarray) -> None:
+    """Write the mesh with trimesh's OBJ exporter, as ``robot/ur5e_model.py`` writes the robot's."""
+    import trimesh  # only the mesh generator needs it (the simulation reads the files)
+
+    mesh = trimesh.Trimesh(vertices, faces, process=False)
+    path.write_text(trimesh.exchange.obj.export_obj(mesh, include_normals=False), encoding="ascii",
+                    newline="\n")
 
 
 def mesh_paths(directory: Path = CONNECTOR_DIR) -> dict[str, Path]:
@@ -347,7 +339,7 @@ def generate(out_dir: Path | str = CONNECTOR_DIR,
     for name, boxes in (("male", male_collision_boxes(geom)),
                         ("female", female_collision_boxes(geom))):
         vertices, faces = box_union_mesh(boxes)
-        _write_obj(paths[name], vertices, faces, name)
+        _write_obj(paths[name], vertices, faces)
     return paths
 
 

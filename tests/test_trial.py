@@ -43,6 +43,7 @@ def _check_consistency(r: TrialResult) -> None:
     assert sorted(m["task_sequence"]) == [1, 2, 3, 4]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("system", ["coexistence", "hit", "cooperation"])
 def test_short_trial_completes_with_consistent_metrics(system: str) -> None:
     # Seed 3 completes in under a minute simulated for every system (the coexistence baseline
@@ -65,6 +66,7 @@ def test_short_trial_completes_with_consistent_metrics(system: str) -> None:
         assert np.all(r.trace["mode"] == 0)
 
 
+@pytest.mark.slow
 def test_no_guidance_means_zero_human_effort_in_hit() -> None:
     # Without push noise every push of this seed lands and every part is noticed, so the human
     # never has to recover anything (a failed or an unnoticed part is what brings guidance in HIT).
@@ -76,6 +78,7 @@ def test_no_guidance_means_zero_human_effort_in_hit() -> None:
     assert not np.any(r.trace["mode"] == 1)
 
 
+@pytest.mark.slow
 def test_high_goal_noise_hit_recovers_through_cooperation() -> None:
     r = _run("hit", 2, time_limit=150.0, push_goal_noise=0.012)
     _check_consistency(r)
@@ -93,6 +96,7 @@ def test_high_goal_noise_hit_recovers_through_cooperation() -> None:
     assert m["failures"] == 0, m
 
 
+@pytest.mark.slow
 def test_high_goal_noise_coexistence_needs_realignment() -> None:
     r = _run("coexistence", 2, time_limit=150.0, push_goal_noise=0.012)
     _check_consistency(r)
@@ -102,6 +106,7 @@ def test_high_goal_noise_coexistence_needs_realignment() -> None:
     assert np.all(r.trace["mode"] == 0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", [0, 1])
 def test_coexistence_keeps_away_from_the_wrist(seed: int) -> None:
     r = _run("coexistence", seed)
