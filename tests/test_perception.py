@@ -301,7 +301,10 @@ def test_ft_sensor_reads_the_model_and_low_passes() -> None:
     exact = FTSensor(model, np.random.default_rng(0), noise=False).read(data)
     assert abs(exact.force[2]) == pytest.approx(1.5 * 9.81, rel=1e-6)
     sensor = FTSensor(model, np.random.default_rng(0))
-    readings = [sensor.read(data) for _ in range(5000)]
+    readings = []
+    for _ in range(5000):  # a read every 2 ms of simulated time
+        data.time += 0.002
+        readings.append(sensor.read(data))
     raw = np.array([r.force for r in readings])[500:]
     low = np.array([r.force_filtered for r in readings])[500:]
     np.testing.assert_allclose(low.mean(axis=0), exact.force, atol=0.1)

@@ -6,6 +6,15 @@ band (about 95 % of readings within it), so the per-axis white noise std is
 half of it: 1.75 N and 0.1 N m (chosen). Readings saturate per axis at the
 range. The sensor runs at the physics rate, 500 Hz (paper §IV-B); control
 code that thresholds forces should use the low-passed reading.
+
+The low-pass is a first-order filter with cut-off ``f_c`` (time constant
+``tau = 1 / (2 pi f_c)``) whatever the interval between two reads: each read
+advances it by the time ``h`` since the last one with the exact gain
+``1 - exp(-h / tau)`` (the true wrench held over the interval), and the
+filtered noise is the 500 Hz-filtered white noise as the first-order
+(Ornstein-Uhlenbeck) process it is, advanced exactly over ``h``. A reader at
+30 Hz and one at 500 Hz so see the same time constant and the same filtered
+noise.
 """
 
 from __future__ import annotations
@@ -34,6 +43,13 @@ PRECISION_SIGMAS = 2.0  # datasheet precision = this many std (chosen)
 FORCE_NOISE_STD = FT_FORCE_PRECISION / PRECISION_SIGMAS  # [N] 1.75
 TORQUE_NOISE_STD = FT_TORQUE_PRECISION / PRECISION_SIGMAS  # [N m] 0.1
 DEFAULT_CUTOFF_HZ = 10.0  # low-pass cut-off for control use (chosen)
+
+
+def low_pass_time_constant(cutoff_hz: float) -> float:
+    """Time constant ``1 / (2 pi f_c)`` [s] of a first-order low-pass with cut-off ``cutoff_hz``."""
+    if not (math.isfinite(cutoff_hz) and cutoff_hz > 0.0):
+        raise ValueError(f"cutoff_hz must be positive, got {cutoff_hz}")
+    return 1.0 / (2.0 * math.pi * cutoff_hz)
 
 
 def low_pass_alpha(cutoff_hz: float, dt: float) -> float:
@@ -103,6 +119,10 @@ class FTNoiseModel:
         self._block: list[list[float]] = []
         self._next = 0
 
+    def draw(self) -> list[float]:
+        """Six standard normals from the noise stream."""
+        return self._draw()
+
     def _draw(self) -> list[float]:
         # Normals are drawn in blocks (the same stream as one draw per call, far cheaper at 500 Hz).
         if self._next >= len(self._block):
@@ -160,11 +180,19 @@ class FTSensor:
                  force_sensor: str = WRIST_FORCE_SENSOR, torque_sensor: str = WRIST_TORQUE_SENSOR) -> None:
         self._force_adr = self._sensor_adr(model, force_sensor)
         self._torque_adr = self._sensor_adr(model, torque_sensor)
-        self.noise_model = FTNoiseModel(rng, noise=noise)
-        # The low-pass of the wrench [force, torque]: LowPassFilter's first-order filter, its
-        # state kept here as six floats.
-        self._alpha = low_pass_alpha(cutoff_hz, dt)
+        self.noise_model = nm = FTNoiseModel(rng, noise=noise)
+        # The low-pass (time constant tau) of the true wrench [force, torque], as six floats, and
+        # of the noise: white noise of std sigma filtered at the sensor's own rate ``dt`` has the
+        # stationary std sigma sqrt(a / (2 - a)), a = 1 - exp(-dt / tau) (an AR(1) process).
+        self.tau = low_pass_time_constant(cutoff_hz)
+        if not (math.isfinite(dt) and dt > 0.0):
+            raise ValueError(f"dt must be positive, got {dt}")
+        a = 1.0 - math.exp(-dt / self.tau)
+        share = math.sqrt(a / (2.0 - a)) if noise else 0.0
+        self._filtered_std = [nm.force_std * share] * 3 + [nm.torque_std * share] * 3
         self._y: list[float] | None = None
+        self._n: list[float] = [0.0] * 6
+        self._t: float | None = None
 
     @staticmethod
     def _sensor_adr(model: mujoco.MjModel, name: str) -> int:
@@ -183,26 +211,36 @@ class FTSensor:
                 sd[self._torque_adr:self._torque_adr + 3].copy())
 
     def read(self, data: mujoco.MjData) -> FTReading:
-        """Sample the sensor once (call every physics step so the low-pass sees 500 Hz).
+        """Sample the sensor at ``data.time``; the low-pass advances by the time since the last read.
 
-        Six numbers at 500 Hz: the noise, the saturation and the low-pass (``LowPassFilter``'s
-        ``y += a (x - y)``, its state kept here as floats) run on Python floats.
+        Any read rate gives the filter's time constant (module docstring); a second read at the
+        same time leaves the filtered value as it was. Six numbers per read, on Python floats.
         """
         sd = data.sensordata
         fa, ta = self._force_adr, self._torque_adr
-        w = self.noise_model.apply_list(sd[fa:fa + 3].tolist() + sd[ta:ta + 3].tolist())
-        y = self._y
-        if y is None:
-            y = list(w)
-        else:
-            a = self._alpha
-            y0, y1, y2, y3, y4, y5 = y
-            w0, w1, w2, w3, w4, w5 = w
-            y = [y0 + a * (w0 - y0), y1 + a * (w1 - y1), y2 + a * (w2 - y2),
-                 y3 + a * (w3 - y3), y4 + a * (w4 - y4), y5 + a * (w5 - y5)]
-        self._y = y
-        raw, filtered = np.array(w), np.array(y)
-        return FTReading(raw[:3], raw[3:], filtered[:3], filtered[3:])
+        true = sd[fa:fa + 3].tolist() + sd[ta:ta + 3].tolist()
+        raw = self.noise_model.apply_list(true)
+        t = float(data.time)
+        y, n = self._y, self._n
+        noisy = self.noise_model.noise
+        if y is None or self._t is None or t < self._t:
+            y = list(true)
+            if noisy:  # the filtered noise starts from its stationary spread
+                n = [s * w for s, w in zip(self._filtered_std, self.noise_model.draw(), strict=True)]
+        elif t > self._t:
+            e = math.exp(-(t - self._t) / self.tau)
+            y = [x + e * (yi - x) for x, yi in zip(true, y, strict=True)]
+            if noisy:
+                g = math.sqrt(1.0 - e * e)
+                n = [e * ni + g * s * w for ni, s, w in zip(n, self._filtered_std, self.noise_model.draw(),
+                                                           strict=True)]
+        self._y, self._n, self._t = y, n, t
+        rf, rt = self.noise_model.force_range, self.noise_model.torque_range
+        filtered = [min(max(yi + ni, -r), r) for yi, ni, r in zip(y, n, (rf, rf, rf, rt, rt, rt), strict=True)]
+        raw_a, filt_a = np.array(raw), np.array(filtered)
+        return FTReading(raw_a[:3], raw_a[3:], filt_a[:3], filt_a[3:])
 
     def reset(self) -> None:
         self._y = None
+        self._n = [0.0] * 6
+        self._t = None

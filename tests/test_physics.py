@@ -1,0 +1,63 @@
+"""Physical fidelity (issue 15): what the F/T filter, the forces, the hand, the parts and the arm do
+in the running loop."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from hit_sim.config import PerceptionConfig, Scenario
+from hit_sim.control.modules import RobotAction, TcpCommand
+from hit_sim.env.cell import CellEnv
+from hit_sim.perception.ft import DEFAULT_CUTOFF_HZ
+
+FT_STEP = 20.0  # [N] step added to the true wrist force (inside the 50 N range)
+
+
+def _ft_step_time_constant(pushing: bool) -> float:
+    """Run the cell with the arm held still, add a force step to the F/T sensor's true reading right
+    after a tick's read, and fit the time constant [s] of the low-passed force it then reads."""
+    sc = Scenario(system="coexistence", seed=0, time_limit=2.0, perception=PerceptionConfig(ft_noise=False))
+    env = CellEnv(sc)
+    env.reset()
+    w = env.world
+    ft = w.perception.ft
+    adr = ft._force_adr + 2
+    t_step = 0.5  # [s] a tick time: the read at this tick sees no step yet
+    samples: list[tuple[float, float]] = []
+    read = ft.read
+
+    def stepped_read(data):  # noqa: ANN001, ANN202 - MjData -> FTReading
+        on = data.time > t_step + 1e-9
+        if on:
+            data.sensordata[adr] += FT_STEP
+        try:
+            r = read(data)
+        finally:
+            if on:
+                data.sensordata[adr] -= FT_STEP
+        samples.append((float(data.time), float(r.force_filtered[2])))
+        return r
+
+    ft.read = stepped_read
+    hold = w.data.site_xpos[w.index.tcp_site].copy()
+    for _ in range(int(0.8 * 30)):
+        env.step(RobotAction(TcpCommand(target=hold, pushing=pushing and w.data.time > t_step - 1e-9)))
+    t = np.array([s[0] for s in samples])
+    f = np.array([s[1] for s in samples])
+    base = f[np.flatnonzero(t <= t_step + 1e-9)[-1]]
+    after = t > t_step + 1e-9
+    share = (f[after] - base) / FT_STEP
+    keep = (share > 0.05) & (share < 0.95)
+    assert keep.sum() >= 1, share
+    taus = -(t[after][keep] - t_step) / np.log(1.0 - share[keep])
+    return float(np.median(taus))
+
+
+@pytest.mark.parametrize("pushing", [False, True], ids=["30 Hz reads", "500 Hz reads"])
+def test_ft_low_pass_has_its_time_constant_in_the_running_loop(pushing: bool) -> None:
+    tau = 1.0 / (2.0 * math.pi * DEFAULT_CUTOFF_HZ)
+    assert _ft_step_time_constant(pushing) == pytest.approx(tau, rel=0.10)
