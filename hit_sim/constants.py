@@ -52,6 +52,10 @@ HUMAN_WRIST_BODY = "human_wrist"
 HUMAN_WRIST_SITE = "human_wrist_site"
 HUMAN_GRIP_SITE = "human_grip"  # the front of the fingers, where the hand holds a part or the gripper
 HUMAN_GEOMS: tuple[str, ...] = ("human_hand", "human_forearm")
+# Contact sensors (MuJoCo ``contact`` sensors, net force of every contact between the robot's
+# subtree and the named body or geom, evaluated inside mj_step).
+PART_CONTACT_SENSORS: tuple[str, ...] = tuple(f"robot_male_{i}_contact" for i in range(1, 5))
+HUMAN_CONTACT_SENSORS: tuple[str, ...] = ("robot_hand_contact", "robot_forearm_contact")  # HUMAN_GEOMS order
 NUM_PARTS = 4
 REGION_SITES: tuple[str, ...] = tuple(f"region_{i}" for i in range(1, NUM_PARTS + 1))
 PREP_SITE = "prep_area"
@@ -104,3 +108,12 @@ HANDE_STROKE = 0.050  # [m] total, 25 mm per finger
 HANDE_FINGER_TRAVEL = 0.025  # [m]
 HANDE_MASS = 1.0  # [kg] about 1 kg
 HANDE_GRIP_FORCE = (20.0, 185.0)  # [N]
+
+# --- Contact force limits ------------------------------------------------------
+# ISO/TS 15066:2016, Annex A, Table A.2: permissible quasi-static contact force per body region.
+ISO_TS_15066_HAND_FORCE = 140.0  # [N] hand and fingers (palm and back of the hand)
+ISO_TS_15066_FOREARM_FORCE = 160.0  # [N] lower arm and wrist joint
+HUMAN_CONTACT_LIMITS = (ISO_TS_15066_HAND_FORCE, ISO_TS_15066_FOREARM_FORCE)  # HUMAN_GEOMS order
+# A push presses a part with what the insertion needs: at most this (issue 15; the Hand-E's 185 N
+# grip, Robotiq Hand-E manual, is the part's order of magnitude).
+MAX_PART_FORCE = 150.0  # [N]

@@ -49,6 +49,8 @@ class MetricsAccumulator:
         self.min_separation = np.inf  # [m]
         self.unintended_contacts = 0
         self._in_contact = False
+        self.max_part_force = 0.0  # [N]
+        self.max_human_contact_force = 0.0  # [N]
         self.t_last_assembly: float | None = None
         self.n_assembled = 0
 
@@ -72,6 +74,11 @@ class MetricsAccumulator:
             self.unintended_contacts += 1
         self._in_contact = touching
 
+    def add_contact_forces(self, part_force: float, human_contact_force: float) -> None:
+        """A tick's largest robot-part and robot-human contact forces [N] (over its physics steps)."""
+        self.max_part_force = max(self.max_part_force, part_force)
+        self.max_human_contact_force = max(self.max_human_contact_force, human_contact_force)
+
     def add_path(self, step_len: float, *, guided: bool, automated: bool) -> None:
         """TCP path [m] of one tick, charged to guidance or to the coexistence module."""
         if guided:
@@ -91,7 +98,7 @@ class MetricsAccumulator:
     def finish(self, *, system: str, subject: str, seed: int, task_sequence: tuple[int, ...],
                time_limit: float, termination: str, duration: float, ticks: int, n_assembled: int,
                push_attempts: int, failed_pushes: int, adjustments: int, ik_failures: int,
-               trace: dict[str, np.ndarray]) -> dict[str, Any]:
+               trace: dict[str, np.ndarray], protective_stops: int = 0) -> dict[str, Any]:
         """The ``metrics.json`` record (JSON-serialisable); the accuracies come from ``trace``."""
         if termination not in (*TERMINATIONS, RUNNING, STOPPED):
             raise ValueError(f"termination must be one of {TERMINATIONS}, got {termination!r}")
@@ -117,6 +124,9 @@ class MetricsAccumulator:
             "tracking_accuracy_high": _accuracy(trace["p_high"], trace["gt_high"]),
             "min_separation": float(self.min_separation),
             "unintended_contacts": int(self.unintended_contacts),
+            "max_part_force": float(self.max_part_force),
+            "max_human_contact_force": float(self.max_human_contact_force),
+            "protective_stops": int(protective_stops),
             "ik_failures": int(ik_failures),
             "termination": termination,
             "sim_time": duration,

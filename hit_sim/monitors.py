@@ -23,31 +23,57 @@ def human_robot_contact(model: mujoco.MjModel, data: mujoco.MjData, index: CellI
     return bool(np.any((h[g[:, 0]] & r[g[:, 1]]) | (h[g[:, 1]] & r[g[:, 0]])))
 
 
+def min_distance(model: mujoco.MjModel, data: mujoco.MjData, a: np.ndarray, b: np.ndarray,
+                 radius_a: np.ndarray, radius_b: np.ndarray, cap: float = 1.0) -> float:
+    """Smallest distance [m] between geoms ``a`` (h,) and geoms ``b`` (r,), or ``cap`` [m] if none is
+    closer (``radius_*`` their bounding-sphere radii: pairs that cannot be closer are skipped)."""
+    best = cap
+    if min_sphere_gap(data.geom_xpos, a, b, radius_a, radius_b) >= best:
+        return best  # (the usual case: one compiled pass, no pair can set a new minimum)
+    ax = data.geom_xpos[a]
+    bx = data.geom_xpos[b]
+    lower = np.linalg.norm(ax[:, None, :] - bx[None, :, :], axis=2)
+    lower -= radius_a[:, None]
+    lower -= radius_b[None, :]
+    fromto = np.zeros(6)
+    n_b = len(b)
+    for flat in np.argsort(lower, axis=None):
+        i, j = divmod(int(flat), n_b)
+        if lower[i, j] >= best:
+            break
+        dist = mujoco.mj_geomDistance(model, data, int(a[i]), int(b[j]), best, fromto)
+        best = min(best, dist)
+    return best
+
+
 def separation(model: mujoco.MjModel, data: mujoco.MjData, index: CellIndex, cap: float = 1.0) -> float:
     """Smallest distance [m] between the human's geoms and the robot's, or ``cap`` [m] if none is closer.
 
     A caller that tracks a running minimum passes it as ``cap``: only a new minimum matters, and
     pairs whose bounding spheres are farther apart than the best distance so far are skipped.
     """
-    best = cap
-    if min_sphere_gap(data.geom_xpos, index.human_geoms, index.robot_geoms, index.human_rbound,
-                      index.robot_rbound) >= best:
-        return best  # (the usual case: one compiled pass, no pair can set a new minimum)
-    hx = data.geom_xpos[index.human_geoms]
-    rx = data.geom_xpos[index.robot_geoms]
-    lower = np.linalg.norm(hx[:, None, :] - rx[None, :, :], axis=2)
-    lower -= index.human_rbound[:, None]
-    lower -= index.robot_rbound[None, :]
-    fromto = np.zeros(6)
-    n_robot = len(index.robot_geoms)
-    for flat in np.argsort(lower, axis=None):
-        i, j = divmod(int(flat), n_robot)
-        if lower[i, j] >= best:
-            break
-        dist = mujoco.mj_geomDistance(model, data, int(index.human_geoms[i]), int(index.robot_geoms[j]),
-                                      best, fromto)
-        best = min(best, dist)
-    return best
+    return min_distance(model, data, index.human_geoms, index.robot_geoms, index.human_rbound,
+                        index.robot_rbound, cap)
 
 
-__all__ = ["human_robot_contact", "separation"]
+def robot_contact_possible(model: mujoco.MjModel, data: mujoco.MjData, index: CellIndex, horizon: float) -> bool:
+    """Whether a robot geom is within ``horizon`` [m] of a human geom or a male part's geom."""
+    return (min_distance(model, data, index.human_geoms, index.robot_geoms, index.human_rbound,
+                         index.robot_rbound, horizon) < horizon
+            or min_distance(model, data, index.part_geoms, index.robot_geoms, index.part_rbound,
+                            index.robot_rbound, horizon) < horizon)
+
+
+def contact_forces(data: mujoco.MjData, index: CellIndex) -> tuple[float, float, float]:
+    """(robot-part, robot-hand, robot-forearm) contact forces [N] of the last physics step.
+
+    Each is the magnitude of the net force of every contact between the robot and one body (the
+    largest over the four parts), as MuJoCo's contact sensors measured it inside ``mj_step``.
+    """
+    sd = data.sensordata
+    part = float(np.max(np.linalg.norm(sd[index.part_force_adr], axis=1)))
+    hand, forearm = np.linalg.norm(sd[index.human_force_adr], axis=1).tolist()
+    return part, hand, forearm
+
+
+__all__ = ["contact_forces", "human_robot_contact", "min_distance", "robot_contact_possible", "separation"]

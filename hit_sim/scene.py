@@ -47,6 +47,10 @@ SEAL_BITS = 16
 STIFF_SOLIMP = [0.99, 0.9999, 0.0005, 0.5, 2]
 FEMALE_BITS = 32
 
+# A contact sensor's intprm: data = force (bit 1 of mjtConDataField), reduce = netforce (3), one
+# value: the net contact force [N] of all matching contacts (MuJoCo's "contact" sensor; a subtree as
+# the first object: ``objtype`` xbody).
+CONTACT_NETFORCE = [1 << int(mujoco.mjtConDataField.mjCONDATA_FORCE), 3, 1]
 TABLE_HALF = (0.6, 0.6, 0.02)  # [m] table top half sizes (chosen)
 TABLE_CENTER_Y = 0.35  # [m] table spans y in [-0.25, 0.95]
 # Human hand and forearm in the wrist frame (+x points from elbow to fingers).
@@ -236,6 +240,17 @@ def build_spec(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
         spec.add_equality(name=f"latch_{i + 1}", type=mujoco.mjtEq.mjEQ_WELD, name1=C.FEMALE_BODIES[i],
                           name2=C.MALE_BODIES[i], objtype=mujoco.mjtObj.mjOBJ_BODY, active=False,
                           solref=[0.01, 1.0])
+
+    # Contact forces a part or the person would feel, measured inside mj_step on every physics step:
+    # the net force of the robot's contacts with each male part and with the hand and forearm.
+    for i, name in enumerate(C.PART_CONTACT_SENSORS):
+        spec.add_sensor(name=name, type=mujoco.mjtSensor.mjSENS_CONTACT, objtype=mujoco.mjtObj.mjOBJ_XBODY,
+                        objname=C.ROBOT_BASE_BODY, reftype=mujoco.mjtObj.mjOBJ_BODY, refname=C.MALE_BODIES[i],
+                        intprm=CONTACT_NETFORCE)
+    for name, geom in zip(C.HUMAN_CONTACT_SENSORS, C.HUMAN_GEOMS, strict=True):
+        spec.add_sensor(name=name, type=mujoco.mjtSensor.mjSENS_CONTACT, objtype=mujoco.mjtObj.mjOBJ_XBODY,
+                        objname=C.ROBOT_BASE_BODY, reftype=mujoco.mjtObj.mjOBJ_GEOM, refname=geom,
+                        intprm=CONTACT_NETFORCE)
 
     cam_target = np.array([0.0, 0.45, lay.table_z])
     top_pos = np.array([0.0, 0.45, lay.table_z + 1.25])

@@ -13,7 +13,7 @@ from hit_sim.intention.two_level import HIGH_LABELS, LOW_LABELS
 TICK_COLUMNS = ("t", "wrist_true", "wrist_tracked", "tcp", "gt_low", "gt_high", "p_low", "p_high", "mode",
                 "ft_force", "qpos", "mocap_pos", "mocap_quat")
 # Columns recorded after the physics advanced (what happened during the tick).
-AFTER_COLUMNS = ("human_force",)
+AFTER_COLUMNS = ("human_force", "part_force", "human_contact_force")
 INT_COLUMNS = ("gt_low", "gt_high", "mode")
 
 

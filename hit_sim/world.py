@@ -51,6 +51,10 @@ class CellIndex:
     robot_rbound: np.ndarray  # (r,)
     is_human: np.ndarray  # (ngeom,) bool
     is_robot: np.ndarray  # (ngeom,) bool
+    part_geoms: np.ndarray  # (p,) the male parts' colliding geoms
+    part_rbound: np.ndarray  # (p,)
+    part_force_adr: np.ndarray  # (4, 3) sensordata addresses of the robot-part contact sensors
+    human_force_adr: np.ndarray  # (2, 3) ... of the robot-hand and robot-forearm contact sensors
 
     @classmethod
     def from_model(cls, model: mujoco.MjModel) -> CellIndex:
@@ -63,13 +67,21 @@ class CellIndex:
         is_robot = np.zeros(model.ngeom, bool)
         is_robot[robot] = True
         gripper = model.body(C.GRIPPER_BODY).id
+        male_bodies = {model.body(b).id for b in C.MALE_BODIES}
+        parts = np.array([g for g in range(model.ngeom)
+                          if model.geom_bodyid[g] in male_bodies and model.geom_contype[g]])
+
+        def adr(names: tuple[str, ...]) -> np.ndarray:
+            return np.array([model.sensor_adr[model.sensor(n).id] + np.arange(3) for n in names])
+
         return cls(
             tcp_site=model.site(C.TCP_SITE).id, grasp_site=model.site(C.GRASP_SITE).id,
             flange_site=model.site(C.FLANGE_SITE).id, gripper_body=gripper,
             gripper_mass=float(model.body_subtreemass[gripper]),
             human_geoms=human, robot_geoms=robot,
             human_rbound=model.geom_rbound[human], robot_rbound=model.geom_rbound[robot],
-            is_human=is_human, is_robot=is_robot,
+            is_human=is_human, is_robot=is_robot, part_geoms=parts, part_rbound=model.geom_rbound[parts],
+            part_force_adr=adr(C.PART_CONTACT_SENSORS), human_force_adr=adr(C.HUMAN_CONTACT_SENSORS),
         )
 
 

@@ -3,7 +3,6 @@ in the running loop."""
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
@@ -61,3 +60,30 @@ def _ft_step_time_constant(pushing: bool) -> float:
 def test_ft_low_pass_has_its_time_constant_in_the_running_loop(pushing: bool) -> None:
     tau = 1.0 / (2.0 * math.pi * DEFAULT_CUTOFF_HZ)
     assert _ft_step_time_constant(pushing) == pytest.approx(tau, rel=0.10)
+
+
+def _cooperation_run(force_fine: bool, monkeypatch: pytest.MonkeyPatch) -> dict[str, np.ndarray]:
+    from hit_sim.env.substeps import ContactForceHook
+    from hit_sim.trial import run_trial
+
+    if force_fine:
+        monkeypatch.setattr(ContactForceHook, "wants_fine_steps", lambda self, tcp: True)
+    r = run_trial(Scenario(system="cooperation", seed=0, time_limit=25.0))
+    monkeypatch.undo()
+    return {"trace": r.trace, "metrics": r.metrics}
+
+
+def test_contact_forces_are_measured_on_every_physics_step(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The advance runs single steps whenever contact is possible: stepping every physics step singly
+    finds the same per-tick maxima, and the trial has robot-part contact to find."""
+    gated = _cooperation_run(False, monkeypatch)
+    every = _cooperation_run(True, monkeypatch)
+    n = len(gated["trace"]["t"])
+    for key in ("part_force", "human_contact_force"):
+        assert gated["trace"][key].shape == (n,)
+        # (equal but for rounding: one multi-step mj_step call and single calls round alike but for ~1e-10)
+        np.testing.assert_allclose(gated["trace"][key], every["trace"][key], rtol=1e-6, atol=1e-6)
+    m = gated["metrics"]
+    assert m["max_part_force"] == pytest.approx(float(gated["trace"]["part_force"].max()))
+    assert m["max_human_contact_force"] == pytest.approx(float(gated["trace"]["human_contact_force"].max()))
+    assert m["max_part_force"] > 1.0  # the guided push pressed a part

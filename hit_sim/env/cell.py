@@ -35,7 +35,13 @@ import numpy as np
 from hit_sim import constants as C
 from hit_sim.config import Scenario
 from hit_sim.control.modules import Observation, PushOutcome, RobotAction, TcpCommand
-from hit_sim.env.substeps import GuidanceHook, InsertionHook, PushHook, SubstepHook
+from hit_sim.env.substeps import (
+    ContactForceHook,
+    GuidanceHook,
+    InsertionHook,
+    PushHook,
+    SubstepHook,
+)
 from hit_sim.errors import HitSimError
 from hit_sim.human.agent import RobotView
 from hit_sim.metrics import MetricsAccumulator
@@ -104,9 +110,11 @@ class CellEnv:
         self.push = PushHook(w, self.scenario.control.push_force)
         self.guidance = GuidanceHook(w, self.metrics_acc)
         self.insertion_rules = InsertionHook(w)
+        self.contact = ContactForceHook(w)
         # Order matters after each substep: the guidance's work, then the insertion rules (which may
-        # latch a part), then the push's force test.
-        self.hooks: tuple[SubstepHook, ...] = (self.guidance, self.insertion_rules, self.push)
+        # latch a part), then the push's force test, then the contact forces (whose protective stop
+        # overrides any set point).
+        self.hooks: tuple[SubstepHook, ...] = (self.guidance, self.insertion_rules, self.push, self.contact)
         self.tick = 0
         self.termination = None
         self._busy = False
@@ -217,6 +225,8 @@ class CellEnv:
             self._switch_tick = self.tick
         if self.tick - self._switch_tick < window:
             qdot = np.mean(self._qdot_hist, axis=0)
+        if self.contact.stopped(d.time):
+            qdot = np.zeros(6)
         d.ctrl[w.arm.actuators] = qdot
         self.push.begin_tick(cmd, self.tick * self.dt_tick)
         self.timer.lap("control")
@@ -245,7 +255,10 @@ class CellEnv:
         w = self.world
         d = w.data
         human = w.human
-        self.recorder.record(human_force=human.coupling.force.copy() if human.guiding else np.zeros(3))
+        contact = self.contact
+        self.recorder.record(human_force=human.coupling.force.copy() if human.guiding else np.zeros(3),
+                             part_force=contact.part_force, human_contact_force=contact.human_force)
+        self.metrics_acc.add_contact_forces(contact.part_force, contact.human_force)
         elapsed = self.timer.lap("physics")
         # "physics" is MuJoCo's time alone; the Python around the steps (the contact loop's
         # per-step work, the insertion rules) is the contact loop's.
@@ -264,6 +277,7 @@ class CellEnv:
         m, d = w.model, w.data
         t0 = self.tick * self.dt_tick
         t_next = (self.tick + 1) * self.dt_tick
+        self.contact.begin_tick()
         fine = any(h.wants_fine_steps(self._tcp) for h in self.hooks)
         step_time = 0.0
         if fine:
@@ -309,7 +323,8 @@ class CellEnv:
             time_limit=sc.time_limit, termination=self.termination or "running", duration=float(w.data.time),
             ticks=self.tick + 1, n_assembled=sum(w.insertion.assembled), push_attempts=len(events),
             failed_pushes=sum(1 for e in events if not e.success), adjustments=int(sum(w.human.adjustments)),
-            ik_failures=w.controller.ik_failures, trace=self.trace() if trace is None else trace)
+            ik_failures=w.controller.ik_failures, protective_stops=self.contact.protective_stops,
+            trace=self.trace() if trace is None else trace)
 
     def _check_end(self, action: RobotAction) -> bool:
         w = self.world

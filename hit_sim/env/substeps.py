@@ -11,9 +11,11 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from hit_sim import constants as C
 from hit_sim.control.modules import PUSH_TIMEOUT, PushOutcome, TcpCommand
 from hit_sim.insertion import PartState
 from hit_sim.metrics import MetricsAccumulator
+from hit_sim.monitors import contact_forces, robot_contact_possible
 from hit_sim.vec import norm
 from hit_sim.world import World
 
@@ -21,6 +23,15 @@ from hit_sim.world import World
 NEAR_PART_XY = 0.04  # [m] (chosen)
 # ... and at most this far above it.
 NEAR_PART_Z = 0.03  # [m] (chosen)
+# Single steps whenever a robot geom is within this of a human or part geom at a tick: the robot
+# (TCP at most 1 m/s, UR5e datasheet) and the hand (below 2 m/s: the subjects' fastest
+# minimum-jerk reaches peak near 1.5 m/s) cannot close a wider gap within one 33 ms tick.
+CONTACT_HORIZON = (C.UR5E_MAX_TCP_SPEED + 2.0) / C.TRACKING_HZ  # [m]
+# The protective stop: the robot stops when a contact with the human exceeds this share of the
+# body region's ISO/TS 15066 quasi-static limit (chosen: room for the stopping distance) ...
+PROTECTIVE_STOP_SHARE = 0.5
+# ... and holds still this long before the modules move it again (chosen).
+PROTECTIVE_STOP_HOLD = 0.5  # [s]
 
 
 class SubstepHook:
@@ -155,4 +166,49 @@ class PushHook(SubstepHook):
         return idx.gripper_mass * float(self._acc[5]) - (float(R[6]) * f0 + float(R[7]) * f1 + float(R[8]) * f2)
 
 
-__all__ = ["GuidanceHook", "InsertionHook", "PushHook", "SubstepHook"]
+class ContactForceHook(SubstepHook):
+    """The robot-part and robot-human contact forces on every physics step where they can occur.
+
+    A coarse advance steps many physics steps in one ``mj_step`` call and shows only the last,
+    so the advance runs single steps whenever a robot geom is within ``CONTACT_HORIZON`` of a
+    part or the human; the forces come from MuJoCo's contact sensors (evaluated inside
+    ``mj_step``). A robot-human force above ``PROTECTIVE_STOP_SHARE`` of the body region's
+    ISO/TS 15066 limit stops the arm (its velocity set points zeroed) for ``PROTECTIVE_STOP_HOLD``.
+    """
+
+    def __init__(self, world: World) -> None:
+        self.world = world
+        self.stop_limits = tuple(PROTECTIVE_STOP_SHARE * f for f in C.HUMAN_CONTACT_LIMITS)
+        self.part_force = 0.0  # [N] the tick's largest robot-part force
+        self.human_force = 0.0  # [N] the tick's largest robot-human force
+        self.stopped_until = -1.0  # [s] physics time the protective stop holds until
+        self.protective_stops = 0
+
+    def begin_tick(self) -> None:
+        self.part_force = self.human_force = 0.0
+
+    def wants_fine_steps(self, tcp: np.ndarray) -> bool:
+        w = self.world
+        return robot_contact_possible(w.model, w.data, w.index, CONTACT_HORIZON)
+
+    def stopped(self, t: float) -> bool:
+        """Whether the protective stop holds the arm at physics time ``t`` [s]."""
+        return t < self.stopped_until
+
+    def after_substep(self) -> None:
+        w = self.world
+        part, hand, forearm = contact_forces(w.data, w.index)
+        self.part_force = max(self.part_force, part)
+        self.human_force = max(self.human_force, hand, forearm)
+        if hand > self.stop_limits[0] or forearm > self.stop_limits[1]:
+            d = w.data
+            if not self.stopped(d.time):
+                self.protective_stops += 1
+            self.stopped_until = d.time + PROTECTIVE_STOP_HOLD
+            d.ctrl[w.arm.actuators] = 0.0
+
+    def after_coarse_advance(self) -> None:
+        self.after_substep()
+
+
+__all__ = ["ContactForceHook", "GuidanceHook", "InsertionHook", "PushHook", "SubstepHook"]
