@@ -95,6 +95,10 @@ UR5E_JOINT_RANGE = (
 )
 UR5E_MAX_JOINT_SPEED = math.radians(180.0)  # [rad/s] UR5e datasheet, every joint
 UR5E_MAX_TCP_SPEED = 1.0  # [m/s] UR5e datasheet
+# Default accelerations of URScript's motion commands (Universal Robots, "The URScript Programming
+# Language", movej/speedj a = 1.4 rad/s^2, movel/speedl a = 1.2 m/s^2).
+URSCRIPT_JOINT_ACCEL = 1.4  # [rad/s^2]
+URSCRIPT_TOOL_ACCEL = 1.2  # [m/s^2]
 # Rated joint torques [N m] (UR5e datasheet: size 3 joints 150, size 1 joints 28).
 UR5E_JOINT_TORQUE = (150.0, 150.0, 150.0, 28.0, 28.0, 28.0)
 # Wrist F/T sensor (UR5e datasheet): range and precision.

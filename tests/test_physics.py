@@ -87,3 +87,36 @@ def test_contact_forces_are_measured_on_every_physics_step(monkeypatch: pytest.M
     assert m["max_part_force"] == pytest.approx(float(gated["trace"]["part_force"].max()))
     assert m["max_human_contact_force"] == pytest.approx(float(gated["trace"]["human_contact_force"].max()))
     assert m["max_part_force"] > 1.0  # the guided push pressed a part
+
+
+def test_joint_velocity_commands_ramp_at_the_urscript_acceleration() -> None:
+    """A step in the commanded joint velocities reaches the set points as a ramp at 1.4 rad/s^2 (the
+    joint that changes most) inside mj_step, and the arm follows without a torque at its limit."""
+    import mujoco
+
+    from hit_sim import constants as C
+
+    sc = Scenario(system="coexistence", seed=0, time_limit=3.0)
+    env = CellEnv(sc)
+    env.reset()
+    w = env.world
+    m, d = w.model, w.data
+    target = np.array([0.3, -0.2, 0.25, 0.0, 0.0, 0.1])  # [rad/s]: a step no servo could follow
+    jac = np.zeros((3, m.nv))
+    from hit_sim.robot.controller import ramp_rates
+
+    peak_acc, sat = 0.0, 0
+    qd_prev = d.act[w.arm.act].copy()
+    for _ in range(15):  # 0.5 s of 30 Hz ticks
+        mujoco.mj_jacSite(m, d, jac, None, w.index.tcp_site)
+        d.ctrl[w.arm.actuators] = ramp_rates(target, d.act[w.arm.act], jac[:, w.arm.qvel], env.dt_tick)
+        for _ in range(17):
+            mujoco.mj_step(m, d)
+            qd = d.act[w.arm.act].copy()
+            peak_acc = max(peak_acc, float(np.max(np.abs(qd - qd_prev))) / m.opt.timestep)
+            qd_prev = qd
+            sat += int(np.any(np.abs(d.actuator_force[w.arm.actuators])
+                              >= m.actuator_forcerange[w.arm.actuators, 1] - 1e-9))
+    assert peak_acc == pytest.approx(C.URSCRIPT_JOINT_ACCEL, rel=0.02)  # ramps at the limit, not beyond
+    np.testing.assert_allclose(d.act[w.arm.act], target, atol=1e-9)  # and arrives (0.3 / 1.4 = 0.21 s)
+    assert sat == 0

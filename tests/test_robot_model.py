@@ -61,7 +61,8 @@ def _step_random_velocities(model: mujoco.MjModel, data: mujoco.MjData, rng: np.
     per_hold = round(0.1 / model.opt.timestep)
     for _ in range(round(seconds / 0.1)):
         if has_arm:
-            data.ctrl[[model.actuator(a).id for a in C.ARM_ACTUATORS]] = rng.uniform(-speed, speed, size=6)
+            arm = [model.actuator(a).id for a in C.ARM_ACTUATORS]
+            data.act[model.actuator_actadr[arm]] = rng.uniform(-speed, speed, size=6)  # the set points
             data.ctrl[model.actuator(C.GRIPPER_ACTUATOR).id] = rng.uniform(0.0, C.HANDE_FINGER_TRAVEL)
         elif model.nu:
             lo, hi = model.actuator_ctrlrange.T
@@ -204,8 +205,12 @@ def test_joint_ranges_and_velocity_limits() -> None:
         act = model.actuator(a)
         assert act.trntype[0] == mujoco.mjtTrn.mjTRN_JOINT
         assert model.joint(act.trnid[0]).name == a + "_joint"
-        np.testing.assert_allclose(act.ctrlrange, [-vmax, vmax], atol=1e-6)
-        assert act.ctrllimited[0]
+        # The velocity set point is the activation (limited to 180 deg/s); the control is its rate,
+        # limited to URScript's default joint acceleration.
+        assert act.dyntype[0] == mujoco.mjtDyn.mjDYN_INTEGRATOR
+        np.testing.assert_allclose(act.actrange, [-vmax, vmax], atol=1e-6)
+        np.testing.assert_allclose(act.ctrlrange, [-1.4, 1.4], atol=1e-6)
+        assert act.ctrllimited[0] and act.actlimited[0]
     torques = [model.actuator(a).forcerange[1] for a in C.ARM_ACTUATORS]
     np.testing.assert_allclose(torques, [150, 150, 150, 28, 28, 28])
 
@@ -296,7 +301,7 @@ def test_ft_updates_every_physics_step() -> None:
 def test_commanded_joint_velocities_are_tracked(command: tuple[float, ...]) -> None:
     model, data = _load_robot()
     cmd = np.asarray(command)
-    data.ctrl[:6] = cmd
+    data.act[:6] = cmd  # the set points at once
     worst = 0.0
     while data.time < 0.5 - 1e-9:
         mujoco.mj_step(model, data)

@@ -46,6 +46,7 @@ from hit_sim.errors import HitSimError
 from hit_sim.human.agent import RobotView
 from hit_sim.metrics import MetricsAccumulator
 from hit_sim.monitors import human_robot_contact, separation
+from hit_sim.robot.controller import apply_joint_velocities, ramp_rates
 from hit_sim.trace import TraceRecorder
 from hit_sim.vec import norm
 from hit_sim.world import World, build_world
@@ -122,6 +123,7 @@ class CellEnv:
         self._switch_tick = -10**9
         self._qdot_hist: list[np.ndarray] = []
         self._acc = np.zeros(6)
+        self._jac = np.zeros((3, w.model.nv))
         self._prev_tcp = w.data.site_xpos[w.index.tcp_site].copy()
         self.timer.lap("setup")
         self.wall0 = time.perf_counter()
@@ -226,8 +228,17 @@ class CellEnv:
         if self.tick - self._switch_tick < window:
             qdot = np.mean(self._qdot_hist, axis=0)
         if self.contact.stopped(d.time):
-            qdot = np.zeros(6)
-        d.ctrl[w.arm.actuators] = qdot
+            apply_joint_velocities(d, w.arm, np.zeros(6))
+        elif action.mode == C.COOPERATION_MODE:
+            # Guided: the admittance's set points at once (its loop is not stable behind the ramp's
+            # lag yet; an open item of issue 15).
+            apply_joint_velocities(d, w.arm, qdot)
+        else:
+            # The set points ramp toward qdot over the tick inside mj_step (the actuators integrate
+            # their rates), at URScript's default accelerations.
+            mujoco.mj_jacSite(w.model, d, self._jac, None, w.index.tcp_site)
+            d.ctrl[w.arm.actuators] = ramp_rates(qdot, d.act[w.arm.act], self._jac[:, w.arm.qvel],
+                                                 self.dt_tick)
         self.push.begin_tick(cmd, self.tick * self.dt_tick)
         self.timer.lap("control")
 

@@ -16,6 +16,7 @@ from hit_sim.control.modules import PUSH_TIMEOUT, PushOutcome, TcpCommand
 from hit_sim.insertion import PartState
 from hit_sim.metrics import MetricsAccumulator
 from hit_sim.monitors import contact_forces, robot_contact_possible
+from hit_sim.robot.controller import apply_joint_velocities
 from hit_sim.vec import norm
 from hit_sim.world import World
 
@@ -146,7 +147,7 @@ class PushHook(SubstepHook):
         floor = self._floor_z
         overrun = (floor is not None and tcp_z < floor) or d.time - self._t_start > PUSH_TIMEOUT
         if reached or overrun:
-            d.ctrl[w.arm.actuators] = 0.0
+            apply_joint_velocities(d, w.arm, np.zeros(6))
             self._outcome = PushOutcome(t=d.time, tcp_z=tcp_z, force_reached=reached)
             self.active = self._was_pushing = False
 
@@ -205,7 +206,7 @@ class ContactForceHook(SubstepHook):
             if not self.stopped(d.time):
                 self.protective_stops += 1
             self.stopped_until = d.time + PROTECTIVE_STOP_HOLD
-            d.ctrl[w.arm.actuators] = 0.0
+            apply_joint_velocities(d, w.arm, np.zeros(6))
 
     def after_coarse_advance(self) -> None:
         self.after_substep()

@@ -86,6 +86,7 @@ class ArmIndices:
     qpos: np.ndarray  # (6,) int
     qvel: np.ndarray  # (6,) int
     actuators: np.ndarray  # (6,) int
+    act: np.ndarray  # (6,) int: the activations (velocity set points [rad/s]) of the arm's actuators
     gripper_actuator: int
 
     @classmethod
@@ -100,6 +101,7 @@ class ArmIndices:
             qpos=np.array([j.qposadr[0] for j in joints]),
             qvel=np.array([j.dofadr[0] for j in joints]),
             actuators=np.array(acts),
+            act=np.array([model.actuator_actadr[a] for a in acts]),
             gripper_actuator=grip,
         )
 
@@ -248,5 +250,21 @@ class ArmController:
 
 
 def apply_joint_velocities(data: mujoco.MjData, idx: ArmIndices, qdot: np.ndarray) -> None:
-    """Write commanded joint velocities (6,) [rad/s] into the arm's velocity actuators."""
-    data.ctrl[idx.actuators] = qdot
+    """Set the arm's velocity set points (6,) [rad/s] at once (no ramp: a stop, or a test's command)."""
+    data.act[idx.act] = qdot
+    data.ctrl[idx.actuators] = 0.0
+
+
+def ramp_rates(qdot_target: np.ndarray, qdot_set: np.ndarray, jac_tcp: np.ndarray, duration: float,
+               joint_accel: float = C.URSCRIPT_JOINT_ACCEL, tool_accel: float = C.URSCRIPT_TOOL_ACCEL) -> np.ndarray:
+    """Set-point rates (6,) [rad/s^2] that take the set points ``qdot_set`` (6,) [rad/s] toward
+    ``qdot_target`` over ``duration`` [s], at most ``joint_accel`` on any joint and ``tool_accel``
+    at the TCP (``jac_tcp`` (3, 6) its translational Jacobian), as URScript's ``speedj`` ramps.
+
+    The whole change is scaled by one factor, so the joints keep their ratio (the TCP its path).
+    """
+    rate = (np.asarray(qdot_target, float) - qdot_set) / duration
+    peak = float(np.max(np.abs(rate)))
+    tool = norm(jac_tcp @ rate)
+    scale = min(1.0, joint_accel / peak if peak > 0.0 else 1.0, tool_accel / tool if tool > 0.0 else 1.0)
+    return rate * scale

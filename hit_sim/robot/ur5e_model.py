@@ -13,8 +13,12 @@ frame 6.
 
 Dynamics. Link masses and centres of mass are UR's; link inertias are those of
 solid cylinders around the link geometry (chosen: UR publishes no inertia
-tensors in that table). Joints are driven by velocity actuators (``kv`` gains
-chosen) whose force is limited to the rated joint torque; gravity is
+tensors in that table). Joints are driven by velocity servos (``kv`` gains
+chosen) whose force is limited to the rated joint torque. Each servo's velocity
+set point is its activation (``act``, limited to 180 deg/s), which integrates
+the control: ``ctrl`` is the set point's rate [rad/s^2], limited to URScript's
+default joint acceleration, so commands ramp inside ``mj_step`` as a UR5e's
+``speedj`` ramps them. Gravity is
 compensated through the actuators (``gravcomp`` + ``actuatorgravcomp``), so
 contacts and external forces still act on the arm and show on the wrist F/T
 sensor.
@@ -272,10 +276,11 @@ def robot_xml() -> str:
     add("  </equality>")
     add("  <actuator>")
     for j, a, kv, tau in zip(C.ARM_JOINTS, C.ARM_ACTUATORS, KV, C.UR5E_JOINT_TORQUE, strict=True):
-        vmax = C.UR5E_MAX_JOINT_SPEED
+        vmax, amax = C.UR5E_MAX_JOINT_SPEED, C.URSCRIPT_JOINT_ACCEL
         add(
-            f'    <velocity name="{a}" joint="{j}" kv="{kv}" ctrlrange="{-vmax:.6f} {vmax:.6f}" '
-            f'forcerange="{-tau} {tau}"/>'
+            f'    <general name="{a}" joint="{j}" dyntype="integrator" gainprm="{kv}" biastype="affine" '
+            f'biasprm="0 0 {-kv}" ctrlrange="{-amax:.6f} {amax:.6f}" actlimited="true" '
+            f'actrange="{-vmax:.6f} {vmax:.6f}" forcerange="{-tau} {tau}"/>'
         )
     add(
         f'    <position name="{C.GRIPPER_ACTUATOR}" joint="{C.FINGER_JOINTS[0]}" kp="{GRIPPER_KP}" '
