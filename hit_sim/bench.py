@@ -160,6 +160,85 @@ def bench_env(repeats: int = 3, time_limit: float = 30.0) -> dict[str, Any]:
             "run_trial_ticks_per_s": _stats(native)}
 
 
+def bench_fidelity(time_limit: float = 60.0, seed: int = 0,
+                   systems: Sequence[str] = ("hit", "coexistence", "cooperation")) -> dict[str, Any]:
+    """What the physical-fidelity work of issue 15 costs a HIT trial, and actuator saturation.
+
+    * ``contact_forces``: the HIT trial's wall time with the contact-force gating (single steps
+      whenever a robot geom is near a part or the human) over its wall time without it;
+    * ``ft_low_pass`` and ``ramp``: the time of the F/T read (exact-gain filter) and of the ramp
+      (TCP Jacobian and rates, once per tick), per call times the calls of a trial, as a share of
+      the trial's wall time;
+    * ``saturated_steps``: per system, the physics steps in which any arm actuator's torque is at
+      its limit (counted on every step: the trial is stepped singly).
+    """
+    import mujoco
+
+    from hit_sim.config import Scenario
+    from hit_sim.env.substeps import ContactForceHook, SubstepHook
+    from hit_sim.robot.controller import ramp_rates
+    from hit_sim.trial import Trial
+
+    def hit_trial(gated: bool) -> tuple[float, Trial]:
+        original = ContactForceHook.wants_fine_steps
+        if not gated:
+            ContactForceHook.wants_fine_steps = lambda self, tcp: False  # type: ignore[method-assign]
+        try:
+            trial = Trial(Scenario(system="hit", seed=seed, time_limit=time_limit))
+            r = trial.run()
+        finally:
+            ContactForceHook.wants_fine_steps = original  # type: ignore[method-assign]
+        return r.timings["wall"], trial
+
+    walls_on, walls_off = [], []
+    for _ in range(2):
+        walls_off.append(hit_trial(False)[0])
+        wall, trial = hit_trial(True)
+        walls_on.append(wall)
+    wall = statistics.median(walls_on)
+    env = trial.env
+    w = env.world
+    m, d = w.model, w.data
+    reads = env.tick + 1 + int(np.sum(env.recorder.arrays()["mode"] == 0))  # a read per tick, pushes more
+    n = 2000
+    t0 = time.perf_counter()
+    for _ in range(n):
+        d.time += m.opt.timestep
+        w.perception.read_ft(d)
+    ft_s = (time.perf_counter() - t0) / n
+    jac = np.zeros((3, m.nv))
+    qd = np.zeros(6)
+    t0 = time.perf_counter()
+    for _ in range(n):
+        mujoco.mj_jacSite(m, d, jac, None, w.index.tcp_site)
+        ramp_rates(qd + 0.1, qd, jac[:, w.arm.qvel], env.dt_tick)
+    ramp_s = (time.perf_counter() - t0) / n
+    cost = {"contact_forces": statistics.median(walls_on) / statistics.median(walls_off) - 1.0,
+            "ft_low_pass": ft_s * reads / wall, "ramp": ramp_s * (env.tick + 1) / wall}
+
+    class _Saturation(SubstepHook):
+        def __init__(self, world) -> None:  # noqa: ANN001 - a World
+            self.world, self.steps = world, 0
+
+        def wants_fine_steps(self, tcp: np.ndarray) -> bool:
+            return True
+
+        def after_substep(self) -> None:
+            a = self.world.arm.actuators
+            mm, dd = self.world.model, self.world.data
+            self.steps += int(np.any(np.abs(dd.actuator_force[a]) >= mm.actuator_forcerange[a, 1] - 1e-9))
+
+    saturated = {}
+    for system in systems:
+        trial = Trial(Scenario(system=system, seed=seed, time_limit=time_limit))
+        hook = _Saturation(trial.world)
+        trial.env.hooks = (*trial.env.hooks, hook)
+        trial.run()
+        saturated[system] = hook.steps
+    return {"cost_share_of_hit_trial": cost, "total_cost": float(sum(cost.values())),
+            "saturated_steps": saturated, "time_limit": time_limit, "seed": seed}
+
+
 def bench_trackers() -> dict[str, Any]:
     from hit_sim.intention.bench import benchmark_updates
 
@@ -248,6 +327,8 @@ def run_all(quick: bool = False, progress: Callable[[str], None] | None = None) 
     report["trials"] = bench_trials(repeats=1 if quick else 3, time_limit=20.0 if quick else 60.0)
     say("environment")
     report["env"] = bench_env(repeats=1 if quick else 3, time_limit=10.0 if quick else 30.0)
+    say("fidelity")
+    report["fidelity"] = bench_fidelity(time_limit=20.0 if quick else 60.0)
     say("trackers")
     report["trackers"] = bench_trackers()
     say("render")
@@ -303,6 +384,12 @@ def format_report(r: dict[str, Any]) -> str:
     lines.append(f"environment: {ev['random_policy_steps_per_s']['median']:.0f} steps/s under a random policy, "
                  f"{ev['hit_policy_steps_per_s']['median']:.0f} under the HIT system (Gymnasium face); "
                  f"run_trial {ev['run_trial_ticks_per_s']['median']:.0f} ticks/s")
+    fi = r.get("fidelity")
+    if fi:
+        cost = ", ".join(f"{k} {100 * v:.1f}%" for k, v in fi["cost_share_of_hit_trial"].items())
+        sat = ", ".join(f"{k} {v}" for k, v in fi["saturated_steps"].items())
+        lines.append(f"physical fidelity (issue 15): cost on a HIT trial {cost} (total "
+                     f"{100 * fi['total_cost']:.1f}%); saturated actuator steps per trial: {sat}")
     tr = r["trackers"]
     lines.append(f"tracker updates: low {tr['low_update_ms']:.3f} ms, high {tr['high_update_ms']:.3f} ms (median)")
     rd = r["render"]

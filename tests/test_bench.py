@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from hit_sim import bench
 
 
@@ -50,3 +52,12 @@ def test_targets_and_report_name_what_is_missed() -> None:
     assert "of the rest of the loop (besides MuJoCo's step): control" in text
     assert "render: unavailable (no GL)" in text
     assert "environment: 180 steps/s under a random policy, 540 under the HIT system" in text
+
+
+def test_fidelity_figures_report_each_fix_and_saturation() -> None:
+    fi = bench.bench_fidelity(time_limit=3.0, systems=("coexistence",))
+    cost = fi["cost_share_of_hit_trial"]
+    assert set(cost) == {"contact_forces", "ft_low_pass", "ramp"}
+    assert all(np.isfinite(v) for v in cost.values())
+    assert fi["total_cost"] == sum(cost.values())
+    assert isinstance(fi["saturated_steps"]["coexistence"], int) and fi["saturated_steps"]["coexistence"] >= 0
