@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import mujoco
@@ -21,7 +22,7 @@ from hit_sim.perception import (
     SkeletonDetector,
     fuse_detections,
 )
-from hit_sim.perception.ft import low_pass_alpha
+from hit_sim.perception.ft import low_pass_time_constant
 
 # Two cameras looking at a mocap wrist at (0, 0, 0.5): "top" from 1.5 m above
 # (MuJoCo cameras look along -z), "side" from 2 m along +x. The forearm sticks
@@ -318,17 +319,22 @@ def test_ft_sensor_reads_the_model_and_low_passes() -> None:
     exact = FTSensor(model, np.random.default_rng(0), noise=False).read(data)
     assert abs(exact.force[2]) == pytest.approx(1.5 * 9.81, rel=1e-6)
     sensor = FTSensor(model, np.random.default_rng(0))
-    readings = [sensor.read(data) for _ in range(5000)]
+    readings = []
+    for _ in range(5000):  # a read every 2 ms of simulated time
+        data.time += 0.002
+        readings.append(sensor.read(data))
     raw = np.array([r.force for r in readings])[500:]
     low = np.array([r.force_filtered for r in readings])[500:]
     np.testing.assert_allclose(low.mean(axis=0), exact.force, atol=0.1)
     assert np.all(low.std(axis=0) < 0.3 * raw.std(axis=0))
-    # The first sample starts the filter; the next moves it by the gain toward the input.
+    # The first sample starts the filter; one 2 ms later moves it by the exact gain toward the input.
     step = FTSensor(model, np.random.default_rng(0), noise=False)
     first = step.read(data).force_filtered.copy()
     data.sensordata[:] = 0.0
+    data.time += 0.002
     second = step.read(data).force_filtered
-    np.testing.assert_allclose(second, (1.0 - low_pass_alpha(10.0, 0.002)) * first, rtol=1e-15)
+    gain = math.exp(-0.002 / low_pass_time_constant(10.0))
+    np.testing.assert_allclose(second, gain * first, rtol=1e-12)  # (the 2 ms as a difference of times)
     with pytest.raises(ModelError, match="sensor 'nope' does not exist"):
         FTSensor(model, np.random.default_rng(0), force_sensor="nope")
 

@@ -35,11 +35,18 @@ import numpy as np
 from hit_sim import constants as C
 from hit_sim.config import Scenario
 from hit_sim.control.modules import Observation, PushOutcome, RobotAction, TcpCommand
-from hit_sim.env.substeps import GuidanceHook, InsertionHook, PushHook, SubstepHook
+from hit_sim.env.substeps import (
+    ContactForceHook,
+    GuidanceHook,
+    InsertionHook,
+    PushHook,
+    SubstepHook,
+)
 from hit_sim.errors import HitSimError
 from hit_sim.human.agent import RobotView
 from hit_sim.metrics import MetricsAccumulator
 from hit_sim.monitors import human_robot_contact, separation
+from hit_sim.robot.controller import apply_joint_velocities, ramp_rates
 from hit_sim.trace import TraceRecorder
 from hit_sim.vec import norm
 from hit_sim.world import World, build_world
@@ -104,9 +111,11 @@ class CellEnv:
         self.push = PushHook(w, self.scenario.control.push_force)
         self.guidance = GuidanceHook(w, self.metrics_acc)
         self.insertion_rules = InsertionHook(w)
+        self.contact = ContactForceHook(w)
         # Order matters after each substep: the guidance's work, then the insertion rules (which may
-        # latch a part), then the push's force test.
-        self.hooks: tuple[SubstepHook, ...] = (self.guidance, self.insertion_rules, self.push)
+        # latch a part), then the push's force test, then the contact forces (whose protective stop
+        # overrides any set point).
+        self.hooks: tuple[SubstepHook, ...] = (self.guidance, self.insertion_rules, self.push, self.contact)
         self.tick = 0
         self.termination = None
         self._busy = False
@@ -114,6 +123,7 @@ class CellEnv:
         self._switch_tick = -10**9
         self._qdot_hist: list[np.ndarray] = []
         self._acc = np.zeros(6)
+        self._jac = np.zeros((3, w.model.nv))
         self._prev_tcp = w.data.site_xpos[w.index.tcp_site].copy()
         self.timer.lap("setup")
         self.wall0 = time.perf_counter()
@@ -217,7 +227,18 @@ class CellEnv:
             self._switch_tick = self.tick
         if self.tick - self._switch_tick < window:
             qdot = np.mean(self._qdot_hist, axis=0)
-        d.ctrl[w.arm.actuators] = qdot
+        if self.contact.stopped(d.time):
+            apply_joint_velocities(d, w.arm, np.zeros(6))
+        elif action.mode == C.COOPERATION_MODE:
+            # Guided: the admittance's set points at once (its loop is not stable behind the ramp's
+            # lag yet; an open item of issue 15).
+            apply_joint_velocities(d, w.arm, qdot)
+        else:
+            # The set points ramp toward qdot over the tick inside mj_step (the actuators integrate
+            # their rates), at URScript's default accelerations.
+            mujoco.mj_jacSite(w.model, d, self._jac, None, w.index.tcp_site)
+            d.ctrl[w.arm.actuators] = ramp_rates(qdot, d.act[w.arm.act], self._jac[:, w.arm.qvel],
+                                                 self.dt_tick)
         self.push.begin_tick(cmd, self.tick * self.dt_tick)
         self.timer.lap("control")
 
@@ -245,7 +266,10 @@ class CellEnv:
         w = self.world
         d = w.data
         human = w.human
-        self.recorder.record(human_force=human.coupling.force.copy() if human.guiding else np.zeros(3))
+        contact = self.contact
+        self.recorder.record(human_force=human.coupling.force.copy() if human.guiding else np.zeros(3),
+                             part_force=contact.part_force, human_contact_force=contact.human_force)
+        self.metrics_acc.add_contact_forces(contact.part_force, contact.human_force)
         elapsed = self.timer.lap("physics")
         # "physics" is MuJoCo's time alone; the Python around the steps (the contact loop's
         # per-step work, the insertion rules) is the contact loop's.
@@ -264,6 +288,7 @@ class CellEnv:
         m, d = w.model, w.data
         t0 = self.tick * self.dt_tick
         t_next = (self.tick + 1) * self.dt_tick
+        self.contact.begin_tick()
         fine = any(h.wants_fine_steps(self._tcp) for h in self.hooks)
         step_time = 0.0
         if fine:
@@ -309,7 +334,8 @@ class CellEnv:
             time_limit=sc.time_limit, termination=self.termination or "running", duration=float(w.data.time),
             ticks=self.tick + 1, n_assembled=sum(w.insertion.assembled), push_attempts=len(events),
             failed_pushes=sum(1 for e in events if not e.success), adjustments=int(sum(w.human.adjustments)),
-            ik_failures=w.controller.ik_failures, trace=self.trace() if trace is None else trace)
+            ik_failures=w.controller.ik_failures, protective_stops=self.contact.protective_stops,
+            trace=self.trace() if trace is None else trace)
 
     def _check_end(self, action: RobotAction) -> bool:
         w = self.world
