@@ -18,3 +18,19 @@ class ConfigError(HitSimError, ValueError):
 
 class ModelError(HitSimError):
     """A MuJoCo model that cannot be built or lacks a required element."""
+
+
+class OutputError(HitSimError):
+    """An output folder or file that cannot be written, or would overwrite something not ours."""
+
+
+class PluginError(ConfigError):
+    """A plug-in (system, tracker, subject named by import path) without the interface it needs."""
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM arrived; ``signum`` says which (see :mod:`hit_sim.interrupt`)."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum

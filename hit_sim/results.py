@@ -14,28 +14,34 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import fcntl
+import hashlib
 import io
 import json
 import math
 import os
 import shutil
 import tempfile
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from hit_sim.errors import OutputError
+
 __all__ = [
     "METRIC_ORDER",
     "SUMMARY_METRICS",
     "SYSTEM_LABELS",
     "MetricStats",
+    "StagedFolder",
     "SystemSummary",
     "atomic_write_bytes",
     "atomic_write_json",
     "atomic_write_text",
+    "check_out_path",
     "format_csv_value",
     "mean_std",
     "staged_dir",
@@ -134,30 +140,194 @@ def write_trace_npz(path: str | Path, trace: Mapping[str, Any]) -> None:
     atomic_write_bytes(path, buffer.getvalue())
 
 
-@contextlib.contextmanager
-def staged_dir(target: str | Path) -> Iterator[Path]:
-    """Yield a fresh temporary folder beside ``target``; on success it becomes ``target``.
+def check_out_path(out: str | Path, what: str = "--out") -> Path:
+    """Check, before any work, that a folder ``out`` can be created or replaced here.
 
-    On an exception the temporary folder is removed and ``target`` is left as
-    it was. An existing ``target`` is replaced (the caller decides whether that
-    is allowed).
+    Walks up to the first existing ancestor: it must be a folder (not a file) that
+    this process may write into, and every new name on the way, the staging name
+    included, must fit the file system's name length. Nothing is created.
+
+    Returns:
+        ``out`` made absolute.
+
+    Raises:
+        OutputError: one line naming ``what``, the path and what is wrong.
     """
-    final = Path(target)
-    final.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.", suffix=".tmp", dir=final.parent))
-    os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes 0700
+    final = Path(os.path.abspath(out))
+    ancestor = final.parent
+    new_names = [final.name]
+    while not _exists(ancestor):
+        new_names.append(ancestor.name)
+        ancestor = ancestor.parent
+    name_max = _name_max(ancestor if ancestor.is_dir() else ancestor.parent)
+    for name in new_names:
+        if len(os.fsencode(name)) > name_max:
+            raise OutputError(f"{what}: folder name too long (got {len(os.fsencode(name))} bytes, {name[:40]}...; "
+                              f"expected at most {name_max} bytes per name here)")
+    if final.exists() and not final.is_dir():
+        raise OutputError(f"{what}: not a folder (got {final}; expected a new folder or a previous one's)")
+    if not ancestor.is_dir():
+        raise OutputError(f"{what}: {ancestor} is a file, not a folder (got {final}; expected a path under a folder)")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise OutputError(f"{what}: cannot write into {ancestor} (got {final}; expected a folder you may write to)")
+    return final
+
+
+def _exists(path: Path) -> bool:
+    try:
+        os.stat(path)
+    except FileNotFoundError:
+        return False
+    except OSError:  # a name too long, a file where a folder should be: not there as a folder
+        return False
+    return True
+
+
+def _name_max(folder: Path) -> int:
+    try:
+        return int(os.pathconf(folder, "PC_NAME_MAX"))
+    except (OSError, ValueError):
+        return 255
+
+
+def _staging_name(final: Path) -> str:
+    """A hidden name beside ``final``, the same for every writer of ``final``, short enough for any name."""
+    digest = hashlib.sha256(os.fsencode(final.name)).hexdigest()[:10]
+    return f".{final.name[:60]}.{digest}.hit_sim-tmp"
+
+
+class StagedFolder:
+    """A folder written beside its target under a hidden name, then renamed over it.
+
+    ``open()`` (before the work) creates the parents and the staging folder and locks
+    it, so an unwritable place fails before anything runs, and a second writer of the
+    same target is refused while the first is alive (the lock dies with its process,
+    even on SIGKILL; a dead writer's staging folder is cleared by the next one).
+    ``commit()`` renames the staging folder into place; ``abort()`` removes it and the
+    parents ``open()`` created.
+
+    Args:
+        target: the folder to write.
+        may_replace: given an existing ``target``, whether it may be replaced
+            (re-checked at ``commit()``: something may have appeared meanwhile).
+        what: names the target in messages (``--out``).
+    """
+
+    def __init__(self, target: str | Path, may_replace: Callable[[Path], bool] = lambda p: False,
+                 what: str = "--out") -> None:
+        self.final = check_out_path(target, what)
+        self.may_replace = may_replace
+        self.what = what
+        self.path = self.final.parent / _staging_name(self.final)
+        self._fd: int | None = None
+        self._made: list[Path] = []
+
+    def open(self) -> Path:
+        """Create and lock the staging folder; returns it.
+
+        Raises:
+            OutputError: the place is not writable, or another live process writes the same target.
+        """
+        missing: list[Path] = []
+        parent = self.final.parent
+        while not parent.exists():
+            missing.append(parent)
+            parent = parent.parent
+        try:
+            for folder in reversed(missing):
+                folder.mkdir()
+                self._made.append(folder)
+            self._take()
+        except OSError as exc:
+            self._remove_made()
+            raise OutputError(f"{self.what}: cannot create {self.final} ({exc.strerror or exc})") from None
+        os.chmod(self.path, 0o777 & ~_umask())
+        return self.path
+
+    def _take(self) -> None:
+        for _ in range(2):
+            try:
+                os.mkdir(self.path)
+            except FileExistsError:
+                fd = os.open(self.path, os.O_RDONLY)
+                try:
+                    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                except BlockingIOError:
+                    os.close(fd)
+                    raise OutputError(
+                        f"{self.what}: another hit_sim process is writing {self.final} "
+                        f"(got its staging folder {self.path.name}; expected one writer per folder)") from None
+                os.close(fd)
+                shutil.rmtree(self.path, ignore_errors=True)  # left by a writer that died
+                continue
+            self._fd = os.open(self.path, os.O_RDONLY)
+            fcntl.flock(self._fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            return
+        raise OutputError(f"{self.what}: cannot take the staging folder {self.path}")
+
+    def commit(self) -> Path:
+        """Rename the staging folder to the target (replacing a replaceable one); returns the target.
+
+        Raises:
+            OutputError: the target cannot be replaced or the rename fails; the
+                staging folder then stays, with everything written into it, and the
+                message says where.
+        """
+        old: Path | None = None
+        try:
+            if self.final.exists() or self.final.is_symlink():
+                if not self.final.is_dir() or self.final.is_symlink() or not self.may_replace(self.final):
+                    raise OutputError(
+                        f"{self.what}: {self.final} appeared meanwhile and is not one of ours, so it is left "
+                        f"alone; the results are in {self.path}")
+                old = self.final.parent / f"{self.path.name}.old"
+                shutil.rmtree(old, ignore_errors=True)
+                os.replace(self.final, old)
+            os.replace(self.path, self.final)
+        except OSError as exc:
+            raise OutputError(f"{self.what}: cannot move the results into {self.final} ({exc.strerror or exc}); "
+                              f"they are in {self.path}") from None
+        finally:
+            self._unlock()
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+        self._made = []
+        return self.final
+
+    def abort(self) -> None:
+        """Remove the staging folder and any parents ``open()`` created (idempotent)."""
+        shutil.rmtree(self.path, ignore_errors=True)
+        self._unlock()
+        self._remove_made()
+
+    def _unlock(self) -> None:
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
+
+    def _remove_made(self) -> None:
+        for folder in reversed(self._made):
+            with contextlib.suppress(OSError):
+                folder.rmdir()
+        self._made = []
+
+
+@contextlib.contextmanager
+def staged_dir(target: str | Path, may_replace: Callable[[Path], bool] = lambda p: True) -> Iterator[Path]:
+    """Yield a fresh staging folder for ``target``; on success it becomes ``target``.
+
+    On an exception (``KeyboardInterrupt`` included) the staging folder is removed and
+    ``target`` is left as it was. An existing ``target`` is replaced where
+    ``may_replace(target)`` (the caller decides what may be).
+    """
+    staged = StagedFolder(target, may_replace)
+    tmp = staged.open()
     try:
         yield tmp
     except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
+        staged.abort()
         raise
-    old: Path | None = None
-    if final.exists():
-        old = final.parent / f".{final.name}.old-{os.getpid()}"
-        os.replace(final, old)
-    os.replace(tmp, final)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
+    staged.commit()
 
 
 # --------------------------------------------------------------------------

@@ -3,13 +3,23 @@
 Writes ``metrics.json``, ``trace.npz``, ``scenario.resolved.yaml`` (rerunnable
 as is), ``version.json``, the figures (``output.figures``) and, with
 ``--video`` or ``output.video``, ``video.mp4``. Everything is written into a
-temporary folder beside the target and renamed at the end, so a run that fails
-leaves nothing half-written.
+hidden staging folder beside the target, created and locked before the trial
+starts, and renamed at the end, so a run that fails or is stopped leaves
+nothing half-written, and a second run into the same folder while the first is
+alive is refused.
 
-Bad input (a scenario that does not validate, a missing file, an unknown key,
-a bad option) exits with status 2 and one line on stderr,
-``hit_sim: error: <message>``, before any folder is created. A simulation that
-diverges is not an error of the command: its metrics record it.
+Checked before the trial (exit status 2, one line ``hit_sim: error: <message>``
+on stderr, nothing created): the scenario (a file that does not validate, a
+missing file, an unknown key, a bad option), the output folder (writable, not
+under a file, names that fit, and either new, empty or a previous run's folder:
+one holding only what a run writes), the plug-ins' interfaces
+(:mod:`hit_sim.plugins`), and the OpenGL backend when a video is asked for.
+
+A failure after the trial (a figure or the video) keeps the trial's results:
+the folder is written without the failed file and the message says where
+(exit 1). A trial that raises is one line with exit 1. SIGINT or SIGTERM stop
+the run with one line (exit 130 / 143) and remove the staging folder. A
+simulation that diverges is not an error of the command: its metrics record it.
 """
 
 from __future__ import annotations
@@ -27,12 +37,19 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, NoReturn
 
-from hit_sim.errors import ConfigError, HitSimError
+from hit_sim.errors import ConfigError, HitSimError, OutputError
 
-__all__ = ["build_parser", "default_out_dir", "main", "run_scenario"]
+__all__ = ["RUN_FILES", "AfterTrialError", "build_parser", "default_out_dir", "is_run_folder", "main",
+           "run_scenario"]
 
 PROG = "hit_sim"
-RUN_MARKERS = ("metrics.json", "version.json")  # files that identify a previous run folder
+# Everything a run writes: a folder holding only these (and a valid version.json) is a previous run's.
+RUN_FILES = frozenset({"metrics.json", "trace.npz", "scenario.resolved.yaml", "version.json", "video.mp4",
+                       "tracking.png", "trajectory_force.png"})
+
+
+class AfterTrialError(HitSimError):
+    """The trial ran and its results were written, but a later step (a figure, the video) failed."""
 
 
 class _OneLineParser(argparse.ArgumentParser):
@@ -73,17 +90,33 @@ def default_out_dir(name: str, seed: int, root: Path = Path("runs")) -> Path:
     return candidate
 
 
+def is_run_folder(folder: Path) -> bool:
+    """Whether ``folder`` is empty or a previous run's: only files a run writes, and its ``version.json``."""
+    import json
+
+    entries = list(folder.iterdir())
+    if not entries:
+        return True
+    if any(e.name not in RUN_FILES or e.is_symlink() or not e.is_file() for e in entries):
+        return False
+    try:
+        version = json.loads((folder / "version.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(version, dict) and "hit_sim" in version and (folder / "metrics.json").is_file()
+
+
 def _check_out_dir(out: Path) -> None:
     """An output folder may be new, empty, or a previous run's folder (then it is replaced)."""
-    if not out.exists():
-        return
-    if not out.is_dir():
-        raise ConfigError(f"--out: not a folder (got {out}; expected a new or empty folder, or a previous run's folder)")
-    entries = list(out.iterdir())
-    if entries and not any((out / m).is_file() for m in RUN_MARKERS):
-        raise ConfigError(
-            f"--out: folder exists and is not a hit_sim run (got {out}; "
-            "expected a new or empty folder, or a previous run's folder)"
+    from hit_sim.results import check_out_path
+
+    final = check_out_path(out)
+    if final.is_dir() and not is_run_folder(final):
+        others = sorted(e.name + ("/" if e.is_dir() else "") for e in final.iterdir() if e.name not in RUN_FILES)
+        listed = ", ".join(others[:3]) + (", ..." if len(others) > 3 else "")
+        raise OutputError(
+            f"--out: folder exists and is not a hit_sim run (got {out} holding {listed or 'an invalid version.json'}; "
+            "expected a new or empty folder, or a previous run's folder, which is replaced)"
         )
 
 
@@ -150,16 +183,25 @@ def run_scenario(
 ) -> tuple[Any, Path]:
     """Run ``scenario`` and write its folder ``out`` atomically.
 
+    The output folder is checked and its staging folder created before the trial
+    starts; a problem there raises :class:`~hit_sim.errors.OutputError` having run
+    nothing. The trial's own exceptions propagate with the staging folder removed.
+
     Args:
         scenario: a validated :class:`hit_sim.config.Scenario`.
-        out: target folder; replaced if it exists.
+        out: target folder: new, empty or a previous run's (then replaced).
         argv: the command line, recorded in ``version.json``.
         progress: called with the simulated time [s] as the trial advances.
 
     Returns:
         ``(TrialResult, out)``.
+
+    Raises:
+        AfterTrialError: a figure or the video failed after the trial; ``out``
+            holds everything else (the message says what is missing).
     """
-    from hit_sim.results import atomic_write_json, atomic_write_text, staged_dir, write_trace_npz
+    from hit_sim.plugins import check_plugins
+    from hit_sim.results import StagedFolder, atomic_write_json, atomic_write_text, write_trace_npz
     from hit_sim.scenario import dump_scenario
 
     write_figures = (
@@ -171,10 +213,14 @@ def run_scenario(
         if scenario.output.video else None
     )
     run_trial = _trial_runner()
-    started = datetime.now(timezone.utc)
-    t0 = time.perf_counter()
-    result = run_trial(scenario, progress=progress)
-    with staged_dir(out) as tmp:
+    check_plugins(scenario)
+    _check_out_dir(out)
+    staged = StagedFolder(out, is_run_folder)
+    tmp = staged.open()
+    try:
+        started = datetime.now(timezone.utc)
+        t0 = time.perf_counter()
+        result = run_trial(scenario, progress=progress)
         atomic_write_json(tmp / "metrics.json", result.metrics)
         write_trace_npz(tmp / "trace.npz", result.trace)
         atomic_write_text(
@@ -182,14 +228,43 @@ def run_scenario(
             "# Resolved by hit_sim.run: rerun with python -m hit_sim.run scenario.resolved.yaml\n"
             + dump_scenario(scenario),
         )
+        failed: list[tuple[str, str, str]] = []
         if write_figures is not None:
-            write_figures(result.trace, result.metrics, tmp)
+            try:
+                write_figures(result.trace, result.metrics, tmp)
+            except Exception as exc:  # the results are written; a plotting bug must not lose them
+                for png in tmp.glob("*.png"):
+                    png.unlink()
+                failed.append(("the figures", _describe(exc), ""))
         if write_video is not None:
-            from hit_sim.scene import build_model
+            try:
+                from hit_sim.scene import build_model
 
-            write_video(build_model(scenario.scene), result.trace, tmp / "video.mp4", cfg=scenario.output)
+                write_video(build_model(scenario.scene), result.trace, tmp / "video.mp4", cfg=scenario.output)
+            except Exception as exc:
+                failed.append(("the video", _describe(exc), "; render it with python -m hit_sim.render {out}"))
         atomic_write_json(tmp / "version.json", _versions(argv, started, time.perf_counter() - t0))
+    except BaseException:
+        staged.abort()
+        raise
+    final = staged.commit()
+    if failed:
+        what = " and ".join(f"{name} ({detail})" for name, detail, _ in failed)
+        hints = "".join(hint.format(out=final) for _, _, hint in failed)
+        raise AfterTrialError(f"{what} failed; the trial's results are in {final} without "
+                              f"{'them' if len(failed) > 1 else 'it'}{hints}")
     return result, out
+
+
+def _describe(exc: BaseException) -> str:
+    """``Type: message [at file:line]``, one line, for an unexpected exception."""
+    import traceback
+
+    text = f"{type(exc).__name__}: {' '.join(str(exc).split())}"[:300]
+    frames = traceback.extract_tb(exc.__traceback__)
+    if frames:
+        text += f" [at {Path(frames[-1].filename).name}:{frames[-1].lineno}]"
+    return text
 
 
 def _fmt_metric(value: Any, unit: str = "") -> str:
@@ -227,37 +302,54 @@ def _fail(message: str, status: int) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``python -m hit_sim.run``; returns the exit status."""
+    from hit_sim.interrupt import exit_status, quiet_signals, signal_name, stop_on_signals
+
     os.environ.setdefault("MUJOCO_GL", "egl")  # before anything imports an OpenGL backend
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
-
-    from hit_sim.scenario import apply_overrides, load_scenario
-
+    out: Path | None = None
     try:
-        scenario = load_scenario(args.scenario, args.overrides)
-        if args.seed is not None:
-            scenario = apply_overrides(scenario, {"seed": args.seed}, source="--seed")
-        if args.video:
-            scenario = dataclasses.replace(
-                scenario, output=dataclasses.replace(scenario.output, video=True)
-            )
-        out = args.out if args.out is not None else default_out_dir(scenario.name, scenario.seed)
-        _check_out_dir(out)
-    except ConfigError as exc:
-        return _fail(str(exc), 2)
+        with stop_on_signals():
+            from hit_sim.scenario import apply_overrides, load_scenario
 
-    update, close = _progress_bar(scenario.time_limit)
-    if scenario.output.video:  # the video takes far longer than the trial on a CPU: say so up front
-        print(f"{PROG}: running {scenario.name} (seed {scenario.seed}), then rendering its video "
-              f"into {out} (about a minute per minute of trial on a CPU)", file=sys.stderr)
-    try:
-        result, out = run_scenario(scenario, out, argv=argv, progress=update)
-    except ConfigError as exc:
-        return _fail(str(exc), 2)
-    except HitSimError as exc:
-        return _fail(f"{type(exc).__name__}: {exc}", 1)
-    finally:
-        close()
+            try:
+                scenario = load_scenario(args.scenario, args.overrides)
+                if args.seed is not None:
+                    scenario = apply_overrides(scenario, {"seed": args.seed}, source="--seed")
+                if args.video:
+                    scenario = dataclasses.replace(
+                        scenario, output=dataclasses.replace(scenario.output, video=True)
+                    )
+                out = args.out if args.out is not None else default_out_dir(scenario.name, scenario.seed)
+                _check_out_dir(out)
+                if scenario.output.video:
+                    from hit_sim.render import ensure_gl_backend
+
+                    ensure_gl_backend()  # a video needs a working GL backend: find out before the trial
+            except HitSimError as exc:  # nothing has run or been written
+                return _fail(str(exc), 2)
+
+            update, close = _progress_bar(scenario.time_limit)
+            if scenario.output.video:  # the video takes far longer than the trial on a CPU: say so up front
+                print(f"{PROG}: running {scenario.name} (seed {scenario.seed}), then rendering its video "
+                      f"into {out} (about a minute per minute of trial on a CPU)", file=sys.stderr)
+            try:
+                result, out = run_scenario(scenario, out, argv=argv, progress=update)
+            except (ConfigError, OutputError) as exc:  # found before the trial ran
+                return _fail(str(exc), 2)
+            except AfterTrialError as exc:
+                return _fail(str(exc), 1)
+            except HitSimError as exc:
+                return _fail(f"{type(exc).__name__}: {exc}", 1)
+            except Exception as exc:  # a bug in the trial or a plug-in: one line, not a traceback
+                return _fail(f"the trial failed: {_describe(exc)}; nothing was written", 1)
+            finally:
+                close()
+    except KeyboardInterrupt as exc:
+        quiet_signals()
+        where = f"; nothing was written to {out}" if out is not None else ""
+        print(f"{PROG}: interrupted by {signal_name(exc)}{where}", file=sys.stderr)
+        return exit_status(exc)
     print(_summary(dict(result.metrics), out))
     return 0
 

@@ -5,8 +5,10 @@ from __future__ import annotations
 import json
 import os
 import re
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -113,14 +115,36 @@ def test_run_writes_folder(tmp_path: Path, fake_trial: list[Any], capsys: pytest
     assert fake_trial[1] == fake_trial[0]
 
 
-def test_failed_run_leaves_nothing(tmp_path: Path, fake_trial: list[Any], monkeypatch: pytest.MonkeyPatch) -> None:
+def test_failure_after_the_trial_keeps_the_results(tmp_path: Path, fake_trial: list[Any],
+                                                  monkeypatch: pytest.MonkeyPatch,
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
     def broken_figures(trace: Any, metrics: Any, out_dir: Path) -> list[Path]:
         (out_dir / "half.png").write_bytes(b"x")
         raise RuntimeError("figure bug")
 
     monkeypatch.setattr(run_mod, "_optional", lambda *a: broken_figures)
-    with pytest.raises(RuntimeError, match="figure bug"):
-        run_mod.main([str(HIT), "--out", str(tmp_path / "run")])
+    out = tmp_path / "run"
+    assert run_mod.main([str(HIT), "--out", str(out)]) == 1
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith("hit_sim: error: the figures (RuntimeError: figure bug")
+    assert f"the trial's results are in {out} without it" in err[0]
+    # The trial's results are kept; the half-written figure is not.
+    assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "scenario.resolved.yaml", "trace.npz",
+                                                     "version.json"]
+    assert json.loads((out / "metrics.json").read_text())["seed"] == fake_trial[0].seed
+    assert [p.name for p in tmp_path.iterdir()] == ["run"]
+
+
+def test_a_failing_trial_is_one_line(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                     capsys: pytest.CaptureFixture[str]) -> None:
+    def run_trial(scenario: Any, progress: Any = None) -> Any:
+        return {}["no such key"]
+
+    monkeypatch.setattr(run_mod, "_trial_runner", lambda: run_trial)
+    assert run_mod.main([str(HIT), "--out", str(tmp_path / "run")]) == 1
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1
+    assert err[0].startswith("hit_sim: error: the trial failed: KeyError: 'no such key' [at test_run_cli.py:")
     assert list(tmp_path.iterdir()) == []
 
 
@@ -129,6 +153,153 @@ def test_out_folder_guard(tmp_path: Path, fake_trial: list[Any], capsys: pytest.
     assert run_mod.main([str(HIT), "--out", str(tmp_path), "--set", "output.figures=false"]) == 2
     assert "folder exists and is not a hit_sim run" in capsys.readouterr().err
     assert [p.name for p in tmp_path.iterdir()] == ["precious.txt"] and not fake_trial
+
+
+def test_a_folder_that_merely_holds_a_metrics_file_is_not_replaced(
+        tmp_path: Path, fake_trial: list[Any], capsys: pytest.CaptureFixture[str]) -> None:
+    thesis = tmp_path / "thesis"
+    (thesis / "src").mkdir(parents=True)
+    (thesis / "thesis.txt").write_text("years of work")
+    for marker in ("metrics.json", "version.json"):
+        (thesis / marker).write_text("{}")
+        assert run_mod.main([str(HIT), "--out", str(thesis), "--set", "output.figures=false"]) == 2
+        err = capsys.readouterr().err.splitlines()
+        assert len(err) == 1 and "folder exists and is not a hit_sim run" in err[0] and "thesis.txt" in err[0]
+    assert sorted(p.name for p in thesis.iterdir()) == ["metrics.json", "src", "thesis.txt", "version.json"]
+    assert (thesis / "thesis.txt").read_text() == "years of work" and not fake_trial
+    # A run's own folder with a forged version.json is not one either.
+    forged = tmp_path / "forged"
+    forged.mkdir()
+    (forged / "metrics.json").write_text("{}")
+    (forged / "version.json").write_text("[]")
+    assert run_mod.main([str(HIT), "--out", str(forged)]) == 2
+    assert "an invalid version.json" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("case", ["under a file", "unwritable", "name too long"])
+def test_output_problems_are_found_before_the_trial(tmp_path: Path, fake_trial: list[Any], case: str,
+                                                    capsys: pytest.CaptureFixture[str]) -> None:
+    (tmp_path / "a_file").write_text("")
+    out = {"under a file": tmp_path / "a_file" / "run",
+           "unwritable": Path("/proc/hit_sim_no_such_folder/run"),  # refused even to root
+           "name too long": tmp_path / ("x" * 256)}[case]
+    assert run_mod.main([str(HIT), "--out", str(out), "--set", "output.figures=false"]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith("hit_sim: error: --out: "), err
+    assert {"under a file": "is a file, not a folder", "unwritable": "cannot create",
+            "name too long": "folder name too long (got 256 bytes"}[case] in err[0]
+    assert not fake_trial  # nothing ran
+    assert [p.name for p in tmp_path.iterdir()] == ["a_file"]
+
+
+def test_unwritable_folder_before_the_trial(tmp_path: Path, fake_trial: list[Any],
+                                            capsys: pytest.CaptureFixture[str]) -> None:
+    if os.geteuid() == 0:
+        pytest.skip("root may write anywhere; /proc covers the unwritable case")
+    locked = tmp_path / "locked"
+    locked.mkdir(mode=0o555)
+    assert run_mod.main([str(HIT), "--out", str(locked / "run")]) == 2
+    assert "cannot write into" in capsys.readouterr().err and not fake_trial
+
+
+def test_a_legal_long_name_is_written(tmp_path: Path, fake_trial: list[Any]) -> None:
+    out = tmp_path / ("r" * 250)  # the staging name beside it must fit as well
+    assert run_mod.main([str(HIT), "--out", str(out), "--set", "output.figures=false"]) == 0
+    assert (out / "metrics.json").is_file() and [p.name for p in tmp_path.iterdir()] == [out.name]
+
+
+def test_a_second_writer_of_the_same_folder_is_refused(tmp_path: Path, fake_trial: list[Any],
+                                                       capsys: pytest.CaptureFixture[str]) -> None:
+    from hit_sim.results import StagedFolder
+
+    out = tmp_path / "run"
+    first = StagedFolder(out)  # a run in progress into the same folder
+    first.open()
+    try:
+        assert run_mod.main([str(HIT), "--out", str(out), "--set", "output.figures=false"]) == 2
+        err = capsys.readouterr().err
+        assert "another hit_sim process is writing" in err and not fake_trial
+    finally:
+        first.abort()
+    # A writer that died (no lock on its staging folder any more) does not block the next run.
+    stale = StagedFolder(out).path
+    stale.mkdir()
+    (stale / "video.partial.mp4").write_bytes(b"half")
+    assert run_mod.main([str(HIT), "--out", str(out), "--set", "output.figures=false"]) == 0
+    assert [p.name for p in tmp_path.iterdir()] == ["run"]
+
+
+def test_gl_backend_is_checked_before_the_trial(tmp_path: Path) -> None:
+    """``MUJOCO_GL=osmesa`` that cannot load: one line at once, no trial, no folder."""
+    env = {**_env(), "MUJOCO_GL": "osmesa", "PYOPENGL_PLATFORM": "egl"}  # (fails on any machine)
+    proc = subprocess.run([sys.executable, "-m", "hit_sim.run", str(HIT), "--out", str(tmp_path / "v"),
+                           "--video", "--set", "time_limit=200"],
+                          cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    lines = proc.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("hit_sim: error: OSMesa not available"), proc.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+_PLUGIN_CASES = {
+    "system is a function": ("system", "tests.data.bad_plugins:not_a_class",
+                             "system: tests.data.bad_plugins:not_a_class is a function, not a System"),
+    "system without step": ("system", "tests.data.bad_plugins:NoStep",
+                            "system: tests.data.bad_plugins:NoStep lacks step(obs, dt)"),
+    "tracker wrong shape": ("tracking.low.kind", "tests.data.bad_plugins:WrongShapeTracker",
+                            "tracking.low.kind: tests.data.bad_plugins:WrongShapeTracker.update returned shape (3,) "
+                            "for 5 goals"),
+    "tracker without update": ("tracking.low.kind", "tests.data.bad_plugins:NoUpdateTracker",
+                               "tracking.low.kind: tests.data.bad_plugins:NoUpdateTracker lacks update()"),
+    "tracker not a class": ("tracking.low.kind", "tests.data.bad_plugins:not_a_class",
+                            "tracking.low.kind: tests.data.bad_plugins:not_a_class is a function, not a class"),
+    "subject not a profile": ("human.subject", "tests.data.bad_plugins:NoStep",
+                              "human.subject: tests.data.bad_plugins:NoStep is class NoStep, not a SubjectProfile"),
+}
+
+
+@pytest.mark.parametrize("case", list(_PLUGIN_CASES))
+def test_plugin_interfaces_are_checked_before_the_trial(case: str, tmp_path: Path, fake_trial: list[Any],
+                                                        monkeypatch: pytest.MonkeyPatch,
+                                                        capsys: pytest.CaptureFixture[str]) -> None:
+    monkeypatch.syspath_prepend(str(REPO))
+    key, value, message = _PLUGIN_CASES[case]
+    assert run_mod.main([str(HIT), "--out", str(tmp_path / "o"), "--set", f"{key}={value}"]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith(f"hit_sim: error: {message}"), err
+    assert not fake_trial and list(tmp_path.iterdir()) == []
+
+
+def _wait_for(predicate: Any, proc: subprocess.Popen[str], timeout: float = 60.0) -> None:
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline, "timed out"
+        time.sleep(0.01)
+
+
+@pytest.mark.parametrize(("sig", "during"), [(signal.SIGINT, "trial"), (signal.SIGTERM, "trial"),
+                                             (signal.SIGTERM, "video"), (signal.SIGINT, "video")])
+def test_signals_stop_a_run_with_one_line_and_leave_nothing(tmp_path: Path, sig: int, during: str) -> None:
+    out = tmp_path / "run"
+    cmd = [sys.executable, "-m", "hit_sim.run", str(HIT), "--out", str(out), "--set", "output.figures=false",
+           "--set", "time_limit=600" if during == "trial" else "time_limit=4"]
+    if during == "video":
+        cmd += ["--video", "--set", "output.width=64", "--set", "output.height=64"]
+    proc = subprocess.Popen(cmd, cwd=tmp_path, env=_env(), text=True, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE)
+    if during == "trial":
+        _wait_for(lambda: any(p.name.endswith(".hit_sim-tmp") for p in tmp_path.iterdir()), proc)
+        time.sleep(1.0)  # well inside the 600 s trial
+    else:
+        _wait_for(lambda: any(tmp_path.glob(".*.hit_sim-tmp/video.partial.mp4")), proc)
+    proc.send_signal(sig)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + sig, stderr
+    lines = [ln for ln in stderr.splitlines() if not ln.startswith(f"hit_sim: running {HIT.stem}")]
+    assert lines == [f"hit_sim: interrupted by {signal.Signals(sig).name}; nothing was written to {out}"], stderr
+    assert stdout == ""
+    assert list(tmp_path.iterdir()) == []  # no run folder, no staging folder, no partial video
 
 
 def test_default_out_dir_is_fresh(tmp_path: Path) -> None:

@@ -1,0 +1,54 @@
+"""SIGINT and SIGTERM as one exception, for the command-line entry points.
+
+Python turns SIGINT into ``KeyboardInterrupt``; SIGTERM's default action kills
+the process on the spot, so no ``finally`` or ``except`` runs and temporary
+folders stay behind. :func:`stop_on_signals` makes both raise
+:class:`~hit_sim.errors.Interrupted` (a ``KeyboardInterrupt``), so the same
+clean-up code handles either, and :func:`quiet_signals` keeps a second signal
+from cutting that clean-up short.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+from collections.abc import Iterator
+from types import FrameType
+
+from hit_sim.errors import Interrupted
+
+__all__ = ["STOP_SIGNALS", "exit_status", "quiet_signals", "signal_name", "stop_on_signals"]
+
+STOP_SIGNALS: tuple[int, ...] = (signal.SIGINT, signal.SIGTERM)
+
+
+def _raise(signum: int, frame: FrameType | None) -> None:
+    raise Interrupted(signum)
+
+
+@contextlib.contextmanager
+def stop_on_signals() -> Iterator[None]:
+    """Within the block, SIGINT and SIGTERM raise :class:`Interrupted`; handlers restored after."""
+    previous = {s: signal.signal(s, _raise) for s in STOP_SIGNALS}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
+def quiet_signals() -> None:
+    """Ignore further SIGINT/SIGTERM (call once an interruption is being cleaned up)."""
+    for s in STOP_SIGNALS:
+        signal.signal(s, signal.SIG_IGN)
+
+
+def signal_name(exc: KeyboardInterrupt) -> str:
+    """``SIGTERM`` for an :class:`Interrupted` from SIGTERM, else ``SIGINT``."""
+    signum = getattr(exc, "signum", signal.SIGINT)
+    return signal.Signals(signum).name
+
+
+def exit_status(exc: KeyboardInterrupt) -> int:
+    """The shell's status for a process stopped by the signal: 128 + its number (130, 143)."""
+    return 128 + int(getattr(exc, "signum", signal.SIGINT))
