@@ -40,7 +40,7 @@ class SceneConfig:
     )
     region_half_size: float = _f(0.05, "half side of each square task region [m]", 0.02, 0.15)
     prep_center: tuple[float, float] = _f((0.0, 0.72), "xy centre of the preparation area [m]")
-    prep_half_size: tuple[float, float] = _f((0.16, 0.05), "half sizes of the preparation area [m]")
+    prep_half_size: tuple[float, float] = _f((0.16, 0.05), "half sizes of the preparation area [m]", 0.01, 0.3)
     human_shoulder: tuple[float, float, float] = _f(
         (0.0, 1.0, 1.30), "the human's right shoulder, world frame [m] (chosen)"
     )
@@ -66,7 +66,8 @@ class HumanConfig:
 class PerceptionConfig:
     """Skeleton detection from the two cameras, fused and Kalman-filtered (paper §IV-B)."""
 
-    rate_hz: float = _f(30.0, "skeleton tracking rate [Hz] (paper §IV-B)", 1.0, 500.0)
+    rate_hz: float = _f(30.0, "skeleton tracking rate [Hz] (paper §IV-B): a camera frame on the 30 Hz ticks nearest "
+                              "each 1/rate, the last estimate held between; at most the loop's 30 Hz", 1.0, 30.0)
     noise_top: float = _f(0.012, "std of the top view's wrist detection error [m] (chosen)", 0.0, 0.2)
     noise_side: float = _f(0.015, "std of the side view's wrist detection error [m] (chosen)", 0.0, 0.2)
     dropout_top: float = _f(0.03, "probability that the top view misses a frame (chosen)", 0.0, 1.0)
@@ -93,7 +94,9 @@ class LowTrackerConfig:
     window: int = _f(10, "observation window T_f [samples]; authors' 20 spans a whole reach here, calibrated", 2, 1000)
     update_every: int = _f(2, "update every this many samples", 1, 100)
     tau: float = _f(60.0, "weight temperature tau [1/m]; authors' about 10, calibrated", 0.0, 1e4)
-    goal_half_size: float = _f(0.05, "half size of the goal box sampled per intention [m]", 0.0, 0.5)
+    goal_half_size: float | None = _f(
+        None, "half size of the goal box sampled per intention [m]; null: each region's own box "
+              "(scene.region_half_size, scene.prep_half_size; 0.05 m high)", 0.0, 0.5)
 
 
 @dataclass(frozen=True)
@@ -164,12 +167,13 @@ class InsertionConfig:
 class OutputConfig:
     """What a run writes besides metrics.json and trace.npz."""
 
-    figures: bool = _f(True, "write the tracking and trajectory/force figures")
-    video: bool = _f(False, "write video.mp4 (also --video)")
-    fps: float = _f(30.0, "video frame rate [Hz]", 1.0, 120.0)
-    width: int = _f(480, "width of each camera view [px]", 64, 3840)
-    height: int = _f(360, "height of each camera view [px]", 64, 2160)
-    views: tuple[str, ...] = _f(("top", "side"), "cameras shown side by side")
+    figures: bool = _f(True, "write the tracking and trajectory/force figures (output only: no metric or trace "
+                             "changes; rendering reads the trace after the trial)")
+    video: bool = _f(False, "write video.mp4 (also --video) (output only)")
+    fps: float = _f(30.0, "video frame rate [Hz] (output only)", 1.0, 120.0)
+    width: int = _f(480, "width of each camera view [px] (output only)", 64, 3840)
+    height: int = _f(360, "height of each camera view [px] (output only)", 64, 2160)
+    views: tuple[str, ...] = _f(("top", "side"), "cameras shown side by side (output only)")
 
 
 @dataclass(frozen=True)
@@ -198,7 +202,7 @@ class RewardConfig:
 class Scenario:
     """One trial: scene, subject, hidden sequence, system, parameters, seed."""
 
-    name: str = _f("default", "scenario name")
+    name: str = _f("default", "scenario name (output only: names the run folder, changes no result)")
     system: str = _f("hit", "hit | coexistence | cooperation, or import path module:Class")
     seed: int = _f(0, "trial seed: every random number derives from it", 0, 2**63 - 1)
     time_limit: float = _f(240.0, "trial time limit [s] (chosen)", 0.1, 3600.0)

@@ -73,8 +73,12 @@ class _StrictLoader(yaml.SafeLoader):
     def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
         seen: set[Any] = set()
         for key_node, _ in node.value:
+            if not isinstance(key_node, yaml.ScalarNode):  # `? [a, b]`: a list or mapping as a key
+                raise yaml.constructor.ConstructorError(
+                    None, None, "a key must be a plain name, not a list or mapping", key_node.start_mark
+                )
             key = self.construct_object(key_node, deep=True)  # type: ignore[no-untyped-call]
-            if isinstance(key, typing.Hashable) and key in seen:
+            if key in seen:
                 raise yaml.constructor.ConstructorError(
                     None, None, f"duplicate key {key!r}", key_node.start_mark
                 )
@@ -133,12 +137,45 @@ def load_yaml(path: str | Path, what: str = "scenario") -> Any:
     return parse_yaml(text, str(p))
 
 
+# Bounds on what a scenario or sweep file may expand to: far beyond any real file, far below
+# what a few hundred bytes of nested aliases ("billion laughs") or brackets would build.
+MAX_YAML_VALUES = 20_000
+MAX_YAML_DEPTH = 40
+MAX_BASE_CHAIN = 16
+
+
 def parse_yaml(text: str, source: str) -> Any:
-    """Parse YAML text with the strict safe loader; errors name ``source``."""
+    """Parse YAML text with the strict safe loader; errors name ``source``.
+
+    The document, with its aliases expanded, may hold at most ``MAX_YAML_VALUES``
+    values nested at most ``MAX_YAML_DEPTH`` deep.
+    """
     try:
-        return yaml.load(text, Loader=_StrictLoader)  # noqa: S506 - _StrictLoader is a SafeLoader
+        data = yaml.load(text, Loader=_StrictLoader)  # noqa: S506 - _StrictLoader is a SafeLoader
     except yaml.YAMLError as exc:
         raise ConfigError(_yaml_error_line(source, exc)) from None
+    except RecursionError:
+        raise ConfigError(f"{source}: nested too deeply (expected at most {MAX_YAML_DEPTH} levels)") from None
+    _check_size(data, source)
+    return data
+
+
+def _check_size(data: Any, source: str) -> None:
+    """Count the values of ``data`` as a tree (an alias counts each time it is used)."""
+    count = 0
+    stack: list[tuple[Any, int]] = [(data, 0)]
+    while stack:
+        value, depth = stack.pop()
+        count += 1
+        if count > MAX_YAML_VALUES:
+            raise ConfigError(f"{source}: too large once its aliases are expanded (got more than "
+                              f"{MAX_YAML_VALUES} values; expected a scenario or sweep file)")
+        if depth > MAX_YAML_DEPTH:
+            raise ConfigError(f"{source}: nested too deeply (expected at most {MAX_YAML_DEPTH} levels)")
+        if isinstance(value, dict):
+            stack.extend((v, depth + 1) for v in value.values())
+        elif isinstance(value, list):
+            stack.extend((v, depth + 1) for v in value)
 
 
 # --------------------------------------------------------------------------
@@ -374,7 +411,8 @@ def parse_override(text: str, source: str = "--set") -> tuple[str, Any]:
     return key, value
 
 
-def _check_key_path(key: str, source: str) -> None:
+def _check_key_path(key: str, source: str) -> bool:
+    """Check that ``key`` names a scenario key; returns whether it names a whole section."""
     cls: Any = Scenario
     walked: list[str] = []
     for part in key.split("."):
@@ -386,6 +424,7 @@ def _check_key_path(key: str, source: str) -> None:
             raise _unknown_key(source, here, part, names)
         cls = _hints(cls)[part]
         walked.append(part)
+    return dataclasses.is_dataclass(cls)
 
 
 def set_dotted(data: dict[str, Any], key: str, value: Any) -> None:
@@ -420,7 +459,14 @@ def apply_overrides(
         data = _deep_copy(scenario)
     items = overrides.items() if isinstance(overrides, Mapping) else [parse_override(o, source) for o in overrides]
     for key, value in items:
-        _check_key_path(key, source)
+        if _check_key_path(key, source):  # a section: its keys merge into it, as with base:
+            if not isinstance(value, Mapping):
+                raise _error(source, key, "a section takes a mapping of its keys", value,
+                             "{key: value, ...}, merged into the section")
+            current: Any = data
+            for part in key.split("."):
+                current = current.get(part) if isinstance(current, Mapping) else None
+            value = _merge(current if isinstance(current, Mapping) else {}, value)
         set_dotted(data, key, value)
     return scenario_from_dict(data, source)
 
@@ -437,10 +483,11 @@ def _deep_copy(value: Any) -> Any:
 # Files
 # --------------------------------------------------------------------------
 def _merge(base: Mapping[str, Any], child: Mapping[str, Any]) -> dict[str, Any]:
+    """``child`` over ``base``: mappings merge key by key; an empty (null) section changes nothing."""
     out = _deep_copy(base)
     for key, value in child.items():
-        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
-            out[key] = _merge(out[key], value)
+        if isinstance(out.get(key), Mapping) and (value is None or isinstance(value, Mapping)):
+            out[key] = _merge(out[key], value or {})
         else:
             out[key] = _deep_copy(value)
     return out
@@ -449,13 +496,18 @@ def _merge(base: Mapping[str, Any], child: Mapping[str, Any]) -> dict[str, Any]:
 def load_scenario_data(path: str | Path, _chain: tuple[Path, ...] = ()) -> dict[str, Any]:
     """The raw mapping of a scenario file with its ``base:`` chain merged in (not validated).
 
-    A file without ``name`` is named after its file stem.
+    A file without ``name`` is named after its file stem. An empty file (or one of
+    comments only) is refused: a truncated file must not run the defaults; ``{}``
+    asks for them. A ``base:`` chain may be at most ``MAX_BASE_CHAIN`` files long.
     """
     p = Path(path)
     source = str(p)
+    if len(_chain) >= MAX_BASE_CHAIN:
+        raise ConfigError(f"{_chain[0]}: base: inheritance chain too long (got more than {MAX_BASE_CHAIN} files; "
+                          f"expected at most {MAX_BASE_CHAIN})")
     data = load_yaml(p)
     if data is None:
-        data = {}
+        raise _error(source, "", "empty file", None, "a mapping of scenario keys; {} for every default")
     if not isinstance(data, dict):
         raise _error(source, "(top level)", "wrong type", data, "a mapping of scenario keys")
     data = dict(data)

@@ -173,6 +173,8 @@ def build_world(scenario: Scenario) -> World:
     human.reset(data)
     perception = Perception(model, scenario.perception, np.random.default_rng(perc_ss))
     goals, halfs = tracker_goals(layout)
+    if scenario.tracking.low.goal_half_size is not None:  # one box size for every intention's goal samples
+        halfs = np.full_like(halfs, scenario.tracking.low.goal_half_size)
     low_cls = LOW_TRACKERS.get(scenario.tracking.low.kind)
     tracker = TwoLevelTracker.from_config(scenario.tracking.low, scenario.tracking.high, goals, halfs,
                                           np.random.default_rng(track_ss), low_cls=low_cls)

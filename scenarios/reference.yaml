@@ -3,7 +3,7 @@
 # Each comment gives the key's meaning and [type; allowed values].
 # A scenario file sets only the keys it changes; `base: other.yaml` inherits another file.
 
-# scenario name [string]
+# scenario name (output only: names the run folder, changes no result) [string]
 name: default
 # hit | coexistence | cooperation, or import path module:Class [string]
 system: hit
@@ -21,7 +21,7 @@ scene:
   region_half_size: 0.05
   # xy centre of the preparation area [m] [[float, float]]
   prep_center: [0.0, 0.72]
-  # half sizes of the preparation area [m] [[float, float]]
+  # half sizes of the preparation area [m] [[float, float]; 0.01 <= value <= 0.3]
   prep_half_size: [0.16, 0.05]
   # the human's right shoulder, world frame [m] (chosen) [[float, float, float]]
   human_shoulder: [0.0, 1.0, 1.3]
@@ -41,7 +41,7 @@ human:
   max_guided_adjustments: 4
 # Skeleton detection from the two cameras, fused and Kalman-filtered (paper §IV-B).
 perception:
-  # skeleton tracking rate [Hz] (paper §IV-B) [float; 1.0 <= value <= 500.0]
+  # skeleton tracking rate [Hz] (paper §IV-B): a camera frame on the 30 Hz ticks nearest each 1/rate, the last estimate held between; at most the loop's 30 Hz [float; 1.0 <= value <= 30.0]
   rate_hz: 30.0
   # std of the top view's wrist detection error [m] (chosen) [float; 0.0 <= value <= 0.2]
   noise_top: 0.012
@@ -72,8 +72,8 @@ tracking:
     update_every: 2
     # weight temperature tau [1/m]; authors' about 10, calibrated [float; 0.0 <= value <= 10000.0]
     tau: 60.0
-    # half size of the goal box sampled per intention [m] [float; 0.0 <= value <= 0.5]
-    goal_half_size: 0.05
+    # half size of the goal box sampled per intention [m]; null: each region's own box (scene.region_half_size, scene.prep_half_size; 0.05 m high) [float or null; 0.0 <= value <= 0.5]
+    goal_half_size: null
   # High-level tracker: Bayes filter with the Gaussian ILM (paper §IV-D, Eq. 12).
   high:
     # high-level tracking rate [Hz] (paper §IV-D) [float; 0.1 <= value <= 30.0]
@@ -150,17 +150,17 @@ insertion:
   knock_distance: 0.005
 # What a run writes besides metrics.json and trace.npz.
 output:
-  # write the tracking and trajectory/force figures [true/false]
+  # write the tracking and trajectory/force figures (output only: no metric or trace changes; rendering reads the trace after the trial) [true/false]
   figures: true
-  # write video.mp4 (also --video) [true/false]
+  # write video.mp4 (also --video) (output only) [true/false]
   video: false
-  # video frame rate [Hz] [float; 1.0 <= value <= 120.0]
+  # video frame rate [Hz] (output only) [float; 1.0 <= value <= 120.0]
   fps: 30.0
-  # width of each camera view [px] [int; 64 <= value <= 3840]
+  # width of each camera view [px] (output only) [int; 64 <= value <= 3840]
   width: 480
-  # height of each camera view [px] [int; 64 <= value <= 2160]
+  # height of each camera view [px] (output only) [int; 64 <= value <= 2160]
   height: 360
-  # cameras shown side by side [a list of string]
+  # cameras shown side by side (output only) [a list of string]
   views: [top, side]
 # The reward of the Gymnasium and dm_env environments (``hit_sim.env``), per 30 Hz tick.
 reward:

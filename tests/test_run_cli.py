@@ -37,6 +37,14 @@ BAD_INPUTS: dict[str, tuple[str | None, list[str], str]] = {
                   r"--set: control.push_force: out of range \(got 500.0; expected 1.0 <= value <= 50.0\)"),
     "bad --seed": ("{}\n", ["--seed", "-1"], r"--seed: seed: out of range \(got -1; expected 0 <= value"),
     "bad option": ("{}\n", ["--frobnicate"], r"unrecognized arguments: --frobnicate"),
+    "empty file": ("# nothing but a comment\n", [], r"bad.yaml: empty file \(got null; expected a mapping"),
+    "alias bomb with base": (f"base: {HIT}\n" + "a0: &a0 [x, x, x, x, x, x, x, x, x]\n" + "".join(
+        f"a{i}: &a{i} [{', '.join([f'*a{i - 1}'] * 9)}]\n" for i in range(1, 9)), [],
+        r"bad.yaml: too large once its aliases are expanded"),
+    "deep nesting": ("name: " + "[" * 5000 + "]" * 5000 + "\n", [], r"bad.yaml: nested too deeply"),
+    "complex key": ("? [a, b]\n: 1\n", [], r"a key must be a plain name, not a list or mapping"),
+    "negative prep area": ("scene: {prep_half_size: [-1, -1]}\n", [], r"scene.prep_half_size\[0\]: out of range"),
+    "null section": ("{}\n", ["--set", "control=null"], r"--set: control: a section takes a mapping of its keys"),
 }
 if len(SYSTEMS):
     BAD_INPUTS["unknown system"] = ("system: hitt\n", [],

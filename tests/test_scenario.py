@@ -184,3 +184,54 @@ def test_overrides() -> None:
     with pytest.raises(ConfigError, match=r"^--set: malformed override \(got 'seed'; expected key.path=value"):
         apply_overrides(s, ["seed"])
     assert apply_overrides(s, {"human.subject": "s2"}).human.subject == "s2"
+
+
+def _alias_bomb(levels: int = 9) -> str:
+    lines = ["a0: &a0 [x, x, x, x, x, x, x, x, x]"]
+    lines += [f"a{i}: &a{i} [" + ", ".join([f"*a{i - 1}"] * 9) + "]" for i in range(1, levels)]
+    return "\n".join(lines) + "\n"
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    (f"base: {SCENARIOS / 'hit.yaml'}\n" + _alias_bomb(), r"too large once its aliases are expanded \(got more than"),
+    (_alias_bomb(), r"too large once its aliases are expanded"),
+    ("name: " + "[" * 3000 + "]" * 3000 + "\n", r"nested too deeply \(expected at most \d+ levels\)"),
+    ("control: " + "[" * 60 + "]" * 60 + "\n", r"nested too deeply"),
+    ("? [a, b]\n: 1\n", r"line 1, column 3: malformed YAML: a key must be a plain name, not a list or mapping"),
+    ("control:\n  ? {a: 1}\n  : 1\n", r"line 2, column 5: malformed YAML: a key must be a plain name"),
+    ("", r"s.yaml: empty file \(got null; expected a mapping of scenario keys; \{\} for every default\)"),
+    ("# a truncated file: only its comments made it\n\n", r"s.yaml: empty file"),
+    ("scene: {prep_half_size: [-1, -1]}\n", r"scene.prep_half_size\[0\]: out of range \(got -1.0; expected 0.01"),
+])
+def test_hostile_files_are_one_quick_config_error(tmp_path: Path, text: str, message: str) -> None:
+    import time
+
+    p = _write(tmp_path, text)
+    t0 = time.perf_counter()
+    with pytest.raises(ConfigError, match=message) as info:
+        load_scenario(p)
+    assert time.perf_counter() - t0 < 2.0
+    assert "\n" not in str(info.value)
+    assert load_scenario(_write(tmp_path, "{}\n", "ok.yaml")) == dataclasses.replace(Scenario(), name="ok")
+
+
+def test_a_long_base_chain_is_refused(tmp_path: Path) -> None:
+    for i in range(1000):
+        _write(tmp_path, f"base: c{i + 1}.yaml\n" if i < 999 else "seed: 1\n", f"c{i}.yaml")
+    with pytest.raises(ConfigError, match=r"c0.yaml: base: inheritance chain too long \(got more than 16 files"):
+        load_scenario(tmp_path / "c0.yaml")
+    assert load_scenario(tmp_path / "c990.yaml").seed == 1  # ten files deep is fine
+
+
+def test_a_section_override_merges_like_base(tmp_path: Path) -> None:
+    child = _write(tmp_path, f"base: {SCENARIOS / 'hit.yaml'}\ncontrol:\n  push_force: 40\n", "child.yaml")
+    s = load_scenario(child, ["control={apf_gain: 0.1}"])
+    assert (s.control.push_force, s.control.apf_gain) == (40.0, 0.1)
+    assert apply_overrides(s, {"control": {"push_speed": 0.02}}).control.push_force == 40.0
+    # An empty section in a child file changes nothing.
+    grandchild = _write(tmp_path, "base: child.yaml\ncontrol:\n", "grandchild.yaml")
+    assert load_scenario(grandchild).control.push_force == 40.0
+    with pytest.raises(ConfigError, match=r"^--set: control: a section takes a mapping of its keys \(got null"):
+        load_scenario(child, ["control=null"])
+    with pytest.raises(ConfigError, match=r"^--set: control.apf_gainn: unknown key"):
+        load_scenario(child, ["control={apf_gainn: 0.1}"])

@@ -51,9 +51,10 @@ from hit_sim.trace import TraceRecorder
 from hit_sim.vec import norm
 from hit_sim.world import World, build_world
 
-# MuJoCo flags an unstable state with these warnings (and resets the data); the trial ends "diverged".
+# MuJoCo flags an unstable state with these warnings (and resets the data, or zeroes a non-finite
+# control); the trial ends "diverged".
 _INSTABILITY_WARNINGS = np.array([mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
-                                  mujoco.mjtWarning.mjWARN_BADQACC], dtype=int)
+                                  mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADCTRL], dtype=int)
 
 
 class Timer:
@@ -163,7 +164,11 @@ class CellEnv:
         w.human.apply(d, t)
         mujoco.mj_kinematics(m, d)
         timer.lap("human")
-        est = w.perception.observe(d, t)
+        # A camera frame on the ticks nearest each 1/rate_hz (every tick at 30 Hz); held between.
+        rate = self.scenario.perception.rate_hz
+        if self.tick == 0 or int(self.tick * rate / C.TRACKING_HZ) > int((self.tick - 1) * rate / C.TRACKING_HZ):
+            self._est = w.perception.observe(d, t)
+        est = self._est
         ft = w.perception.read_ft(d)
         f_ext = self.external_force(ft.force_filtered)
         timer.lap("perception")

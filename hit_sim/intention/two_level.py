@@ -73,7 +73,7 @@ class TwoLevelTracker:
     Args:
         goal_centers: (5, 3) centres of part regions 1..4 and the prep area, world [m].
         goal_half_sizes: their half sizes [m]: scalar, (3,) or (5, 3); ``None`` uses
-            ``low.goal_half_size``. Used for the MIF's goal samples and the Gaussian ILM's boxes.
+            ``low.goal_half_size`` (0.05 m where that is null too). Used for the MIF's goal samples and the Gaussian ILM's boxes.
         low: ``tracking.low``: the low-level tracker's parameters; ``low.kind`` must be ``"mif"``
             unless ``low_cls`` is given.
         high: ``tracking.high``: ``alpha_low``, ``alpha_high`` (Eq. 2 of the two levels), the
@@ -106,7 +106,9 @@ class TwoLevelTracker:
         if low_cls is None and low.kind != "mif":
             raise ConfigError(f"TwoLevelTracker needs tracking.low.kind = 'mif' or its class, got {low.kind!r}")
         centers = as_points(goal_centers, "goal_centers", n=len(MIF_LABELS))
-        halfs = as_half_sizes(low.goal_half_size if goal_half_sizes is None else goal_half_sizes,
+        if goal_half_sizes is None:  # the scenario's size; a null one leaves the regions' own to the caller
+            goal_half_sizes = 0.05 if low.goal_half_size is None else low.goal_half_size
+        halfs = as_half_sizes(goal_half_sizes,
                               "goal_half_sizes", len(MIF_LABELS))
         rate_hz = check_range(high.rate_hz, "rate_hz", 1e-6, np.inf)
         low_rate_hz = check_range(low_rate_hz, "low_rate_hz", rate_hz, np.inf)
