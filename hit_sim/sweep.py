@@ -248,7 +248,7 @@ def expand(spec: SweepSpec) -> list[TrialSpec]:
     entries = list(spec.overrides_list) or [{}]
     seeds: Sequence[int | None] = spec.seeds or (None,)
     trials: list[TrialSpec] = []
-    seen: dict[str, int] = {}
+    seen: dict[str, int] = {}  # resolved-scenario hash -> trial index
     for point, entry, seed in itertools.product(points, entries, seeds):
         overrides: dict[str, Any] = {**point, **entry}
         if seed is not None:
@@ -258,14 +258,26 @@ def expand(spec: SweepSpec) -> list[TrialSpec]:
         prefix = "-".join(_slug(overrides[k]) for k in spec.swept_keys if k in overrides and k != "seed")
         digest = _scenario_hash(scenario)
         trial_id = f"{prefix + '-' if prefix else ''}seed{scenario['seed']}-{digest}"
-        if trial_id in seen:
+        if digest in seen:  # the same resolved scenario, however its values were written (3 and 3.0)
+            first = trials[seen[digest]]
             raise ConfigError(
-                f"{spec.source}: grid: trials {seen[trial_id]} and {len(trials)} are identical "
-                f"(got {trial_id}; expected distinct values in grid, list and seeds)"
+                f"{spec.source}: grid: trials {first.index} and {len(trials)} resolve to the same scenario "
+                f"(got {_fmt_overrides(first.overrides)} and {_fmt_overrides(overrides)}; "
+                "expected distinct values in grid, list and seeds)"
             )
-        seen[trial_id] = len(trials)
+        seen[digest] = len(trials)
         trials.append(TrialSpec(len(trials), trial_id, overrides, scenario))
     return trials
+
+
+def _fmt_overrides(overrides: Mapping[str, Any]) -> str:
+    return ", ".join(f"{k}={json.dumps(v)}" for k, v in overrides.items())
+
+
+def sweep_identity(trials: Sequence[TrialSpec], runner: str) -> str:
+    """A hash of the sweep's trials (their resolved scenarios, in order) and its runner."""
+    text = json.dumps({"runner": runner, "trials": [t.trial_id for t in trials]}, separators=(",", ":"))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
 
 
 # --------------------------------------------------------------------------
@@ -325,16 +337,61 @@ def _read_record(path: Path) -> dict[str, Any] | None:
     return record if isinstance(record, dict) and "trial_id" in record else None
 
 
+# A clean trial's metrics hold at least these (the fields every runner reports).
+REQUIRED_METRICS = ("system", "seed", "completed", "completion_time", "failures", "termination")
+
+
+def record_problem(record: Any, trial: TrialSpec) -> str | None:
+    """Why ``record`` is not a finished record of ``trial``, or None if it is.
+
+    A record is reused only if it is a mapping naming this trial, holding this
+    trial's resolved scenario, a ``wall_time_s`` number or null, and either an
+    ``error`` string, or no error and metrics with :data:`REQUIRED_METRICS`
+    (``seed`` equal to the scenario's).
+    """
+    if not isinstance(record, Mapping):
+        return "not a JSON object"
+    if record.get("trial_id") != trial.trial_id:
+        return f"trial_id is {record.get('trial_id')!r}, not {trial.trial_id!r}"
+    error, metrics, wall = record.get("error"), record.get("metrics"), record.get("wall_time_s", "missing")
+    if error is not None and (not isinstance(error, str) or not error):
+        return "error is not a message"
+    if metrics is None and not error:
+        return "neither metrics nor an error"
+    if metrics is not None and not isinstance(metrics, Mapping):
+        return "metrics is not a JSON object"
+    if metrics is not None and not error:
+        missing = [k for k in REQUIRED_METRICS if k not in metrics]
+        if missing:
+            return f"metrics lack {', '.join(missing)}"
+    if metrics is not None and "seed" in metrics and metrics["seed"] != trial.scenario.get("seed"):
+        return f"metrics are of seed {metrics['seed']!r}, not {trial.scenario.get('seed')!r}"
+    if wall is not None and (isinstance(wall, bool) or not isinstance(wall, (int, float))):
+        return "wall_time_s is not a number"
+    if record.get("scenario") != trial.scenario:
+        return "its scenario is not this trial's"
+    return None
+
+
+def _finished(out: Path, trial: TrialSpec) -> dict[str, Any] | None:
+    """The trial's record if it is a valid finished one (see :func:`record_problem`)."""
+    path = _trial_path(out, trial.trial_id)
+    if not path.exists():
+        return None
+    record = _read_record(path)
+    return record if record is not None and record_problem(record, trial) is None else None
+
+
 def results_rows(trials: Sequence[TrialSpec], out: Path) -> tuple[list[str], list[dict[str, Any]]]:
     """Columns and rows of ``results.csv`` from the trial files, in trial order.
 
     Columns: ``trial_id``, the swept keys (``seed`` last), every metric (the
     DESIGN.md order, then extras sorted), ``error``, ``wall_time_s``. A trial
-    without a file is left out.
+    without a valid record (:func:`record_problem`) is left out.
     """
     from hit_sim.results import METRIC_ORDER
 
-    records = [r for t in trials if (r := _read_record(_trial_path(out, t.trial_id))) is not None]
+    records = [r for t in trials if (r := _finished(out, t)) is not None]
     swept: list[str] = []
     for t in trials:
         swept += [k for k in t.overrides if k not in swept and k != "seed"]
@@ -386,12 +443,34 @@ def write_reports(spec: SweepSpec, trials: Sequence[TrialSpec], out: Path) -> li
 
 
 def _check_out(out: Path, resume: bool) -> None:
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"--out: not a folder (got {out}; expected a sweep output folder)")
+    from hit_sim.results import check_out_path
+
+    check_out_path(out)
     if out.is_dir() and any(out.iterdir()) and not resume:
         raise ConfigError(
             f"--out: folder exists and is not empty (got {out}; expected a new folder, or --resume to continue it)"
         )
+
+
+def _check_resumable(out: Path, spec: SweepSpec, identity: str, trial_ids: list[str], runner: str) -> None:
+    """A folder to resume must be empty or this sweep's own (its sweep.json has the same identity)."""
+    if not out.is_dir() or not any(out.iterdir()):
+        return
+    try:
+        meta = json.loads((out / "sweep.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        meta = None
+    if not isinstance(meta, dict):
+        raise ConfigError(f"--resume: not a sweep folder (got {out} without a readable sweep.json; "
+                          "expected a folder written by python -m hit_sim.sweep)")
+    same = meta.get("identity") == identity
+    if "identity" not in meta:  # written before sweeps recorded their identity: compare the trials
+        ids = [t.get("trial_id") for t in meta.get("trials") or [] if isinstance(t, dict)]
+        same = meta.get("runner") == runner and ids == trial_ids
+    if not same:
+        theirs = f"{len(meta.get('trials') or [])} trials of sweep {meta.get('name')!r} from {meta.get('source')}"
+        raise ConfigError(f"--resume: {out} belongs to another sweep (got {theirs}; expected this sweep's "
+                          f"{len(trial_ids)} trials of {spec.name!r} from {spec.source}, same runner)")
 
 
 def run_sweep(
@@ -421,8 +500,10 @@ def run_sweep(
     Returns:
         The results rows, in trial order.
     """
-    from hit_sim.executors import make_executor
+    from hit_sim.executors import WorkerLost, make_executor
+    from hit_sim.plugins import check_plugins
     from hit_sim.results import atomic_write_json
+    from hit_sim.scenario import scenario_from_dict
 
     out = Path(out)
     _check_out(out, resume)
@@ -431,14 +512,33 @@ def run_sweep(
         raise ConfigError(f"--executor: unknown executor (got {executor!r}; expected process or ray)")
     if workers is not None and workers < 0:
         raise ConfigError(f"--workers: must be >= 0 (got {workers}; expected a worker count, 0 = in-process)")
+    identity = sweep_identity(trials, runner)
+    if resume:
+        _check_resumable(out, spec, identity, [t.trial_id for t in trials], runner)
+    checked: set[tuple[str, str, str]] = set()
+    for t in trials:  # plug-ins named by import path: their interfaces, once each, before any trial
+        sc = t.scenario
+        names = (sc["system"], sc["tracking"]["low"]["kind"], sc["human"]["subject"])
+        if any(":" in n for n in names) and names not in checked:
+            checked.add(names)
+            check_plugins(scenario_from_dict(sc, spec.source))
     (out / TRIALS_DIR).mkdir(parents=True, exist_ok=True)
     for stray in (out / TRIALS_DIR).glob(".*.json.*.tmp"):  # a write cut short by a kill
         stray.unlink(missing_ok=True)
     atomic_write_json(out / "sweep.json", {
-        "name": spec.name, "source": spec.source, "runner": runner,
+        "name": spec.name, "source": spec.source, "runner": runner, "identity": identity,
         "trials": [{"trial_id": t.trial_id, "overrides": dict(t.overrides)} for t in trials],
     })
-    pending = [t for t in trials if _read_record(_trial_path(out, t.trial_id)) is None]
+    pending = []
+    for t in trials:
+        path = _trial_path(out, t.trial_id)
+        if path.exists():
+            problem = record_problem(_read_record(path) or "unreadable", t)
+            if problem is None:
+                continue
+            print(f"{PROG}: warning: {path} is not a finished record of this trial ({problem}); running it again",
+                  file=sys.stderr)
+        pending.append(t)
     if pending:
         by_id = {t.trial_id: t for t in pending}
         tasks = [(t.trial_id, (t.scenario, runner)) for t in pending]
@@ -448,6 +548,8 @@ def run_sweep(
         with make_executor(executor, workers, ray_address) as pool:
             for trial_id, outcome in pool.run(fn, tasks):
                 trial = by_id[trial_id]
+                if isinstance(outcome, WorkerLost):  # the trial took its worker down: its error row
+                    outcome = {"metrics": None, "error": f"WorkerLost: {outcome.message}", "wall_time_s": None}
                 record = {"trial_id": trial_id, "index": trial.index, "overrides": dict(trial.overrides),
                           **outcome, "scenario": trial.scenario}
                 atomic_write_json(_trial_path(out, trial_id), record)
@@ -504,20 +606,28 @@ def main(argv: Sequence[str] | None = None) -> int:
         if bar is not None:
             bar.update(1)
 
+    from hit_sim.errors import OutputError
+    from hit_sim.interrupt import exit_status, quiet_signals, signal_name, stop_on_signals
+
     try:
-        rows = run_sweep(spec, out, workers=args.workers, executor=args.executor,
-                         ray_address=args.ray_address, resume=args.resume, runner=args.runner,
-                         on_trial=tick)
-    except ConfigError as exc:
+        with stop_on_signals():
+            rows = run_sweep(spec, out, workers=args.workers, executor=args.executor,
+                             ray_address=args.ray_address, resume=args.resume, runner=args.runner,
+                             on_trial=tick)
+    except (ConfigError, OutputError) as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return 2
     except HitSimError as exc:
         print(f"{PROG}: error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
-        print(f"{PROG}: interrupted; finished trials are in {out / TRIALS_DIR}, continue with "
-              f"--resume --out {out}", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        quiet_signals()
+        if bar is not None:
+            bar.close()
+            bar = None
+        print(f"{PROG}: interrupted by {signal_name(exc)}; finished trials are in {out / TRIALS_DIR}, "
+              f"continue with --resume --out {out}", file=sys.stderr)
+        return exit_status(exc)
     finally:
         if bar is not None:
             bar.close()

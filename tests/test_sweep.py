@@ -84,7 +84,7 @@ def test_list_and_seeds() -> None:
     ({"base": str(HIT), "grid": {"seed": [1]}, "seeds": [0]}, "s.yaml: seeds: seed also swept in grid/list"),
     ({"base": str(HIT), "grid": {"time_limit": [1.0, -1.0]}}, "s.yaml: time_limit: out of range (got -1.0; expected 0.1 <= value <= 3600.0)"),
     ({"base": str(HIT), "grid": {"control.pushforce": [1.0]}}, "s.yaml: control.pushforce: unknown key; did you mean 'push_force'?"),
-    ({"base": str(HIT), "grid": {"seed": [1, 1]}}, "s.yaml: grid: trials 0 and 1 are identical"),
+    ({"base": str(HIT), "grid": {"seed": [1, 1]}}, "s.yaml: grid: trials 0 and 1 resolve to the same scenario"),
 ])
 def test_sweep_errors(data: dict[str, Any], message: str) -> None:
     with pytest.raises(ConfigError) as info:
@@ -245,3 +245,120 @@ def test_cli_sweep_whose_every_trial_fails_exits_1(tmp_path: Path) -> None:
     last = proc.stderr.strip().splitlines()[-1]
     assert last.startswith("hit_sim: error: every trial failed; the first: RuntimeError: fake trial asked to fail")
     assert (tmp_path / "o" / "results.csv").is_file()  # the rows with their errors are still written
+
+
+def _sweep_file(tmp_path: Path, name: str, forces: list[float], seeds: str = "[0]") -> Path:
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(f"name: {name}\nbase: {{base: {HIT}, time_limit: 3.0}}\ngrid: {{system: [hit]}}\n"
+                    f"list: [{', '.join(f'{{control.push_force: {f}}}' for f in forces)}]\nseeds: {seeds}\n")
+    return path
+
+
+def _cli(*args: str, timeout: float = 120) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "hit_sim.sweep", *args], cwd=REPO, capture_output=True,
+                          text=True, timeout=timeout)
+
+
+def test_a_trial_that_kills_its_worker_is_an_error_row(tmp_path: Path) -> None:
+    sweep = _sweep_file(tmp_path, "deaths", [15.0, 20.0, 16.0, 21.0, 22.0])
+    out = tmp_path / "o"
+    proc = _cli(str(sweep), "--out", str(out), "--workers", "2", "--runner", FAKE)
+    assert proc.returncode == 0, proc.stderr
+    rows = _csv_rows(out / "results.csv")
+    assert [r["control.push_force"] for r in rows] == ["15.0", "20.0", "16.0", "21.0", "22.0"]
+    assert rows[0]["error"] == ("WorkerLost: the trial's process exited with status 3 before returning a result")
+    assert rows[2]["error"] == "WorkerLost: the trial's process was killed by SIGSEGV"
+    assert rows[0]["system"] == "hit" and rows[0]["seed"] == "0"  # error rows still say what ran
+    assert all(r["error"] == "" and r["completion_time"] for r in (rows[1], rows[3], rows[4]))
+    assert "- HIT System: 5 trials, 2 with errors (left out)" in (out / "summary.md").read_text()
+    # Resuming runs nothing again: the dead trials are finished, with their errors.
+    before = {p.name: p.stat().st_mtime_ns for p in (out / "trials").iterdir()}
+    proc = _cli(str(sweep), "--out", str(out), "--workers", "2", "--runner", FAKE, "--resume")
+    assert proc.returncode == 0, proc.stderr
+    assert {p.name: p.stat().st_mtime_ns for p in (out / "trials").iterdir()} == before
+
+
+def test_resume_refuses_another_sweeps_folder(tmp_path: Path) -> None:
+    first = _sweep_file(tmp_path, "first", [20.0])
+    other = _sweep_file(tmp_path, "other", [21.0])
+    out = tmp_path / "o"
+    assert _cli(str(first), "--out", str(out), "--workers", "0", "--runner", FAKE).returncode == 0
+    kept = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+    for sweep, runner, folder in ((other, FAKE, out), (first, RUNNER, out), (first, FAKE, tmp_path)):
+        proc = _cli(str(sweep), "--out", str(folder), "--workers", "0", "--runner", runner, "--resume")
+        assert proc.returncode == 2
+        lines = proc.stderr.splitlines()
+        assert len(lines) == 1, proc.stderr
+        if folder == out:
+            assert lines[0].startswith(f"hit_sim: error: --resume: {out} belongs to another sweep (got 1 trials of "
+                                       f"sweep 'first' from {first}; expected this sweep's 1 trials of ")
+        else:  # a folder that holds sweep files but is not a sweep's own
+            assert lines[0].startswith(f"hit_sim: error: --resume: not a sweep folder (got {tmp_path} without")
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == kept
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["first.yaml", "o", "other.yaml"]
+
+
+def test_trial_records_are_validated_before_reuse(tmp_path: Path) -> None:
+    sweep = _sweep_file(tmp_path, "records", [20.0, 21.0, 22.0])
+    out = tmp_path / "o"
+    assert _cli(str(sweep), "--out", str(out), "--workers", "0", "--runner", FAKE).returncode == 0
+    full = _csv_rows(out / "results.csv")
+    ids = [r["trial_id"] for r in full]
+    (out / "trials" / f"{ids[0]}.json").write_text(json.dumps({"trial_id": ids[0]}))
+    record = json.loads((out / "trials" / f"{ids[1]}.json").read_text())
+    record["scenario"]["seed"] = 7  # someone else's trial under this trial's name
+    (out / "trials" / f"{ids[1]}.json").write_text(json.dumps(record))
+    (out / "trials" / f"{ids[2]}.json").write_text("{not json")
+    proc = _cli(str(sweep), "--out", str(out), "--workers", "0", "--runner", FAKE, "--resume")
+    assert proc.returncode == 0, proc.stderr
+    warnings = proc.stderr.splitlines()
+    assert len(warnings) == 3 and all(w.startswith("hit_sim: warning: ") for w in warnings)
+    assert "(neither metrics nor an error); running it again" in warnings[0]
+    assert "(its scenario is not this trial's)" in warnings[1]
+    assert "(not a JSON object)" in warnings[2]
+    assert _compared(_csv_rows(out / "results.csv")) == _compared(full)  # type: ignore[arg-type]
+
+
+def test_duplicate_trials_are_found_by_their_resolved_scenario() -> None:
+    with pytest.raises(ConfigError, match=r"s.yaml: grid: trials 0 and 1 resolve to the same scenario "
+                                          r"\(got time_limit=3, seed=0 and time_limit=3.0, seed=0;"):
+        expand(sweep_from_dict({"base": str(HIT), "grid": {"time_limit": [3, 3.0]}}, "s.yaml"))
+    with pytest.raises(ConfigError, match="resolve to the same scenario"):  # a list entry equal to the base
+        expand(sweep_from_dict({"base": str(HIT), "list": [{"control.push_force": 30.0}, {}]}, "s.yaml"))
+
+
+def test_a_nan_commanding_system_is_a_diverged_error_row(tmp_path: Path) -> None:
+    spec = sweep_from_dict({"base": {"base": str(HIT), "time_limit": 3.0, "output": {"figures": False}},
+                            "grid": {"system": ["tests.data.bad_plugins:NanSystem", "coexistence"]}})
+    rows = run_sweep(spec, tmp_path / "nan", workers=0, runner=RUNNER)
+    assert rows[0]["error"] == "diverged" and rows[0]["termination"] == "diverged"
+    assert rows[0]["sim_time"] < 1.0  # it commands NaN from 0.5 s on
+    assert rows[1]["error"] is None and rows[1]["termination"] == "time_limit"
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_signals_stop_a_sweep_with_one_line(tmp_path: Path, sig: int) -> None:
+    sweep = _sweep_file(tmp_path, "sig", [20.0], seeds="{start: 0, count: 12}")
+    out = tmp_path / "o"
+    cmd = [sys.executable, "-m", "hit_sim.sweep", str(sweep), "--out", str(out), "--workers", "2", "--runner", FAKE]
+    proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    deadline = time.monotonic() + 60
+    while not any((out / "trials").glob("*.json")) if (out / "trials").is_dir() else True:
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        time.sleep(0.005)
+    proc.send_signal(sig)
+    stdout, stderr = proc.communicate(timeout=30)
+    assert proc.returncode == 128 + sig
+    assert stderr.splitlines() == [f"hit_sim: interrupted by {signal.Signals(sig).name}; finished trials are in "
+                                   f"{out / 'trials'}, continue with --resume --out {out}"]
+    with pytest.raises(ProcessLookupError):  # its trial processes are gone with it
+        for _ in range(50):
+            os.killpg(proc.pid, 0)
+            time.sleep(0.1)
+    left = sorted(p.name for p in out.rglob("*"))
+    assert not [n for n in left if n.endswith(".tmp")] and "results.csv" not in left
+    assert 1 <= len(list((out / "trials").iterdir())) < 12
+    resumed = _cli(*cmd[3:], "--resume")
+    assert resumed.returncode == 0, resumed.stderr
+    assert len(_csv_rows(out / "results.csv")) == 12

@@ -3,12 +3,13 @@
 All share :class:`~hit_sim.executors.base.Executor`: ``run(fn, tasks)`` yields
 ``(key, fn(payload))`` pairs as trials finish, in whatever order they finish;
 the sweep sorts results back into trial order, so rows do not depend on the
-executor or the worker count.
+executor or the worker count. A task whose worker dies yields
+:class:`~hit_sim.executors.base.WorkerLost` in place of its result.
 """
 
 from __future__ import annotations
 
-from hit_sim.executors.base import Executor, SerialExecutor, make_executor
+from hit_sim.executors.base import Executor, SerialExecutor, WorkerLost, make_executor
 from hit_sim.executors.process import ProcessExecutor
 
-__all__ = ["Executor", "ProcessExecutor", "SerialExecutor", "make_executor"]
+__all__ = ["Executor", "ProcessExecutor", "SerialExecutor", "WorkerLost", "make_executor"]

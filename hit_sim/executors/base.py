@@ -5,13 +5,23 @@ from __future__ import annotations
 import abc
 from collections.abc import Callable, Iterator, Sequence
 from types import TracebackType
-from typing import Any
+from typing import Any, NamedTuple
 
 from hit_sim.errors import ConfigError
 
-__all__ = ["EXECUTORS", "Executor", "SerialExecutor", "make_executor"]
+__all__ = ["EXECUTORS", "Executor", "SerialExecutor", "WorkerLost", "make_executor"]
 
 Task = tuple[str, Any]  # (key, payload); fn(payload) must be picklable by reference
+
+
+class WorkerLost(NamedTuple):
+    """What an executor yields for a task whose worker died before returning (a crash, a kill).
+
+    Attributes:
+        message: what happened, one line ("the trial's process was killed by SIGSEGV").
+    """
+
+    message: str
 
 
 class Executor(abc.ABC):
@@ -22,8 +32,8 @@ class Executor(abc.ABC):
         """Yield ``(key, fn(payload))`` for every task, in completion order.
 
         ``fn`` should not raise (the sweep's trial function turns exceptions into
-        error rows); an executor-level failure (a dead worker, a lost node)
-        propagates.
+        error rows). A task whose worker dies (a crash, a kill, a lost node) yields
+        ``(key, WorkerLost(message))`` and the other tasks go on.
         """
 
     def close(self) -> None:  # noqa: B027 - optional hook, a no-op by default

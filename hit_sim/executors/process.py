@@ -1,30 +1,38 @@
-"""A local process pool (``spawn``/``forkserver``: no forked MuJoCo or GL state)."""
+"""A local process pool: each trial in its own process, forked from a preloaded server.
+
+Every trial runs in a fresh process (``forkserver``: forked from a server that
+has imported hit_sim and loaded its compiled kernels once, so a fork costs
+milliseconds; ``spawn`` elsewhere). A trial that kills its process
+(``os._exit``, a segfault in a plug-in, the out-of-memory killer) therefore
+loses only itself: the executor reports it as :class:`~hit_sim.executors.base.WorkerLost`
+for that trial, and the other trials go on. No MuJoCo or GL state is ever forked
+from the sweep process itself.
+"""
 
 from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
 import sys
 import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from concurrent.futures.process import BrokenProcessPool
-from types import TracebackType
+from multiprocessing.connection import Connection, wait
 from typing import Any
 
-from hit_sim.errors import HitSimError
-from hit_sim.executors.base import Executor, Task
+from hit_sim.executors.base import Executor, Task, WorkerLost
 
 __all__ = ["ProcessExecutor"]
 
+PRELOAD = ["numpy", "hit_sim.scenario", "hit_sim.trial", "hit_sim._preload"]
 
-def _init_worker(sweep_pid: int) -> None:
-    """Worker initialiser: exit when the sweep process dies (e.g. SIGKILL) instead of idling.
+
+def _watch_sweep(sweep_pid: int) -> None:
+    """Exit when the sweep process dies (e.g. SIGKILL) instead of running on.
 
     The sweep process is watched by pid, not as the parent: under ``forkserver``
-    the parent is the fork server, which outlives the sweep while its workers
-    hold its pipe open.
+    the parent is the fork server.
     """
 
     def watch() -> None:
@@ -45,11 +53,38 @@ def _alive(pid: int) -> bool:
     return True
 
 
+def _child(fn: Callable[[Any], Any], payload: Any, conn: Connection, sweep_pid: int) -> None:
+    """One trial's process: run ``fn(payload)`` and send the result back."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the sweep, which stops us
+    _watch_sweep(sweep_pid)
+    try:
+        result: Any = fn(payload)
+    except BaseException as exc:  # fn should not raise; if it does, say so rather than die
+        result = WorkerLost(f"the trial's process raised {type(exc).__name__}: {' '.join(str(exc).split())[:300]}")
+    try:
+        conn.send(result)
+        conn.close()
+    except OSError:  # the sweep stopped listening (interrupted): nothing to report to
+        os._exit(1)
+
+
+def _death(exitcode: int | None) -> str:
+    if exitcode is None:
+        return "the trial's process stopped answering"
+    if exitcode < 0:
+        try:
+            name = signal.Signals(-exitcode).name
+        except ValueError:
+            name = f"signal {-exitcode}"
+        return f"the trial's process was killed by {name}"
+    return f"the trial's process exited with status {exitcode} before returning a result"
+
+
 class ProcessExecutor(Executor):
-    """Runs tasks on ``workers`` local processes.
+    """Runs tasks on up to ``workers`` local processes at once, one fresh process per task.
 
     Args:
-        workers: pool size; None = ``os.cpu_count()``.
+        workers: processes at once; None = ``os.cpu_count()``.
         start_method: ``forkserver`` (default on Linux: the server preloads
             hit_sim once) or ``spawn``.
     """
@@ -62,48 +97,54 @@ class ProcessExecutor(Executor):
             start_method = "forkserver" if sys.platform.startswith("linux") else "spawn"
         if start_method not in ("forkserver", "spawn"):
             raise ValueError(f"start_method must be 'forkserver' or 'spawn' (got {start_method!r})")
-        ctx = multiprocessing.get_context(start_method)
+        self._ctx = multiprocessing.get_context(start_method)
         if start_method == "forkserver":
-            ctx.set_forkserver_preload(["numpy", "hit_sim.scenario", "hit_sim.trial", "hit_sim._preload"])
-        self._pool: ProcessPoolExecutor | None = ProcessPoolExecutor(
-            max_workers=self.workers, mp_context=ctx, initializer=_init_worker, initargs=(os.getpid(),)
-        )
+            self._ctx.set_forkserver_preload(PRELOAD)
+        self._running: dict[Connection, tuple[str, Any]] = {}
+        self._closed = False
 
     def run(self, fn: Callable[[Any], Any], tasks: Sequence[Task]) -> Iterator[tuple[str, Any]]:
-        if self._pool is None:
+        if self._closed:
             raise RuntimeError("ProcessExecutor is closed")
-        # Keep at most 2 tasks per worker queued so that a kill loses little and
-        # results stream back in roughly trial order.
         queue = list(tasks)[::-1]
-        in_flight: dict[Future[Any], str] = {}
-        limit = 2 * self.workers
-        while queue or in_flight:
-            while queue and len(in_flight) < limit:
+        running = self._running
+        while queue or running:
+            while queue and len(running) < self.workers:
                 key, payload = queue.pop()
-                in_flight[self._pool.submit(fn, payload)] = key
-            done, _ = wait(in_flight, return_when=FIRST_COMPLETED)
-            for future in sorted(done, key=lambda f: in_flight[f]):
-                key = in_flight.pop(future)
+                receiver, sender = self._ctx.Pipe(duplex=False)
+                process = self._ctx.Process(target=_child, args=(fn, payload, sender, os.getpid()),
+                                            name=f"hit_sim-trial-{key}", daemon=True)
+                # A signal in the middle of a start would leave the fork server's half-made child
+                # complaining on stderr: hold SIGINT/SIGTERM until the start is done.
+                blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
                 try:
-                    result = future.result()
-                except BrokenProcessPool as exc:
-                    raise HitSimError(
-                        f"a worker process died while running trial {key} ({exc}); "
-                        "finished trials are kept, continue with --resume"
-                    ) from None
+                    process.start()
+                    running[receiver] = (key, process)
+                finally:
+                    signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+                sender.close()  # the child holds the only write end: its death reads as EOF here
+            for receiver in sorted(wait(list(running)), key=lambda c: running[c][0]):  # type: ignore[arg-type, index]
+                key, process = running[receiver]  # type: ignore[index]
+                try:
+                    result = receiver.recv()  # type: ignore[union-attr]
+                except (EOFError, OSError):
+                    process.join(timeout=5)
+                    result = WorkerLost(_death(process.exitcode))
+                else:
+                    process.join(timeout=5)
+                del running[receiver]  # type: ignore[arg-type]
+                receiver.close()  # type: ignore[union-attr]
                 yield key, result
 
     def close(self) -> None:
-        if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
-            self._pool = None
-
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                 tb: TracebackType | None) -> None:
-        if exc_type is not None and self._pool is not None:
-            # Interrupted (Ctrl-C, an error in the caller): do not wait for trials in flight.
-            for process in list(getattr(self._pool, "_processes", {}).values()):
+        """Stop any trial still running (an interrupted sweep) and wait for it; idempotent."""
+        self._closed = True
+        for receiver, (_, process) in list(self._running.items()):
+            if process.is_alive():
                 process.terminate()
-            self._pool.shutdown(wait=False, cancel_futures=True)
-            self._pool = None
-        self.close()
+            process.join(timeout=5)
+            if process.is_alive():
+                process.kill()
+                process.join(timeout=5)
+            receiver.close()
+        self._running.clear()

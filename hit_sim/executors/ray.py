@@ -6,13 +6,16 @@ from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 from hit_sim.errors import ConfigError, HitSimError
-from hit_sim.executors.base import Executor, Task
+from hit_sim.executors.base import Executor, Task, WorkerLost
 
 __all__ = ["RayExecutor"]
 
 
 class RayExecutor(Executor):
-    """Runs each task as a Ray task with one CPU.
+    """Runs each task as a Ray task with one CPU and no retries.
+
+    A task whose worker process or node dies (``os._exit``, a segfault) yields
+    :class:`~hit_sim.executors.base.WorkerLost` for that trial; the others go on.
 
     Args:
         address: cluster address (``auto``, ``ray://head:10001``); None starts a
@@ -34,6 +37,7 @@ class RayExecutor(Executor):
         self._ray = ray
         self.max_in_flight = max_in_flight
         self._owns = False
+        self._in_flight: dict[Any, str] = {}
         if not ray.is_initialized():
             try:
                 if address is None:
@@ -50,7 +54,7 @@ class RayExecutor(Executor):
         remote = ray.remote(num_cpus=1, max_retries=0)(fn)
         queue = list(tasks)[::-1]
         limit = self.max_in_flight or len(queue) or 1
-        in_flight: dict[Any, str] = {}
+        in_flight = self._in_flight
         while queue or in_flight:
             while queue and len(in_flight) < limit:
                 key, payload = queue.pop()
@@ -60,15 +64,18 @@ class RayExecutor(Executor):
                 key = in_flight.pop(ref)
                 try:
                     result = ray.get(ref)
-                except ray.exceptions.RayError as exc:  # a lost worker or node, not a trial error
+                except ray.exceptions.RayError as exc:  # its worker or node died: this trial's error row
                     msg = " ".join(str(exc).split())[:300]
-                    raise HitSimError(
-                        f"Ray task for trial {key} failed ({type(exc).__name__}: {msg}); "
-                        "finished trials are kept, continue with --resume"
-                    ) from None
+                    result = WorkerLost(f"the trial's Ray task failed ({type(exc).__name__}: {msg})")
                 yield key, result
 
     def close(self) -> None:
+        for ref in list(self._in_flight):  # an interrupted sweep: stop its trials on the cluster too
+            try:
+                self._ray.cancel(ref, force=True)
+            except Exception:  # noqa: BLE001 - already finished or the cluster is gone
+                pass
+        self._in_flight.clear()
         if self._owns:
             self._ray.shutdown()
             self._owns = False

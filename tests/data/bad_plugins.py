@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from hit_sim.control.modules import Observation, TcpCommand
 from hit_sim.systems import System
 
 
@@ -37,3 +38,14 @@ class NoUpdateTracker:
 
     def reset(self) -> None:
         pass
+
+
+class NanSystem(System):
+    """Commands a NaN TCP velocity after 0.5 s: the trial must end as diverged."""
+
+    name = "nan_system"
+
+    def step(self, obs: Observation, dt: float) -> TcpCommand:
+        if obs.t < 0.5:
+            return TcpCommand(velocity=np.zeros(3))
+        return TcpCommand(velocity=np.full(3, np.nan))

@@ -2,12 +2,15 @@
 
 Deterministic in the scenario (seed, system, subject), a little slow so that a
 sweep can be killed partway, and able to fail on request
-(``control.push_force == 13.0`` raises; ``== 14.0`` reports divergence).
+(``control.push_force == 13.0`` raises; ``== 14.0`` reports divergence;
+``== 15.0`` ends its process with ``os._exit(3)``; ``== 16.0`` segfaults it).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import os
+import signal
 import time
 import zlib
 from collections.abc import Callable
@@ -27,6 +30,10 @@ class FakeResult:
 def run_trial(scenario: Scenario, progress: Callable[[float], None] | None = None) -> FakeResult:
     if scenario.control.push_force == 13.0:
         raise RuntimeError("fake trial asked to fail")
+    if scenario.control.push_force == 15.0:
+        os._exit(3)
+    if scenario.control.push_force == 16.0:
+        os.kill(os.getpid(), signal.SIGSEGV)
     key = zlib.crc32(f"{scenario.system}/{scenario.human.subject}/{scenario.seed}".encode())
     rng = np.random.default_rng(key)
     time.sleep(0.15)
