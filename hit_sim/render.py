@@ -18,6 +18,8 @@ import importlib
 import os
 import sys
 import time
+import zipfile
+import zlib
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple
@@ -51,6 +53,8 @@ _GL_HINTS: dict[str, str] = {
     "glx": "GLX needs a display: set MUJOCO_GL=egl (or osmesa) for headless rendering",
 }
 _GL_BACKENDS: tuple[str, ...] = ("egl", "osmesa", "glfw", "glx")
+# The longest trace a trial can write (Scenario.time_limit's upper bound) [s], with a margin.
+MAX_TRACE_SECONDS = 3600.0 * 1.01
 _GL_MODULE = "mujoco.rendering.classic.gl_context"
 
 
@@ -167,12 +171,18 @@ def frame_indices(t: np.ndarray, fps: float) -> np.ndarray:
         raise HitSimError(f"trace 't' must be a non-empty 1-D array, got shape {t.shape}")
     if not fps > 0.0:
         raise ValueError(f"fps must be > 0, got {fps!r}")
+    if not np.all(np.isfinite(t)):
+        raise HitSimError("trace 't' holds non-finite times")
     if t.size == 1:
         return np.zeros(1, dtype=np.int64)
     if np.any(np.diff(t) <= 0.0):
         raise HitSimError("trace 't' must be strictly increasing")
     dt = float(np.median(np.diff(t)))
-    n_frames = max(1, int(round(t.size * dt * fps)))
+    span = t.size * dt
+    if span > MAX_TRACE_SECONDS:
+        raise HitSimError(f"trace 't' spans {span:.3g} s (expected at most {MAX_TRACE_SECONDS:.0f} s, "
+                          "the longest trial a scenario allows)")
+    n_frames = max(1, int(round(span * fps)))
     frame_t = t[0] + np.arange(n_frames) / fps
     # Half a microsecond of slack so that frame times equal to tick times pick that tick.
     idx = np.searchsorted(t, frame_t + 5e-7, side="right") - 1
@@ -202,10 +212,13 @@ def states_from_trace(trace: Mapping[str, Any], fps: float = 30.0,
     missing = [k for k in required if k not in trace]
     if missing:
         raise HitSimError(f"trace lacks {', '.join(missing)} needed to render a video")
-    t = np.asarray(trace["t"], dtype=float)
-    qpos = np.asarray(trace["qpos"], dtype=float)
-    mocap_pos = np.asarray(trace["mocap_pos"], dtype=float)
-    mocap_quat = np.asarray(trace["mocap_quat"], dtype=float)
+    try:
+        t = np.asarray(trace["t"], dtype=float)
+        qpos = np.asarray(trace["qpos"], dtype=float)
+        mocap_pos = np.asarray(trace["mocap_pos"], dtype=float)
+        mocap_quat = np.asarray(trace["mocap_quat"], dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise HitSimError(f"trace arrays are not numbers ({exc})") from None
     for key, arr in (("qpos", qpos), ("mocap_pos", mocap_pos), ("mocap_quat", mocap_quat)):
         if arr.shape[0] != t.size:
             raise HitSimError(f"trace '{key}' has {arr.shape[0]} rows, 't' has {t.size}")
@@ -405,8 +418,14 @@ def _load_trace(trace: Mapping[str, Any] | str | Path) -> Mapping[str, Any]:
         path = Path(trace)
         if not path.is_file():
             raise HitSimError(f"{path}: trace file not found")
-        with np.load(path, allow_pickle=False) as npz:
-            return {k: npz[k] for k in npz.files}
+        try:
+            with np.load(path, allow_pickle=False) as npz:
+                if not hasattr(npz, "files"):
+                    raise ValueError("a single array, not an .npz archive")
+                return {k: npz[k] for k in npz.files}
+        except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error) as exc:
+            detail = " ".join(str(exc).split())[:120] or type(exc).__name__
+            raise HitSimError(f"{path}: not a readable trace.npz ({detail}; expected the trace a run wrote)") from None
     return trace
 
 
@@ -515,29 +534,39 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     Reads ``RUN_DIR/scenario.resolved.yaml`` and ``RUN_DIR/trace.npz``; the physics is not rerun.
     """
-    import argparse
     import sys
 
     from hit_sim.errors import HitSimError
+    from hit_sim.interrupt import exit_status, quiet_signals, signal_name, stop_on_signals
+    from hit_sim.run import _OneLineParser
 
-    parser = argparse.ArgumentParser(prog="python -m hit_sim.render", description=main.__doc__.splitlines()[0])
+    parser = _OneLineParser(prog="python -m hit_sim.render", description=main.__doc__.splitlines()[0])
     parser.add_argument("run_dir", type=Path, help="a folder written by python -m hit_sim.run")
     parser.add_argument("--out", type=Path, default=None, help="video path (default RUN_DIR/video.mp4)")
     args = parser.parse_args(argv)
+    out = args.out or args.run_dir / "video.mp4"
     try:
-        ensure_gl_backend()
-        from hit_sim.scenario import load_scenario
+        with stop_on_signals():
+            try:
+                from hit_sim.scenario import load_scenario
 
-        scenario_path = args.run_dir / "scenario.resolved.yaml"
-        trace_path = args.run_dir / "trace.npz"
-        for p in (scenario_path, trace_path):
-            if not p.is_file():
-                raise HitSimError(f"{p}: missing (expected a run folder written by python -m hit_sim.run)")
-        scenario = load_scenario(scenario_path)
-        out = write_video(scenario, trace_path, args.out or args.run_dir / "video.mp4")
-    except HitSimError as exc:
-        print(f"hit_sim: error: {exc}", file=sys.stderr)
-        return 2
+                scenario_path = args.run_dir / "scenario.resolved.yaml"
+                trace_path = args.run_dir / "trace.npz"
+                for p in (scenario_path, trace_path):
+                    if not p.is_file():
+                        raise HitSimError(f"{p}: missing (expected a run folder written by python -m hit_sim.run)")
+                scenario = load_scenario(scenario_path)
+                trace = _load_trace(trace_path)
+                frame_indices(np.asarray(trace.get("t", [])), scenario.output.fps)  # its times, before any work
+                ensure_gl_backend()
+                out = write_video(scenario, trace, out)
+            except HitSimError as exc:
+                print(f"hit_sim: error: {exc}", file=sys.stderr)
+                return 2
+    except KeyboardInterrupt as exc:
+        quiet_signals()
+        print(f"hit_sim: interrupted by {signal_name(exc)}; no video written to {out}", file=sys.stderr)
+        return exit_status(exc)
     print(f"wrote {out}")
     return 0
 

@@ -236,3 +236,68 @@ def test_real_scene_video(tmp_path: Path) -> None:
     frames = iio.imread(write_video(model, trace, tmp_path / "v.mp4", CFG, overlay=False))
     assert frames.shape == (n, CFG.height, 2 * CFG.width, 3)
     assert frames[0].std() > 10.0
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A real run's folder (6 s of trial, no figures) to render from."""
+    from hit_sim.run import main as run_main
+
+    out = tmp_path_factory.mktemp("render_cli") / "run"
+    hit = Path(__file__).resolve().parents[1] / "scenarios" / "hit.yaml"
+    assert run_main([str(hit), "--out", str(out), "--set", "time_limit=6", "--set", "output.figures=false"]) == 0
+    return out
+
+
+def _broken_copy(run_dir: Path, folder: Path, case: str) -> Path:
+    import shutil
+
+    folder.mkdir()
+    shutil.copy(run_dir / "scenario.resolved.yaml", folder)
+    good = (run_dir / "trace.npz").read_bytes()
+    bad = {"truncated": good[: len(good) // 2], "empty": b"", "random bytes": os.urandom(4096)}
+    if case in bad:
+        (folder / "trace.npz").write_bytes(bad[case])
+    else:  # a valid archive whose times span 1e9 s
+        with np.load(run_dir / "trace.npz") as npz:
+            trace = {k: npz[k] for k in npz.files}
+        trace["t"] = trace["t"] * 1e9 / trace["t"][-1]
+        np.savez(folder / "trace.npz", **trace)
+    return folder
+
+
+@pytest.mark.parametrize(("case", "message"), [
+    ("truncated", "trace.npz: not a readable trace.npz ("), ("empty", "trace.npz: not a readable trace.npz ("),
+    ("random bytes", "trace.npz: not a readable trace.npz ("),
+    ("1e9 s", "trace 't' spans 1.01e+09 s (expected at most 3636 s"),
+])
+def test_render_cli_refuses_a_bad_trace_in_one_line(run_dir: Path, tmp_path: Path, case: str, message: str,
+                                                    capsys: pytest.CaptureFixture[str]) -> None:
+    from hit_sim.render import main as render_main
+
+    folder = _broken_copy(run_dir, tmp_path / "bad", case)
+    assert render_main([str(folder)]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith("hit_sim: error: ") and message in err[0], err
+    assert sorted(p.name for p in folder.iterdir()) == ["scenario.resolved.yaml", "trace.npz"]
+
+
+@pytest.mark.parametrize("sig", [2, 15])  # SIGINT, SIGTERM
+def test_signals_stop_render_with_one_line_and_no_partial_file(run_dir: Path, tmp_path: Path, sig: int) -> None:
+    import signal
+    import time
+
+    out = tmp_path / "v.mp4"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(__file__).resolve().parents[1]),
+                                                        os.environ.get("PYTHONPATH", "")])}
+    proc = subprocess.Popen([sys.executable, "-m", "hit_sim.render", str(run_dir), "--out", str(out)],
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while not (tmp_path / "v.partial.mp4").exists():
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        time.sleep(0.01)
+    proc.send_signal(sig)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + sig
+    assert stderr.splitlines() == [f"hit_sim: interrupted by {signal.Signals(sig).name}; no video written to {out}"]
+    assert list(tmp_path.iterdir()) == []

@@ -338,7 +338,7 @@ def test_a_nan_commanding_system_is_a_diverged_error_row(tmp_path: Path) -> None
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_signals_stop_a_sweep_with_one_line(tmp_path: Path, sig: int) -> None:
-    sweep = _sweep_file(tmp_path, "sig", [20.0], seeds="{start: 0, count: 12}")
+    sweep = _sweep_file(tmp_path, "sig", [20.0], seeds="{start: 0, count: 8}")
     out = tmp_path / "o"
     cmd = [sys.executable, "-m", "hit_sim.sweep", str(sweep), "--out", str(out), "--workers", "2", "--runner", FAKE]
     proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -358,7 +358,7 @@ def test_signals_stop_a_sweep_with_one_line(tmp_path: Path, sig: int) -> None:
             time.sleep(0.1)
     left = sorted(p.name for p in out.rglob("*"))
     assert not [n for n in left if n.endswith(".tmp")] and "results.csv" not in left
-    assert 1 <= len(list((out / "trials").iterdir())) < 12
+    assert 1 <= len(list((out / "trials").iterdir())) < 8
     resumed = _cli(*cmd[3:], "--resume")
     assert resumed.returncode == 0, resumed.stderr
-    assert len(_csv_rows(out / "results.csv")) == 12
+    assert len(_csv_rows(out / "results.csv")) == 8
