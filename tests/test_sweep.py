@@ -362,3 +362,90 @@ def test_signals_stop_a_sweep_with_one_line(tmp_path: Path, sig: int) -> None:
     resumed = _cli(*cmd[3:], "--resume")
     assert resumed.returncode == 0, resumed.stderr
     assert len(_csv_rows(out / "results.csv")) == 8
+
+
+def _free_ports(n: int) -> list[int]:
+    import socket
+
+    sockets = [socket.socket() for _ in range(n)]
+    try:
+        for s in sockets:
+            s.bind(("127.0.0.1", 0))
+        return [s.getsockname()[1] for s in sockets]
+    finally:
+        for s in sockets:
+            s.close()
+
+
+@pytest.fixture(scope="module")
+def ray_cluster() -> Any:
+    """A local Ray cluster started as a user would (``ray start --head``), stopped afterwards.
+
+    ``--block`` keeps ``ray start`` in the foreground: SIGTERM to it stops the node it
+    started (and nothing else: every port is its own, ``ray stop`` is not used). The
+    whole process group is killed as a fallback, and the test waits at most 60 s for it.
+    """
+    import shutil
+    import tempfile
+
+    pytest.importorskip("ray", reason="Ray is not installed (pip install hit_sim[ray])")
+    ray_bin = shutil.which("ray", path=os.pathsep.join([str(Path(sys.executable).parent), os.environ["PATH"]]))
+    if ray_bin is None:
+        pytest.skip("the ray command is not installed")
+    temp = tempfile.mkdtemp(prefix="hsray", dir="/tmp")  # (Ray's socket paths must stay short)
+    head, dash, agent, agent_grpc, runtime, metrics = _free_ports(6)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]),
+           "RAY_USAGE_STATS_ENABLED": "0"}
+    proc = subprocess.Popen(
+        [ray_bin, "start", "--head", "--block", f"--port={head}", "--num-cpus=2", f"--temp-dir={temp}",
+         "--include-dashboard=false", f"--dashboard-port={dash}",
+         f"--dashboard-agent-listen-port={agent}", f"--dashboard-agent-grpc-port={agent_grpc}",
+         f"--runtime-env-agent-port={runtime}", f"--metrics-export-port={metrics}", "--disable-usage-stats"],
+        env=env, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    address = f"127.0.0.1:{head}"
+    try:
+        deadline = time.monotonic() + 90
+        while not list(Path(temp).glob("session_*/sockets/raylet")):  # the node is up
+            assert proc.poll() is None, "ray start --head failed"
+            assert time.monotonic() < deadline, "ray start --head did not come up within 90 s"
+            time.sleep(0.2)
+        yield address
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            pass
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            try:
+                os.killpg(proc.pid, signal.SIGKILL if time.monotonic() > deadline - 20 else 0)
+            except ProcessLookupError:
+                break  # every process of the cluster is gone
+            time.sleep(0.2)
+        with pytest.raises(ProcessLookupError):
+            os.killpg(proc.pid, 0)
+        shutil.rmtree(temp, ignore_errors=True)
+
+
+@pytest.mark.slow
+def test_ray_cluster_rows_match_the_process_pool(tmp_path: Path, reference: Path, ray_cluster: str) -> None:
+    out = tmp_path / "ray"
+    proc = _cli(str(SMALL), "--out", str(out), "--executor", "ray", "--ray-address", ray_cluster,
+                "--runner", RUNNER, timeout=240)
+    assert proc.returncode == 0, proc.stderr
+    assert _compared(_csv_rows(out / "results.csv")) == _compared(  # type: ignore[arg-type]
+        _csv_rows(reference / "results.csv"))  # type: ignore[arg-type]
+    assert (out / "summary.md").read_text() == (reference / "summary.md").read_text()
+
+
+@pytest.mark.slow
+def test_a_trial_that_kills_its_ray_worker_is_an_error_row(tmp_path: Path, ray_cluster: str) -> None:
+    sweep = _sweep_file(tmp_path, "raydeath", [15.0, 20.0])
+    out = tmp_path / "o"
+    proc = _cli(str(sweep), "--out", str(out), "--executor", "ray", "--ray-address", ray_cluster,
+                "--runner", FAKE, timeout=240)
+    assert proc.returncode == 0, proc.stderr
+    rows = _csv_rows(out / "results.csv")
+    assert rows[0]["error"].startswith("WorkerLost: the trial's Ray task failed (")
+    assert rows[0]["system"] == "hit" and rows[1]["error"] == "" and rows[1]["completion_time"]
