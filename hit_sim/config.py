@@ -72,7 +72,8 @@ class PerceptionConfig:
     noise_side: float = _f(0.015, "std of the side view's wrist detection error [m] (chosen)", 0.0, 0.2)
     dropout_top: float = _f(0.03, "probability that the top view misses a frame (chosen)", 0.0, 1.0)
     dropout_side: float = _f(0.05, "probability that the side view misses a frame (chosen)", 0.0, 1.0)
-    occlusion: bool = _f(True, "drop a view whose line of sight to the wrist is blocked")
+    occlusion: bool = _f(True, "drop a view whose line of sight to the wrist is blocked (rarely matters: with "
+                               "the default layout the robot seldom stands between a camera and the wrist)")
     kf_accel_std: float = _f(3.0, "Kalman filter white-acceleration std [m/s^2] (chosen)", 0.01, 100.0)
     ft_noise: bool = _f(True, "add the F/T sensor's noise (UR5e datasheet precision)")
 
@@ -144,7 +145,9 @@ class ControlConfig:
     admittance_deadband: float = _f(1.5, "admittance ignores this much of the F/T force [N] (chosen)", 0.0, 20.0)
     release_force: float = _f(1.0, "guidance ends when the F/T force stays below this [N] ... (chosen)", 0.0, 50.0)
     release_time: float = _f(0.6, "... this long [s] (chosen)", 0.0, 10.0)
-    contact_switch: bool = _f(True, "HIT: a hand on the gripper outside a push switches to cooperation (chosen)")
+    contact_switch: bool = _f(True, "HIT: a hand on the gripper outside a push switches to cooperation (chosen) "
+                                    "(rarely matters: the simulated human takes the gripper only once HIT is in "
+                                    "cooperation)")
     smoothing_window: int = _f(5, "running mean of joint velocities over this many ticks (paper §IV-E)", 1, 100)
 
 

@@ -51,7 +51,7 @@ perception:
   dropout_top: 0.03
   # probability that the side view misses a frame (chosen) [float; 0.0 <= value <= 1.0]
   dropout_side: 0.05
-  # drop a view whose line of sight to the wrist is blocked [true/false]
+  # drop a view whose line of sight to the wrist is blocked (rarely matters: with the default layout the robot seldom stands between a camera and the wrist) [true/false]
   occlusion: true
   # Kalman filter white-acceleration std [m/s^2] (chosen) [float; 0.01 <= value <= 100.0]
   kf_accel_std: 3.0
@@ -130,7 +130,7 @@ control:
   release_force: 1.0
   # ... this long [s] (chosen) [float; 0.0 <= value <= 10.0]
   release_time: 0.6
-  # HIT: a hand on the gripper outside a push switches to cooperation (chosen) [true/false]
+  # HIT: a hand on the gripper outside a push switches to cooperation (chosen) (rarely matters: the simulated human takes the gripper only once HIT is in cooperation) [true/false]
   contact_switch: true
   # running mean of joint velocities over this many ticks (paper §IV-E) [int; 1 <= value <= 100]
   smoothing_window: 5

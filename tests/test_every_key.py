@@ -1,0 +1,112 @@
+"""Every scalar scenario key changes a short trial's metrics or trace (or its doc says why it cannot).
+
+Each key is set to another value within its range on a short seeded trial, in a
+context where it acts (the system and trial length it needs), and the trial's
+fingerprint (metrics and every trace array, ``tests/data/key_probe.py``) must
+differ from the same context's baseline. Keys whose doc says "(output only" or
+"(rarely matters" are exempt, and the test checks that they say so.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from hit_sim import config
+from hit_sim.scenario import _hints, apply_overrides, load_scenario, scenario_to_dict
+
+REPO = Path(__file__).resolve().parents[1]
+
+# Values far enough from the default to act within the context's trial.
+VALUES: dict[str, Any] = {
+    "system": "coexistence", "seed": 1, "human.subject": "s3",
+    "tracking.low.kind": "tests.data.key_probe:NearestGoalTracker", "tracking.low.goal_half_size": 0.1,
+    "human.max_adjustments": 0, "human.max_guided_adjustments": 0, "perception.rate_hz": 15.0,
+    "control.detect_prob": 0.3, "control.detect_hold": 0.2, "control.finish_prob": 0.6, "control.coop_prob": 0.02,
+    "control.coop_hold": 0.05, "control.apf_gain": 2.0, "control.admittance_mass": 20.0,
+    "control.admittance_damping": 300.0, "control.contact_force": 20.0, "control.admittance_deadband": 10.0,
+    "control.release_force": 10.0, "control.release_time": 3.0, "control.smoothing_window": 30,
+    "control.guided_speed_scale": 0.05, "tracking.high.min_speed": 1.0,
+}
+# (system, time limit [s]) where a key acts; the rest: hit, 20 s.
+CONTEXTS: dict[str, tuple[str, float]] = {
+    **{k: ("cooperation", 30.0) for k in (
+        "control.guided_speed_scale", "control.admittance_mass", "control.admittance_damping",
+        "control.contact_force", "control.admittance_deadband", "control.release_force", "control.release_time")},
+    **{k: ("hit", 60.0) for k in (
+        "control.detect_prob", "control.detect_hold", "control.coop_hold", "control.apf_gain",
+        "control.smoothing_window", "human.max_guided_adjustments", "tracking.high.min_speed")},
+    "human.max_adjustments": ("coexistence", 90.0), "control.finish_prob": ("coexistence", 90.0),
+    "control.coop_prob": ("hit", 90.0),
+}
+EXEMPT = ("(output only", "(rarely matters")
+
+
+def _scalar_keys(cls: type = config.Scenario, prefix: str = "") -> list[tuple[str, Any, dataclasses.Field[Any]]]:
+    out = []
+    hints = _hints(cls)
+    for f in dataclasses.fields(cls):
+        tp, key = hints[f.name], prefix + f.name
+        if dataclasses.is_dataclass(tp):
+            out += _scalar_keys(tp, key + ".")
+        elif tp in (float, int, bool, str) or tp == (float | None):
+            out.append((key, tp, f))
+    return out
+
+
+def _other_value(key: str, tp: Any, f: dataclasses.Field[Any], limit: float) -> Any:
+    if key in VALUES:
+        return VALUES[key]
+    if key == "time_limit":
+        return 0.7 * limit
+    if tp is bool:
+        return not f.default
+    lo, hi, d = f.metadata.get("lo"), f.metadata.get("hi"), f.default
+    v = 1.5 * d
+    if hi is not None and v > hi:
+        v = 0.5 * (d + lo)
+    return int(round(v)) if tp is int else float(v)
+
+
+def test_the_key_list_is_complete() -> None:
+    keys = {k for k, _, _ in _scalar_keys()}
+    assert len(keys) > 50 and {"perception.rate_hz", "tracking.low.goal_half_size", "control.push_force"} <= keys
+    assert set(VALUES) <= keys and set(CONTEXTS) <= keys
+    exempt = {k for k, _, f in _scalar_keys() if any(e in f.metadata["doc"] for e in EXEMPT)}
+    assert exempt == {"name", "output.figures", "output.video", "output.fps", "output.width", "output.height",
+                      "perception.occlusion", "control.contact_switch"}
+
+
+@pytest.mark.slow
+def test_every_scalar_key_changes_a_short_trial(monkeypatch: pytest.MonkeyPatch) -> None:
+    from hit_sim.executors import ProcessExecutor, WorkerLost
+    from tests.data.key_probe import fingerprint
+
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]))
+    base = load_scenario(REPO / "scenarios" / "hit.yaml", ["output.figures=false", "seed=0"])
+    tasks: list[tuple[str, Any]] = []
+    contexts: set[tuple[str, float]] = set()
+    expected: dict[str, str] = {}
+    for key, tp, f in _scalar_keys():
+        if any(e in f.metadata["doc"] for e in EXEMPT):
+            continue
+        system, limit = CONTEXTS.get(key, ("hit", 20.0))
+        context = apply_overrides(base, {"system": system, "time_limit": limit})
+        contexts.add((system, limit))
+        value = _other_value(key, tp, f, limit)
+        assert value != f.default and value != dataclasses.asdict(context).get(key, object()), key
+        tasks.append((key, (scenario_to_dict(apply_overrides(context, {key: value})), f"{key}={value}")))
+        expected[key] = f"{system}/{limit}"
+    for system, limit in sorted(contexts):
+        tasks.append((f"{system}/{limit}", (scenario_to_dict(apply_overrides(
+            base, {"system": system, "time_limit": limit})), "baseline")))
+    with ProcessExecutor(2) as pool:
+        results = dict(pool.run(fingerprint, tasks))
+    lost = {k: v for k, v in results.items() if isinstance(v, WorkerLost)}
+    assert not lost
+    unchanged = sorted(k for k, ctx in expected.items() if results[k] == results[ctx])
+    assert unchanged == []
