@@ -4,7 +4,8 @@ Each key is set to another value within its range on a short seeded trial, in a
 context where it acts (the system and trial length it needs), and the trial's
 fingerprint (metrics and every trace array, ``tests/data/key_probe.py``) must
 differ from the same context's baseline. Keys whose doc says "(output only" or
-"(rarely matters" are exempt, and the test checks that they say so.
+"(rarely matters" are exempt, and the test checks which say so; so is the
+``reward`` section, which only the environments read (its docstring says so).
 """
 
 from __future__ import annotations
@@ -46,6 +47,11 @@ CONTEXTS: dict[str, tuple[str, float]] = {
 EXEMPT = ("(output only", "(rarely matters")
 
 
+def _exempt(key: str, f: dataclasses.Field[Any]) -> bool:
+    """Output-only or rare keys say so in their doc; the reward section only feeds the environments."""
+    return any(e in f.metadata["doc"] for e in EXEMPT) or key.startswith("reward.")
+
+
 def _scalar_keys(cls: type = config.Scenario, prefix: str = "") -> list[tuple[str, Any, dataclasses.Field[Any]]]:
     out = []
     hints = _hints(cls)
@@ -76,7 +82,8 @@ def test_the_key_list_is_complete() -> None:
     keys = {k for k, _, _ in _scalar_keys()}
     assert len(keys) > 50 and {"perception.rate_hz", "tracking.low.goal_half_size", "control.push_force"} <= keys
     assert set(VALUES) <= keys and set(CONTEXTS) <= keys
-    exempt = {k for k, _, f in _scalar_keys() if any(e in f.metadata["doc"] for e in EXEMPT)}
+    assert "do not depend on them" in " ".join((config.RewardConfig.__doc__ or "").split())
+    exempt = {k for k, _, f in _scalar_keys() if _exempt(k, f) and not k.startswith("reward.")}
     assert exempt == {"name", "output.figures", "output.video", "output.fps", "output.width", "output.height",
                       "perception.occlusion", "control.contact_switch"}
 
@@ -92,7 +99,7 @@ def test_every_scalar_key_changes_a_short_trial(monkeypatch: pytest.MonkeyPatch)
     contexts: set[tuple[str, float]] = set()
     expected: dict[str, str] = {}
     for key, tp, f in _scalar_keys():
-        if any(e in f.metadata["doc"] for e in EXEMPT):
+        if _exempt(key, f):
             continue
         system, limit = CONTEXTS.get(key, ("hit", 20.0))
         context = apply_overrides(base, {"system": system, "time_limit": limit})

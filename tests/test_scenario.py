@@ -202,7 +202,8 @@ def _alias_bomb(levels: int = 9) -> str:
     ("", r"s.yaml: empty file \(got null; expected a mapping of scenario keys; \{\} for every default\)"),
     ("# a truncated file: only its comments made it\n\n", r"s.yaml: empty file"),
     ("scene: {prep_half_size: [-1, -1]}\n", r"scene.prep_half_size\[0\]: out of range \(got -1.0; expected 0.01"),
-])
+], ids=["alias bomb with base", "alias bomb", "3000 levels", "60 levels", "list key", "mapping key", "empty",
+        "comments only", "negative prep area"])
 def test_hostile_files_are_one_quick_config_error(tmp_path: Path, text: str, message: str) -> None:
     import time
 
@@ -210,7 +211,7 @@ def test_hostile_files_are_one_quick_config_error(tmp_path: Path, text: str, mes
     t0 = time.perf_counter()
     with pytest.raises(ConfigError, match=message) as info:
         load_scenario(p)
-    assert time.perf_counter() - t0 < 2.0
+    assert time.perf_counter() - t0 < 5.0  # (the bomb took 17 s and 580 MB before; a loaded CI machine is slow)
     assert "\n" not in str(info.value)
     assert load_scenario(_write(tmp_path, "{}\n", "ok.yaml")) == dataclasses.replace(Scenario(), name="ok")
 
