@@ -32,6 +32,8 @@ VALUES: dict[str, Any] = {
     "control.admittance_damping": 300.0, "control.contact_force": 20.0, "control.admittance_deadband": 10.0,
     "control.release_force": 10.0, "control.release_time": 3.0, "control.smoothing_window": 30,
     "control.guided_speed_scale": 0.05, "tracking.high.min_speed": 1.0,
+    "insertion.insertion_force": 40.0, "insertion.capture_tolerance": 0.0002, "insertion.yaw_tolerance_deg": 0.05,
+    "insertion.seat_height_tolerance": 0.0, "insertion.jam_offset": 0.0005, "insertion.knock_distance": 0.02,
 }
 # (system, time limit [s]) where a key acts; the rest: hit, 20 s.
 CONTEXTS: dict[str, tuple[str, float]] = {
@@ -43,6 +45,9 @@ CONTEXTS: dict[str, tuple[str, float]] = {
         "control.smoothing_window", "human.max_guided_adjustments", "tracking.high.min_speed")},
     "human.max_adjustments": ("coexistence", 90.0), "control.finish_prob": ("coexistence", 90.0),
     "control.coop_prob": ("hit", 90.0),
+    **{k: ("coexistence", 90.0) for k in (
+        "insertion.insertion_force", "insertion.capture_tolerance", "insertion.yaw_tolerance_deg",
+        "insertion.seat_height_tolerance", "insertion.jam_offset", "insertion.knock_distance")},
 }
 EXEMPT = ("(output only", "(rarely matters")
 
