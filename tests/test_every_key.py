@@ -27,7 +27,7 @@ VALUES: dict[str, Any] = {
     "system": "coexistence", "seed": 1, "human.subject": "s3",
     "tracking.low.kind": "tests.data.key_probe:NearestGoalTracker", "tracking.low.goal_half_size": 0.1,
     "human.max_adjustments": 0, "human.max_guided_adjustments": 0, "perception.rate_hz": 15.0,
-    "control.detect_prob": 0.3, "control.detect_hold": 0.2, "control.finish_prob": 0.6, "control.coop_prob": 0.02,
+    "control.detect_prob": 0.99, "control.detect_hold": 0.2, "control.finish_prob": 0.05, "control.coop_prob": 0.02,
     "control.coop_hold": 0.05, "control.apf_gain": 2.0, "control.admittance_mass": 20.0,
     "control.admittance_damping": 300.0, "control.contact_force": 20.0, "control.admittance_deadband": 10.0,
     "control.release_force": 10.0, "control.release_time": 3.0, "control.smoothing_window": 30,
@@ -43,7 +43,7 @@ CONTEXTS: dict[str, tuple[str, float]] = {
     **{k: ("hit", 60.0) for k in (
         "control.detect_prob", "control.detect_hold", "control.coop_hold", "control.apf_gain",
         "control.smoothing_window", "human.max_guided_adjustments", "tracking.high.min_speed")},
-    "human.max_adjustments": ("coexistence", 90.0), "control.finish_prob": ("coexistence", 90.0),
+    "human.max_adjustments": ("coexistence", 90.0), "control.finish_prob": ("hit", 60.0),
     "control.coop_prob": ("hit", 90.0),
     **{k: ("coexistence", 90.0) for k in (
         "insertion.insertion_force", "insertion.capture_tolerance", "insertion.yaw_tolerance_deg",
