@@ -52,7 +52,7 @@ class HumanConfig:
 
     subject: str = _f("s1", "subject profile name (s1..s5) or import path module:Class")
     task_sequence: tuple[int, ...] | None = _f(
-        None, "order of parts 1..4; null draws a permutation from the trial seed"
+        None, "order of parts 1..4; null draws a permutation from the trial seed and subject"
     )
     variation: float = _f(0.1, "relative per-trial spread of the subject's parameters", 0.0, 0.5)
     react_to_robot: bool = _f(True, "slow down / wait when the robot is in the way")
@@ -207,7 +207,7 @@ class Scenario:
 
     name: str = _f("default", "scenario name (output only: names the run folder, changes no result)")
     system: str = _f("hit", "hit | coexistence | cooperation, or import path module:Class")
-    seed: int = _f(0, "trial seed: every random number derives from it", 0, 2**63 - 1)
+    seed: int = _f(0, "trial seed: every random number derives from it and human.subject (the system not)", 0, 2**63 - 1)
     time_limit: float = _f(240.0, "trial time limit [s] (chosen)", 0.1, 3600.0)
     scene: SceneConfig = field(default_factory=SceneConfig)
     human: HumanConfig = field(default_factory=HumanConfig)

@@ -9,7 +9,8 @@
 with :class:`hit_sim.env.CellEnv` as the environment (scene, human, perception,
 trackers, physics; its lifecycle is documented there) and the scenario's system
 (:mod:`hit_sim.systems`) behind :class:`hit_sim.systems.SystemPolicy`. Every
-random number derives from ``scenario.seed`` (:func:`hit_sim.world.build_world`).
+random number derives from ``scenario.seed`` and ``scenario.human.subject``
+(:func:`hit_sim.world.trial_seed_sequence`), never from the system.
 """
 
 from __future__ import annotations

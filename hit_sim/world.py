@@ -2,10 +2,16 @@
 
 :func:`build_world` composes everything a trial needs before its first tick and
 nothing that acts: the robot's policy (a built-in system or a user's) is built
-separately from :meth:`World.system_context`. The random streams follow
-DESIGN.md: ``np.random.SeedSequence(scenario.seed).spawn(4)`` gives the human,
-perception, trackers and control one independent stream each, so e.g. an extra
-F/T read never shifts the human's draws.
+separately from :meth:`World.system_context`.
+
+The random streams follow DESIGN.md's study protocol: a trial's streams derive
+from (seed, subject), :func:`trial_seed_sequence`. The system is not part of it,
+so at a given (seed, subject) the three systems meet the same person (the same
+per-trial variant of the profile), the same task order and the same first draws
+of every stream, and the study compares them pair by pair; two subjects at one
+seed, or one subject at two seeds, are independent draws. The sequence is
+spawned into four streams, the human, perception, trackers and control, so e.g.
+an extra F/T read never shifts the human's draws.
 
 :class:`CellIndex` holds the model's ids by role (robot links, human geoms,
 sites, actuators), every name taken from :mod:`hit_sim.constants`.
@@ -13,6 +19,7 @@ sites, actuators), every name taken from :mod:`hit_sim.constants`.
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 
 import mujoco
@@ -136,9 +143,27 @@ def tracker_goals(layout: Layout) -> tuple[np.ndarray, np.ndarray]:
     return goals, halfs
 
 
+def subject_key(subject: str) -> int:
+    """A stable 64-bit integer for a subject's name: the first 8 bytes of its SHA-256, little-endian.
+
+    The same in every process, on every machine and under every Python version (Python's own
+    ``hash()`` of a string is salted per process, so it cannot seed a reproducible trial).
+    """
+    return int.from_bytes(hashlib.sha256(subject.encode("utf-8")).digest()[:8], "little")
+
+
+def trial_seed_sequence(seed: int, subject: str) -> np.random.SeedSequence:
+    """The root of a trial's random streams: entropy (seed, :func:`subject_key` of the subject name).
+
+    ``subject`` is the scenario's ``human.subject`` as written (``s3``, or a user's
+    ``module:Class``). The system does not enter, so the systems of a study are paired.
+    """
+    return np.random.SeedSequence([int(seed), subject_key(subject)])
+
+
 def build_world(scenario: Scenario) -> World:
     """Compose the work cell of ``scenario`` at its home keyframe, its human at rest."""
-    ss = np.random.SeedSequence(scenario.seed)
+    ss = trial_seed_sequence(scenario.seed, scenario.human.subject)
     human_ss, perc_ss, track_ss, ctrl_ss = ss.spawn(4)
     human_rng = np.random.default_rng(human_ss)
     model = build_model(scenario.scene)
@@ -185,4 +210,5 @@ def build_world(scenario: Scenario) -> World:
                  tracker=tracker, control_seed=ctrl_ss)
 
 
-__all__ = ["CellIndex", "World", "build_world", "resolve_system", "tracker_goals"]
+__all__ = ["CellIndex", "World", "build_world", "resolve_system", "subject_key", "tracker_goals",
+           "trial_seed_sequence"]

@@ -7,7 +7,7 @@
 name: default
 # hit | coexistence | cooperation, or import path module:Class [string]
 system: hit
-# trial seed: every random number derives from it [int; 0 <= value <= 9223372036854775807]
+# trial seed: every random number derives from it and human.subject (the system not) [int; 0 <= value <= 9223372036854775807]
 seed: 0
 # trial time limit [s] (chosen) [float; 0.1 <= value <= 3600.0]
 time_limit: 240.0
@@ -29,7 +29,7 @@ scene:
 human:
   # subject profile name (s1..s5) or import path module:Class [string]
   subject: s1
-  # order of parts 1..4; null draws a permutation from the trial seed [a list of int or null]
+  # order of parts 1..4; null draws a permutation from the trial seed and subject [a list of int or null]
   task_sequence: null
   # relative per-trial spread of the subject's parameters [float; 0.0 <= value <= 0.5]
   variation: 0.1
