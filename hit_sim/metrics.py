@@ -95,6 +95,20 @@ class MetricsAccumulator:
         return False
 
     # -- the record ----------------------------------------------------------------
+    def completion_time(self, termination: str, duration: float, time_limit: float) -> float:
+        """When the task ended [s], as the paper's Table I counts it (failures included).
+
+        ``completed``: the last assembly. ``gave_up``: the end of the trial, the tick at which the
+        human had given up on every part left and the robot had finished what it was doing, so
+        the task ended with failures. Otherwise (the time limit, a diverged or running episode)
+        neither happened and the time limit stands in.
+        """
+        if termination == "completed" and self.t_last_assembly is not None:
+            return float(self.t_last_assembly)
+        if termination == "gave_up":
+            return float(duration)
+        return float(time_limit)
+
     def finish(self, *, system: str, subject: str, seed: int, task_sequence: tuple[int, ...],
                time_limit: float, termination: str, duration: float, ticks: int, n_assembled: int,
                push_attempts: int, failed_pushes: int, adjustments: int, ik_failures: int,
@@ -104,14 +118,13 @@ class MetricsAccumulator:
             raise ValueError(f"termination must be one of {TERMINATIONS}, got {termination!r}")
         completed = termination == "completed"
         guided = self.has_cooperation
-        t_last = self.t_last_assembly
         return {
             "system": system,
             "subject": subject,
             "seed": seed,
             "task_sequence": list(task_sequence),
             "completed": completed,
-            "completion_time": float(t_last) if completed and t_last is not None else float(time_limit),
+            "completion_time": self.completion_time(termination, duration, time_limit),
             "automated_path": self.automated_path if self.has_coexistence else None,
             "guided_path": self.guided_path if guided else None,
             "human_force": self.force_integral / max(duration, 1e-9) if guided else None,

@@ -279,6 +279,9 @@ def _summary(metrics: dict[str, Any], out: Path) -> str:
     get = metrics.get
     if get("completed"):
         outcome = f"completed in {_fmt_metric(get('completion_time'), ' s')}"
+    elif get("termination") == "gave_up":
+        outcome = (f"not completed (the human gave up; the task ended at "
+                   f"{_fmt_metric(get('completion_time'), ' s')} with {_fmt_metric(get('failures'))} failures)")
     else:
         outcome = (f"not completed ({get('termination', '?')} at {_fmt_metric(get('sim_time'), ' s')}; "
                    f"completion time counted as the {_fmt_metric(get('completion_time'), ' s')} limit)")

@@ -41,6 +41,13 @@ def _check_consistency(r: TrialResult) -> None:
     np.testing.assert_allclose(r.trace["p_low"].sum(axis=1), 1.0, atol=1e-9)
     np.testing.assert_allclose(r.trace["p_high"].sum(axis=1), 1.0, atol=1e-9)
     assert sorted(m["task_sequence"]) == [1, 2, 3, 4]
+    # The completion time is when the task ended (the paper's Table I), failures included.
+    if m["termination"] == "completed":
+        assert m["completion_time"] <= m["sim_time"]
+    elif m["termination"] == "gave_up":
+        assert m["completion_time"] == m["sim_time"] and m["failures"] > 0
+    else:
+        assert m["completion_time"] == pytest.approx(m["sim_time"], abs=0.05)  # the time limit
 
 
 @pytest.mark.slow
