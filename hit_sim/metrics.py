@@ -29,6 +29,71 @@ def _accuracy(p: np.ndarray, gt: np.ndarray) -> float | None:
     return float(np.mean(np.argmax(p[known], axis=1) == gt[known]))
 
 
+def majority_share(gt: np.ndarray) -> float | None:
+    """Share of the ticks whose ground truth is the most frequent label among them.
+
+    The accuracy of the best constant answer over the same ticks as :func:`_accuracy` ("always
+    coexistence" at the high level, on most trials): the baseline a tracker's frame-wise
+    accuracy should be read against. ``gt`` (n,) int labels, -1 unknown (left out); None where
+    no tick has a label.
+    """
+    known = np.asarray(gt)
+    known = known[known >= 0]
+    if not known.size:
+        return None
+    return float(np.bincount(known).max() / known.size)
+
+
+def tracking_delay(t: np.ndarray, gt: np.ndarray, p: np.ndarray) -> tuple[float | None, int]:
+    """The tracker's delay: median time from a change of the ground truth to its first match.
+
+    A change is a tick ``i`` whose ground truth differs from tick ``i - 1``'s, both known (a
+    label of -1 is unknown: a person at the mouse has no ground truth). Its delay is
+    ``t[j] - t[i]`` for the first tick ``j >= i`` at which the tracked most likely intention
+    (argmax of ``p``, ties to the lower index as in the accuracy) equals the new ground truth,
+    while that ground truth still holds; 0 when the tracker already agreed at ``i``. A change
+    the tracker never matched before the ground truth changed again (or the trial ended) has no
+    delay: it is counted as missed instead, so that the median is not of the matched ones alone
+    without saying so.
+
+    Args:
+        t: (n,) tick times [s]. gt: (n,) int ground truth. p: (n, k) tracked probabilities.
+
+    Returns:
+        (median delay [s], or None where no change was matched; the number of missed changes).
+    """
+    gt = np.asarray(gt)
+    tracked = np.argmax(p, axis=1)
+    boundaries = np.flatnonzero(gt[1:] != gt[:-1]) + 1
+    ends = np.append(boundaries[1:], gt.size) if boundaries.size else boundaries
+    known = (gt[boundaries] >= 0) & (gt[boundaries - 1] >= 0)
+    changes, ends = boundaries[known], ends[known]
+    delays: list[float] = []
+    missed = 0
+    for start, end in zip(changes, ends, strict=True):
+        match = np.flatnonzero(tracked[start:end] == gt[start])
+        if match.size:
+            delays.append(float(t[start + match[0]] - t[start]))
+        else:
+            missed += 1
+    return (float(np.median(delays)) if delays else None), missed
+
+
+def tracking_metrics(trace: dict[str, np.ndarray]) -> dict[str, Any]:
+    """The trackers' record from the trace: accuracy, its majority-class baseline, delay, misses, per level."""
+    out: dict[str, Any] = {}
+    for level in ("low", "high"):
+        gt, p = trace[f"gt_{level}"], trace[f"p_{level}"]
+        out[f"tracking_accuracy_{level}"] = _accuracy(p, gt)
+    for level in ("low", "high"):
+        out[f"majority_share_{level}"] = majority_share(trace[f"gt_{level}"])
+    for level in ("low", "high"):
+        delay, missed = tracking_delay(trace["t"], trace[f"gt_{level}"], trace[f"p_{level}"])
+        out[f"tracking_delay_{level}"] = delay
+        out[f"tracking_missed_{level}"] = missed
+    return out
+
+
 class MetricsAccumulator:
     """Running sums of one trial.
 
@@ -133,8 +198,7 @@ class MetricsAccumulator:
             "push_attempts": push_attempts,
             "failed_pushes": failed_pushes,
             "adjustments": adjustments,
-            "tracking_accuracy_low": _accuracy(trace["p_low"], trace["gt_low"]),
-            "tracking_accuracy_high": _accuracy(trace["p_high"], trace["gt_high"]),
+            **tracking_metrics(trace),
             "min_separation": float(self.min_separation),
             "unintended_contacts": int(self.unintended_contacts),
             "max_part_force": float(self.max_part_force),
@@ -148,4 +212,5 @@ class MetricsAccumulator:
         }
 
 
-__all__ = ["RUNNING", "STOPPED", "TERMINATIONS", "MetricsAccumulator"]
+__all__ = ["RUNNING", "STOPPED", "TERMINATIONS", "MetricsAccumulator", "majority_share", "tracking_delay",
+           "tracking_metrics"]

@@ -58,8 +58,9 @@ METRIC_ORDER: tuple[str, ...] = (
     "system", "subject", "seed", "task_sequence", "completed", "completion_time",
     "automated_path", "guided_path", "human_force", "human_energy", "failures",
     "push_attempts", "failed_pushes", "adjustments", "tracking_accuracy_low",
-    "tracking_accuracy_high", "min_separation", "unintended_contacts", "max_part_force",
-    "max_human_contact_force", "termination",
+    "tracking_accuracy_high", "majority_share_low", "majority_share_high", "tracking_delay_low",
+    "tracking_missed_low", "tracking_delay_high", "tracking_missed_high", "min_separation",
+    "unintended_contacts", "max_part_force", "max_human_contact_force", "termination",
 )
 
 # (metric key, column title, decimals) in the layout of the paper's Table I.
