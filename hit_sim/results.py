@@ -6,8 +6,12 @@ either the old file, the new file, or a stray ``.tmp`` that readers ignore.
 A whole trial folder is staged the same way (:func:`staged_dir`).
 
 The sweep tables: ``results.csv`` (one row per trial, every metric) and the
-Table I summary (rows = systems; mean ± std of completion time, automated
-path, guided path, human force, human energy, failures).
+study summary: the Table I layout (rows = systems; mean ± std of completion
+time, automated path, guided path, human force, human energy, failures), the
+95 % t-intervals of those means, the paired differences between systems (trials
+pair by subject and seed, which give the same person and draws to every system,
+see :func:`hit_sim.world.trial_seed_sequence`) with paired t-intervals, and the
+trackers' accuracy beside its majority-class baseline and their delay.
 """
 
 from __future__ import annotations
@@ -23,7 +27,7 @@ import os
 import shutil
 import tempfile
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -32,10 +36,15 @@ import numpy as np
 from hit_sim.errors import OutputError
 
 __all__ = [
+    "DIFFERENCE_METRICS",
     "METRIC_ORDER",
+    "PAIRED_COMPARISONS",
+    "PAIR_KEYS",
+    "STUDY_METRICS",
     "SUMMARY_METRICS",
     "SYSTEM_LABELS",
     "MetricStats",
+    "PairedDifference",
     "StagedFolder",
     "SystemSummary",
     "atomic_write_bytes",
@@ -43,11 +52,15 @@ __all__ = [
     "atomic_write_text",
     "check_out_path",
     "format_csv_value",
+    "group_rows",
     "mean_std",
+    "paired_differences",
     "staged_dir",
+    "study_markdown",
     "summarize",
     "summary_latex",
     "summary_markdown",
+    "t_quantile",
     "to_jsonable",
     "write_csv",
     "write_trace_npz",
@@ -363,11 +376,23 @@ def write_csv(path: str | Path, columns: Sequence[str], rows: Sequence[Mapping[s
 # --------------------------------------------------------------------------
 @dataclass(frozen=True)
 class MetricStats:
-    """Mean and sample standard deviation (ddof = 1; 0 for a single value) over ``n`` trials."""
+    """Mean, sample standard deviation (ddof = 1; 0 for a single value) and 95 % interval over ``n`` trials.
+
+    ``half_width`` is the half width of the 95 % confidence interval of the mean from Student's
+    t (``t(0.975, n - 1) * std / sqrt(n)``), None for a single value.
+    """
 
     mean: float
     std: float
     n: int
+    half_width: float | None = None
+
+    @property
+    def interval(self) -> tuple[float, float] | None:
+        """The 95 % confidence interval of the mean, (low, high); None for a single value."""
+        if self.half_width is None:
+            return None
+        return self.mean - self.half_width, self.mean + self.half_width
 
 
 @dataclass(frozen=True)
@@ -380,6 +405,7 @@ class SystemSummary:
         trials: trials of this system in the sweep.
         errors: of those, trials that raised or diverged (left out of the statistics).
         stats: per summary metric, the statistics, or None where every value is null.
+        terminations: how the clean trials ended (``completed``, ``gave_up``, ...) and how many.
     """
 
     system: str
@@ -387,19 +413,73 @@ class SystemSummary:
     trials: int
     errors: int
     stats: Mapping[str, MetricStats | None]
+    terminations: Mapping[str, int] = field(default_factory=dict)
+
+
+def t_quantile(dof: int, level: float = 0.95) -> float:
+    """The two-sided Student's t quantile ``t((1 + level) / 2, dof)`` (e.g. 2.262 for dof 9)."""
+    from scipy.stats import t as student_t
+
+    if dof < 1:
+        raise ValueError(f"t_quantile needs dof >= 1, got {dof}")
+    return float(student_t.ppf(0.5 + level / 2.0, dof))
 
 
 def mean_std(values: Sequence[float]) -> MetricStats:
-    """Mean and sample std (ddof = 1, 0.0 for one value) of a non-empty sequence."""
+    """Mean, sample std (ddof = 1, 0.0 for one value) and 95 % t-interval of a non-empty sequence."""
     if not values:
         raise ValueError("mean_std needs at least one value")
     arr = np.asarray(values, dtype=float)
-    std = float(arr.std(ddof=1)) if arr.size > 1 else 0.0
-    return MetricStats(mean=float(arr.mean()), std=std, n=int(arr.size))
+    if arr.size == 1:
+        return MetricStats(mean=float(arr[0]), std=0.0, n=1)
+    std = float(arr.std(ddof=1))
+    half = t_quantile(arr.size - 1) * std / math.sqrt(arr.size)
+    return MetricStats(mean=float(arr.mean()), std=std, n=int(arr.size), half_width=half)
+
+
+# Further per-trial metrics the summary reports beside Table I's (metric key, title, decimals).
+STUDY_METRICS: tuple[tuple[str, str, int], ...] = (
+    ("adjustments", "Adjustments", 1),
+    ("tracking_accuracy_low", "Accuracy low", 3),
+    ("majority_share_low", "Majority baseline low", 3),
+    ("tracking_gain_low", "Accuracy − baseline low", 3),
+    ("tracking_delay_low", "Delay low (s)", 2),
+    ("tracking_missed_low", "Missed changes low", 1),
+    ("tracking_accuracy_high", "Accuracy high", 3),
+    ("majority_share_high", "Majority baseline high", 3),
+    ("tracking_gain_high", "Accuracy − baseline high", 3),
+    ("tracking_delay_high", "Delay high (s)", 2),
+    ("tracking_missed_high", "Missed changes high", 1),
+)
+
+# The paired comparisons of the study: (system, baseline); each difference is system − baseline.
+PAIRED_COMPARISONS: tuple[tuple[str, str], ...] = (("hit", "coexistence"), ("hit", "cooperation"))
+# What pairs two trials of different systems: the same person, task order and draws (DESIGN.md).
+PAIR_KEYS: tuple[str, ...] = ("subject", "seed")
+# The metrics whose paired differences the summary gives.
+DIFFERENCE_METRICS: tuple[tuple[str, str, int], ...] = (*SUMMARY_METRICS, ("adjustments", "Adjustments", 1))
+
+
+def _value(row: Mapping[str, Any], key: str) -> float | None:
+    """A row's metric as a float; None where null or empty. ``tracking_gain_*`` = accuracy − baseline."""
+    if key.startswith("tracking_gain_"):
+        level = key.rsplit("_", 1)[1]
+        acc, base = _value(row, f"tracking_accuracy_{level}"), _value(row, f"majority_share_{level}")
+        return None if acc is None or base is None else acc - base
+    value = row.get(key)
+    if value is None or value == "":
+        return None
+    if isinstance(value, str):
+        value = {"true": 1.0, "false": 0.0}.get(value, value)
+    return float(value)
+
+
+def _clean(row: Mapping[str, Any]) -> bool:
+    return not row.get("error")
 
 
 def summarize(rows: Sequence[Mapping[str, Any]]) -> list[SystemSummary]:
-    """Group sweep rows by ``system`` and compute the Table I statistics.
+    """Group sweep rows by ``system`` and compute the Table I and study statistics.
 
     Args:
         rows: one mapping per trial with ``system``, ``error`` (None/empty when
@@ -407,7 +487,8 @@ def summarize(rows: Sequence[Mapping[str, Any]]) -> list[SystemSummary]:
 
     Returns:
         Rows for the paper's systems in the paper's order, then any others in
-        order of first appearance.
+        order of first appearance. ``stats`` holds every key of
+        :data:`SUMMARY_METRICS` and :data:`STUDY_METRICS`.
     """
     order: list[str] = []
     for row in rows:
@@ -419,14 +500,96 @@ def summarize(rows: Sequence[Mapping[str, Any]]) -> list[SystemSummary]:
     out: list[SystemSummary] = []
     for system in order:
         mine = [r for r in rows if str(r.get("system")) == system]
-        clean = [r for r in mine if not r.get("error")]
+        clean = [r for r in mine if _clean(r)]
         stats: dict[str, MetricStats | None] = {}
-        for key, _, _ in SUMMARY_METRICS:
-            values = [float(r[key]) for r in clean if r.get(key) is not None]
+        for key, _, _ in (*SUMMARY_METRICS, *STUDY_METRICS):
+            values = [v for r in clean if (v := _value(r, key)) is not None]
             stats[key] = mean_std(values) if values else None
+        ends: dict[str, int] = {}
+        for r in clean:
+            end = str(r.get("termination") or "unknown")
+            ends[end] = ends.get(end, 0) + 1
         out.append(SystemSummary(system, SYSTEM_LABELS.get(system, system), len(mine),
-                                 len(mine) - len(clean), stats))
+                                 len(mine) - len(clean), stats, ends))
     return out
+
+
+@dataclass(frozen=True)
+class PairedDifference:
+    """``system`` − ``baseline`` over the pairs of trials that share (subject, seed).
+
+    Attributes:
+        system, baseline: the systems compared (``hit``, ``coexistence``).
+        pairs: pairs in which both trials ran cleanly.
+        stats: per metric of :data:`DIFFERENCE_METRICS`, the mean, std and 95 % t-interval of
+            the per-pair differences (a paired t-interval), or None where either side is null.
+    """
+
+    system: str
+    baseline: str
+    pairs: int
+    stats: Mapping[str, MetricStats | None]
+
+
+def paired_differences(rows: Sequence[Mapping[str, Any]],
+                       comparisons: Sequence[tuple[str, str]] = PAIRED_COMPARISONS,
+                       pair_keys: Sequence[str] = PAIR_KEYS) -> list[PairedDifference]:
+    """The paired differences between systems (only the comparisons whose systems both ran).
+
+    Two trials pair when they agree on every key of ``pair_keys``; a key that more than one
+    trial of a system holds (a sweep that varies something else as well) pairs nothing, so
+    group such a sweep first (:func:`group_rows`). Trials with errors are left out.
+    """
+    def index(system: str) -> dict[tuple[Any, ...], Mapping[str, Any]]:
+        seen: dict[tuple[Any, ...], int] = {}
+        found: dict[tuple[Any, ...], Mapping[str, Any]] = {}
+        for r in rows:
+            if str(r.get("system")) != system or not _clean(r):
+                continue
+            key = tuple(str(r.get(k)) for k in pair_keys)
+            seen[key] = seen.get(key, 0) + 1
+            found[key] = r
+        return {k: r for k, r in found.items() if seen[k] == 1}
+
+    present = {str(r.get("system")) for r in rows}
+    out: list[PairedDifference] = []
+    for system, baseline in comparisons:
+        if system not in present or baseline not in present:
+            continue
+        a, b = index(system), index(baseline)
+        common = [k for k in a if k in b]
+        stats: dict[str, MetricStats | None] = {}
+        for key, _, _ in DIFFERENCE_METRICS:
+            diffs = [va - vb for k in common
+                     if (va := _value(a[k], key)) is not None and (vb := _value(b[k], key)) is not None]
+            stats[key] = mean_std(diffs) if diffs else None
+        out.append(PairedDifference(system, baseline, len(common), stats))
+    return out
+
+
+def _setting_value(row: Mapping[str, Any], key: str) -> Any:
+    value = row.get(key)
+    return None if value == "" else value
+
+
+def group_rows(rows: Sequence[Mapping[str, Any]],
+               setting_keys: Sequence[str]) -> list[tuple[str, list[Mapping[str, Any]]]]:
+    """Rows grouped by the values of ``setting_keys``, in order of first appearance.
+
+    Each group is named ``key=value, ...`` over the keys a trial sets (``defaults`` where it
+    sets none of them); with no setting keys, one group ``all`` holds every row.
+    """
+    groups: dict[tuple[Any, ...], list[Mapping[str, Any]]] = {}
+    names: dict[tuple[Any, ...], str] = {}
+    for r in rows:
+        values = tuple(_setting_value(r, k) for k in setting_keys)
+        key = tuple(json.dumps(v, sort_keys=True) for v in values)
+        if key not in groups:
+            groups[key] = []
+            parts = [f"{k}={v}" for k, v in zip(setting_keys, values, strict=True) if v is not None]
+            names[key] = ", ".join(parts) if parts else ("defaults" if setting_keys else "all")
+        groups[key].append(r)
+    return [(names[k], g) for k, g in groups.items()]
 
 
 def _cell(stats: MetricStats | None, decimals: int, pm: str) -> str:
@@ -437,31 +600,117 @@ def _cell(stats: MetricStats | None, decimals: int, pm: str) -> str:
     return f"{stats.mean:.{decimals}f}{pm}{stats.std:.{decimals}f}"
 
 
+def _interval_cell(stats: MetricStats | None, decimals: int) -> str:
+    """``mean [low, high]`` (the 95 % interval); the mean alone from one value; N/A where null."""
+    if stats is None:
+        return "N/A"
+    interval = stats.interval
+    if interval is None:
+        return f"{stats.mean:.{decimals}f}"
+    lo, hi = interval
+    return f"{stats.mean:.{decimals}f} [{lo:.{decimals}f}, {hi:.{decimals}f}]"
+
+
 def _count(n: int, noun: str) -> str:
     return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
 
 
-def summary_markdown(summary: Sequence[SystemSummary], title: str = "Sweep summary") -> str:
-    """Markdown table in the layout of Table I (mean ± std; N/A where null)."""
+def _table(head: Sequence[str], body: Sequence[Sequence[str]]) -> list[str]:
+    lines = ["| " + " | ".join(head) + " |", "|" + "|".join(["---"] + [":---:"] * (len(head) - 1)) + "|"]
+    lines += ["| " + " | ".join(cells) + " |" for cells in body]
+    return lines
+
+
+def _table_one_lines(summary: Sequence[SystemSummary]) -> list[str]:
     head = ["System", *(t for _, t, _ in SUMMARY_METRICS)]
-    lines = [
-        f"# {title}",
-        "",
-        "| " + " | ".join(head) + " |",
-        "|" + "|".join(["---"] + [":---:"] * len(SUMMARY_METRICS)) + "|",
-    ]
-    for row in summary:
-        cells = [_cell(row.stats[k], d, " ± ") for k, _, d in SUMMARY_METRICS]
-        lines.append("| " + " | ".join([row.label, *cells]) + " |")
-    lines.append("")
-    lines.append("Mean ± sample standard deviation over trials (the mean alone from a single trial); "
-                 "N/A where the system has no such quantity.")
+    body = [[row.label, *(_cell(row.stats[k], d, " ± ") for k, _, d in SUMMARY_METRICS)] for row in summary]
+    return _table(head, body)
+
+
+_ENDS = (("completed", "completed"), ("gave_up", "gave up"), ("time_limit", "at the time limit"))
+
+
+def _notes(summary: Sequence[SystemSummary]) -> list[str]:
+    lines = []
     for row in summary:
         note = f"- {row.label}: {_count(row.trials, 'trial')}"
         if row.errors:
             note += f", {row.errors} with errors (left out)"
+        ends = [f"{row.terminations[k]} {words}" for k, words in _ENDS if row.terminations.get(k)]
+        if ends:
+            note += " (" + ", ".join(ends) + ")"
         lines.append(note)
+    return lines
+
+
+def summary_markdown(summary: Sequence[SystemSummary], title: str = "Sweep summary") -> str:
+    """Markdown table in the layout of Table I (mean ± std; N/A where null)."""
+    lines = [f"# {title}", "", *_table_one_lines(summary), "", _TABLE_ONE_NOTE, *_notes(summary)]
     return "\n".join(lines) + "\n"
+
+
+_TABLE_ONE_NOTE = ("Mean ± sample standard deviation over trials (the mean alone from a single trial); "
+                   "N/A where the system has no such quantity.")
+
+
+def _block_lines(rows: Sequence[Mapping[str, Any]], level: str, *, table_one: bool = True) -> list[str]:
+    """The study statistics of one group of rows: Table I, intervals, paired differences, tracking."""
+    summary = summarize(rows)
+    lines = [*_table_one_lines(summary), "", _TABLE_ONE_NOTE, *_notes(summary), ""] if table_one else []
+    lines += [f"{level} 95 % confidence intervals of the means", ""]
+    head = ["System", *(t for _, t, _ in SUMMARY_METRICS), "Adjustments"]
+    body = [[row.label, *(_interval_cell(row.stats[k], d) for k, _, d in SUMMARY_METRICS),
+             _interval_cell(row.stats["adjustments"], 1)] for row in summary]
+    lines += [*_table(head, body), "",
+              "Mean [95 % interval of the mean, Student's t over the trials].", ""]
+    differences = paired_differences(rows)
+    if differences:
+        lines += [f"{level} Paired differences (pairs share subject and seed)", ""]
+        head = ["Comparison", "Pairs", *(t for _, t, _ in DIFFERENCE_METRICS)]
+        body = [[f"{SYSTEM_LABELS.get(d.system, d.system)} − {SYSTEM_LABELS.get(d.baseline, d.baseline)}",
+                 str(d.pairs), *(_interval_cell(d.stats[k], dec) for k, _, dec in DIFFERENCE_METRICS)]
+                for d in differences]
+        lines += [*_table(head, body), "",
+                  "Mean difference [paired 95 % t-interval]; an interval that excludes 0 is a difference "
+                  "the pairs resolve. N/A where either system has no such quantity.", ""]
+    lines += [f"{level} Intention tracking", ""]
+    head = ["System", "Level", "Accuracy", "Majority baseline", "Accuracy − baseline", "Delay (s)",
+            "Missed changes"]
+    body = []
+    for row in summary:
+        for tier in ("low", "high"):
+            st = row.stats
+            body.append([row.label, tier, _cell(st[f"tracking_accuracy_{tier}"], 3, " ± "),
+                         _cell(st[f"majority_share_{tier}"], 3, " ± "),
+                         _interval_cell(st[f"tracking_gain_{tier}"], 3),
+                         _cell(st[f"tracking_delay_{tier}"], 2, " ± "),
+                         _cell(st[f"tracking_missed_{tier}"], 1, " ± ")])
+    lines += [*_table(head, body), "",
+              "Frame-wise accuracy beside the majority-class baseline of the same ticks (the share of "
+              "the trial's most frequent ground-truth label: what always answering it scores), mean ± std; "
+              "accuracy − baseline per trial, mean [95 % interval]; delay: per trial the median time from a "
+              "change of the ground-truth intention to the first tick the tracker agrees, mean ± std over "
+              "trials; missed: changes never matched before the next, per trial.", ""]
+    return lines
+
+
+def study_markdown(rows: Sequence[Mapping[str, Any]], title: str = "Sweep summary",
+                   setting_keys: Sequence[str] = ()) -> str:
+    """``summary.md``: Table I over every trial, then the study statistics (:func:`_block_lines`).
+
+    Every statistic is over the trials that ran cleanly: Table I's mean ± std, the 95 %
+    intervals of the means, the paired differences HIT − coexistence and HIT − cooperation
+    (:func:`paired_differences`), and the trackers beside their majority-class baseline. A
+    sweep that varies ``setting_keys`` as well gets them per setting (the systems pair within
+    a setting), after the Table I of all its trials pooled.
+    """
+    lines = [summary_markdown(summarize(rows), title).rstrip("\n"), ""]
+    if not setting_keys:
+        lines += _block_lines(rows, "##", table_one=False)
+    else:
+        for name, group in group_rows(rows, setting_keys):
+            lines += [f"## {name}", "", *_block_lines(group, "###")]
+    return "\n".join(lines).rstrip("\n") + "\n"
 
 
 def _tex_escape(text: str) -> str:

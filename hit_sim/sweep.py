@@ -419,16 +419,19 @@ def write_reports(spec: SweepSpec, trials: Sequence[TrialSpec], out: Path) -> li
     """Rebuild results.csv, summary.md, summary.tex and summary.png from the trial files."""
     from hit_sim.results import (
         atomic_write_text,
+        study_markdown,
         summarize,
         summary_latex,
-        summary_markdown,
         write_csv,
     )
 
     columns, rows = results_rows(trials, out)
     write_csv(out / "results.csv", columns, rows)
     summary = summarize(rows)
-    atomic_write_text(out / "summary.md", summary_markdown(summary, title=f"Sweep {spec.name}"))
+    # summary.md: one block of statistics per setting of the keys swept besides the study's own
+    # (system, subject, seed), so that the systems pair within a setting.
+    settings = [k for k in spec.swept_keys if k not in ("system", "human.subject", "seed")]
+    atomic_write_text(out / "summary.md", study_markdown(rows, title=f"Sweep {spec.name}", setting_keys=settings))
     atomic_write_text(out / "summary.tex", summary_latex(summary))
     try:
         from hit_sim.figures import write_sweep_figure
