@@ -55,6 +55,9 @@ class HumanConfig:
         None, "order of parts 1..4; null draws a permutation from the trial seed and subject"
     )
     variation: float = _f(0.1, "relative per-trial spread of the subject's parameters", 0.0, 0.5)
+    align_error_scale: float = _f(1.0, "multiplies the subject's alignment error (align_error_std), clipped to its "
+                                       "range: the paper gives no placement error of its people (1.0 = the profiles)",
+                                  0.0, 10.0)
     react_to_robot: bool = _f(True, "slow down / wait when the robot is in the way")
     max_adjustments: int = _f(2, "re-alignments of one part before the human gives up on it (chosen: with the "
                                  "push failure rate this gives the paper's 4.6 adjustments per trial)", 0, 100)

@@ -19,6 +19,7 @@ sites, actuators), every name taken from :mod:`hit_sim.constants`.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 from dataclasses import dataclass
 
@@ -28,7 +29,12 @@ import numpy as np
 from hit_sim import constants as C
 from hit_sim.config import Scenario
 from hit_sim.human.agent import HumanAgent
-from hit_sim.human.subjects import draw_task_sequence, get_subject, sample_trial_subject
+from hit_sim.human.subjects import (
+    SubjectProfile,
+    draw_task_sequence,
+    get_subject,
+    sample_trial_subject,
+)
 from hit_sim.insertion import InsertionModel
 from hit_sim.intention.two_level import TwoLevelTracker
 from hit_sim.perception import Perception
@@ -161,6 +167,18 @@ def trial_seed_sequence(seed: int, subject: str) -> np.random.SeedSequence:
     return np.random.SeedSequence([int(seed), subject_key(subject)])
 
 
+def scale_alignment_error(subject: SubjectProfile, scale: float) -> SubjectProfile:
+    """``subject`` with its alignment error (``align_error_std``) times ``scale``, clipped to its range.
+
+    The sensitivity study's knob on the people (``human.align_error_scale``): the paper does not
+    say how precisely its subjects placed the parts, and that error sets, with the push-goal
+    noise, how often a push misses the part's seat.
+    """
+    meta = next(f.metadata for f in dataclasses.fields(subject) if f.name == "align_error_std")
+    value = float(np.clip(subject.align_error_std * scale, meta["lo"], meta["hi"]))
+    return dataclasses.replace(subject, align_error_std=value)
+
+
 def build_world(scenario: Scenario) -> World:
     """Compose the work cell of ``scenario`` at its home keyframe, its human at rest."""
     ss = trial_seed_sequence(scenario.seed, scenario.human.subject)
@@ -173,6 +191,8 @@ def build_world(scenario: Scenario) -> World:
     layout = Layout.from_config(scenario.scene)
     insertion = InsertionModel(model, scenario.insertion)
     subject = sample_trial_subject(_resolve_subject(scenario.human.subject), scenario.human.variation, human_rng)
+    if scenario.human.align_error_scale != 1.0:
+        subject = scale_alignment_error(subject, scenario.human.align_error_scale)
     seq = scenario.human.task_sequence
     task_sequence = tuple(seq) if seq is not None else draw_task_sequence(human_rng)
     system_cls = resolve_system(scenario.system)
@@ -210,5 +230,5 @@ def build_world(scenario: Scenario) -> World:
                  tracker=tracker, control_seed=ctrl_ss)
 
 
-__all__ = ["CellIndex", "World", "build_world", "resolve_system", "subject_key", "tracker_goals",
-           "trial_seed_sequence"]
+__all__ = ["CellIndex", "World", "build_world", "resolve_system", "scale_alignment_error", "subject_key",
+           "tracker_goals", "trial_seed_sequence"]

@@ -33,6 +33,8 @@ human:
   task_sequence: null
   # relative per-trial spread of the subject's parameters [float; 0.0 <= value <= 0.5]
   variation: 0.1
+  # multiplies the subject's alignment error (align_error_std), clipped to its range: the paper gives no placement error of its people (1.0 = the profiles) [float; 0.0 <= value <= 10.0]
+  align_error_scale: 1.0
   # slow down / wait when the robot is in the way [true/false]
   react_to_robot: true
   # re-alignments of one part before the human gives up on it (chosen: with the push failure rate this gives the paper's 4.6 adjustments per trial) [int; 0 <= value <= 100]

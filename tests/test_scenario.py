@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 from pathlib import Path
 
 import pytest
@@ -23,7 +24,7 @@ from hit_sim.scenario import (
 
 REPO = Path(__file__).resolve().parents[1]
 SCENARIOS = REPO / "scenarios"
-SWEEP_FILES = {"ablation.yaml"}
+SWEEP_FILES = {"ablation.yaml", "sensitivity.yaml"}
 
 
 @pytest.mark.parametrize(
@@ -33,6 +34,23 @@ def test_shipped_scenarios_validate(path: str) -> None:
     s = load_scenario(SCENARIOS / path)
     assert isinstance(s, Scenario)
     assert load_scenario_roundtrip(s) == s
+
+
+def test_sensitivity_sweep_varies_one_choice_at_a_time() -> None:
+    from hit_sim.sweep import expand, load_sweep
+
+    trials = expand(load_sweep(SCENARIOS / "sensitivity.yaml"))
+    assert len(trials) == 210
+    varied = [{k: v for k, v in t.overrides.items() if k not in ("system", "human.subject", "seed")} for t in trials]
+    assert all(len(v) <= 1 for v in varied)
+    assert sorted({json.dumps(v, sort_keys=True) for v in varied}) == sorted(json.dumps(v) for v in (
+        {}, {"control.nominal_tcp_speed": 0.15}, {"control.nominal_tcp_speed": 0.4},
+        {"control.push_goal_noise": 0.002}, {"control.push_goal_noise": 0.006},
+        {"human.align_error_scale": 0.5}, {"human.align_error_scale": 2.0}))
+    # Its default setting is the ablation's trials of seeds 0 and 1, to the resolved scenario.
+    ablation = {t.trial_id for t in expand(load_sweep(SCENARIOS / "ablation.yaml"))}
+    defaults = [t.trial_id for t, v in zip(trials, varied, strict=True) if not v]
+    assert len(defaults) == 30 and set(defaults) <= ablation
 
 
 def load_scenario_roundtrip(s: Scenario) -> Scenario:
@@ -91,7 +109,7 @@ def _msg(data: object) -> str:
 BAD_DICTS = [
     ({"human": {"subjekt": "s1"}},
      "f.yaml: human.subjekt: unknown key; did you mean 'subject'? (got 'subjekt'; expected one of "
-     "subject, task_sequence, variation, react_to_robot, max_adjustments, max_guided_adjustments)"),
+     "subject, task_sequence, variation, align_error_scale, react_to_robot, max_adjustments, max_guided_adjustments)"),
     ({"seed": True}, "f.yaml: seed: wrong type (got true; expected an integer)"),
     ({"seed": 1.5}, "f.yaml: seed: wrong type (got 1.5; expected an integer)"),
     ({"time_limit": -3}, "f.yaml: time_limit: out of range (got -3.0; expected 0.1 <= value <= 3600.0)"),

@@ -76,3 +76,18 @@ def test_subjects_and_seeds_are_independent_draws() -> None:
     # The control streams (push-goal noise) differ between subjects and seeds.
     states = {k: tuple(w.control_seed.generate_state(2)) for k, w in worlds.items()}
     assert len(set(states.values())) == len(states)
+
+
+def test_alignment_error_scale() -> None:
+    base = build_world(_scenario("hit", "s5", 3))
+    same = build_world(dataclasses.replace(_scenario("hit", "s5", 3),
+                                           human=HumanConfig(subject="s5", align_error_scale=1.0)))
+    assert same.subject == base.subject
+    double = build_world(dataclasses.replace(_scenario("hit", "s5", 3),
+                                             human=HumanConfig(subject="s5", align_error_scale=2.0)))
+    assert double.subject.align_error_std == 2.0 * base.subject.align_error_std
+    assert dataclasses.replace(double.subject, align_error_std=base.subject.align_error_std) == base.subject
+    assert double.task_sequence == base.task_sequence  # the same person otherwise
+    huge = build_world(dataclasses.replace(_scenario("hit", "s5", 3),
+                                           human=HumanConfig(subject="s5", align_error_scale=10.0)))
+    assert huge.subject.align_error_std == 0.003  # clipped to the profile field's range
