@@ -54,6 +54,7 @@ __all__ = [
     "format_csv_value",
     "group_rows",
     "mean_std",
+    "metric_value",
     "paired_differences",
     "staged_dir",
     "study_markdown",
@@ -460,11 +461,18 @@ PAIR_KEYS: tuple[str, ...] = ("subject", "seed")
 DIFFERENCE_METRICS: tuple[tuple[str, str, int], ...] = (*SUMMARY_METRICS, ("adjustments", "Adjustments", 1))
 
 
-def _value(row: Mapping[str, Any], key: str) -> float | None:
-    """A row's metric as a float; None where null or empty. ``tracking_gain_*`` = accuracy − baseline."""
+def metric_value(row: Mapping[str, Any], key: str) -> float | None:
+    """A row's metric as a float; None where null or empty (a results row or a results.csv row).
+
+    Two derived keys: ``tracking_gain_<level>`` = accuracy − majority baseline, and
+    ``total_path`` = automated + guided path (the modes the system has; None where it has neither).
+    """
+    if key == "total_path":
+        parts = [v for k in ("automated_path", "guided_path") if (v := metric_value(row, k)) is not None]
+        return sum(parts) if parts else None
     if key.startswith("tracking_gain_"):
         level = key.rsplit("_", 1)[1]
-        acc, base = _value(row, f"tracking_accuracy_{level}"), _value(row, f"majority_share_{level}")
+        acc, base = metric_value(row, f"tracking_accuracy_{level}"), metric_value(row, f"majority_share_{level}")
         return None if acc is None or base is None else acc - base
     value = row.get(key)
     if value is None or value == "":
@@ -503,7 +511,7 @@ def summarize(rows: Sequence[Mapping[str, Any]]) -> list[SystemSummary]:
         clean = [r for r in mine if _clean(r)]
         stats: dict[str, MetricStats | None] = {}
         for key, _, _ in (*SUMMARY_METRICS, *STUDY_METRICS):
-            values = [v for r in clean if (v := _value(r, key)) is not None]
+            values = [v for r in clean if (v := metric_value(r, key)) is not None]
             stats[key] = mean_std(values) if values else None
         ends: dict[str, int] = {}
         for r in clean:
@@ -533,8 +541,12 @@ class PairedDifference:
 
 def paired_differences(rows: Sequence[Mapping[str, Any]],
                        comparisons: Sequence[tuple[str, str]] = PAIRED_COMPARISONS,
-                       pair_keys: Sequence[str] = PAIR_KEYS) -> list[PairedDifference]:
+                       pair_keys: Sequence[str] = PAIR_KEYS,
+                       metrics: Sequence[str] | None = None) -> list[PairedDifference]:
     """The paired differences between systems (only the comparisons whose systems both ran).
+
+    ``metrics``: the keys to difference (default those of :data:`DIFFERENCE_METRICS`; any key
+    :func:`metric_value` knows).
 
     Two trials pair when they agree on every key of ``pair_keys``; a key that more than one
     trial of a system holds (a sweep that varies something else as well) pairs nothing, so
@@ -559,15 +571,15 @@ def paired_differences(rows: Sequence[Mapping[str, Any]],
         a, b = index(system), index(baseline)
         common = [k for k in a if k in b]
         stats: dict[str, MetricStats | None] = {}
-        for key, _, _ in DIFFERENCE_METRICS:
+        for key in (metrics if metrics is not None else [k for k, _, _ in DIFFERENCE_METRICS]):
             diffs = [va - vb for k in common
-                     if (va := _value(a[k], key)) is not None and (vb := _value(b[k], key)) is not None]
+                     if (va := metric_value(a[k], key)) is not None and (vb := metric_value(b[k], key)) is not None]
             stats[key] = mean_std(diffs) if diffs else None
         out.append(PairedDifference(system, baseline, len(common), stats))
     return out
 
 
-def _setting_value(row: Mapping[str, Any], key: str) -> Any:
+def _settingmetric_value(row: Mapping[str, Any], key: str) -> Any:
     value = row.get(key)
     return None if value == "" else value
 
@@ -582,7 +594,7 @@ def group_rows(rows: Sequence[Mapping[str, Any]],
     groups: dict[tuple[Any, ...], list[Mapping[str, Any]]] = {}
     names: dict[tuple[Any, ...], str] = {}
     for r in rows:
-        values = tuple(_setting_value(r, k) for k in setting_keys)
+        values = tuple(_settingmetric_value(r, k) for k in setting_keys)
         key = tuple(json.dumps(v, sort_keys=True) for v in values)
         if key not in groups:
             groups[key] = []
