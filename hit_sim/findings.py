@@ -62,12 +62,13 @@ class Verdict:
     evidence: str
 
 
-def _interval_verdict(stats: MetricStats | None, sign: int, decimals: int, unit: str) -> Verdict:
+def _interval_verdict(stats: MetricStats | None, sign: int, decimals: int, unit: str,
+                      noun: str = "pairs") -> Verdict:
     """``sign`` -1: the paper says the difference is negative; +1 positive."""
     if stats is None or stats.interval is None:
-        return Verdict("N/A", "no pairs")
+        return Verdict("N/A", f"no {noun}")
     lo, hi = stats.interval
-    text = f"{stats.mean:+.{decimals}f}{unit} [{lo:+.{decimals}f}, {hi:+.{decimals}f}], {stats.n} pairs"
+    text = f"{stats.mean:+.{decimals}f}{unit} [{lo:+.{decimals}f}, {hi:+.{decimals}f}], {stats.n} {noun}"
     if (sign < 0 and hi < 0) or (sign > 0 and lo > 0):
         return Verdict("yes", text)
     if (sign < 0 and lo > 0) or (sign > 0 and hi < 0):
@@ -163,7 +164,7 @@ FINDINGS: tuple[Finding, ...] = (
     Finding("the low-level tracker follows a change faster than the high-level one (HIT trials)",
             "stated in §V, no number",
             lambda rows: _interval_verdict(_within(rows, "hit", "tracking_delay_low", "tracking_delay_high"),
-                                           -1, 2, " s")),
+                                           -1, 2, " s", "trials")),
     Finding("HIT's frame-wise tracking accuracy is about the paper's and above the majority baseline",
             "0.904 / 0.945 (one trial)", _accuracy_check),
 )
@@ -197,7 +198,7 @@ def study_table_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
         st = row.stats
         adj = st.get("adjustments")
         low, high = st.get("tracking_accuracy_low"), st.get("tracking_accuracy_high")
-        acc = f"{low.mean:.2f} / {high.mean:.2f}" if low is not None and high is not None else "N/A"
+        acc = f"{low.mean:.3f} / {high.mean:.3f}" if low is not None and high is not None else "N/A"
         clean = row.trials - row.errors
         sim = [row.label, "simulated", *(_sim_cell(st.get(k), paper.get(k), d) for k, _, d in SUMMARY_METRICS),
                f"{adj.mean:.1f}" if adj is not None else "N/A", acc,
@@ -205,7 +206,7 @@ def study_table_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
         lines.append("| " + " | ".join(sim) + " |")
         if paper:
             adj_p = PAPER_ADJUSTMENTS.get(row.system)
-            acc_p = f"{PAPER_ACCURACY[0]:.2f} / {PAPER_ACCURACY[1]:.2f} (one trial)" if row.system == "hit" else "–"
+            acc_p = f"{PAPER_ACCURACY[0]:.3f} / {PAPER_ACCURACY[1]:.3f} (one trial)" if row.system == "hit" else "–"
             ref = ["", "paper", *(_paper_cell(paper.get(k), d) for k, _, d in SUMMARY_METRICS),
                    f"{adj_p:.1f}" if adj_p is not None else "–", acc_p, "–"]
             lines.append("| " + " | ".join(ref) + " |")

@@ -63,7 +63,7 @@ def test_study_table_marks_the_cells_within_two_std_of_the_paper() -> None:
     assert "| 3.80 ± 0.00 ✓ |" in coex and "| 1.5 ± 0.5 |" in coex and coex.endswith("| 0 of 10 |")
     assert "|  | paper | 104.2 ± 17.6 | 3.80 ± 0.65 | N/A | N/A | N/A | 1.2 | 4.6 | – | – |" in lines
     hit = next(line for line in lines if line.startswith("| HIT System | simulated |"))
-    assert "0.90 / 0.95" in hit and hit.endswith("| 10 of 10 |")
+    assert "0.900 / 0.950" in hit and hit.endswith("| 10 of 10 |")
 
 
 def test_sensitivity_table_and_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
