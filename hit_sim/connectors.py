@@ -41,6 +41,7 @@ from typing import NamedTuple
 import numpy as np
 
 from hit_sim.constants import CONNECTOR_DIR
+from hit_sim.errors import ConfigError
 
 __all__ = [
     "DEFAULT_GEOMETRY",
@@ -112,35 +113,35 @@ class ConnectorGeometry:
         for name in ("female_size", "male_housing_size"):
             size = getattr(self, name)
             if len(size) != 3 or min(size) <= 0.0:
-                raise ValueError(f"{name} must be three positive lengths [m], got {size!r}")
+                raise ConfigError(f"{name} must be three positive lengths [m], got {size!r}")
         positive = ("female_wall", "female_floor", "key_width", "key_depth", "clearance",
                     "plug_height", "lead_in", "male_mass", "female_mass")
         for name in positive:
             if not getattr(self, name) > 0.0:
-                raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
+                raise ConfigError(f"{name} must be > 0, got {getattr(self, name)!r}")
         fx, fy, fz = self.female_size
         if 2.0 * self.female_wall >= min(fx, fy):
-            raise ValueError(f"female_wall={self.female_wall} leaves no socket in {self.female_size}")
+            raise ConfigError(f"female_wall={self.female_wall} leaves no socket in {self.female_size}")
         if self.female_floor >= fz:
-            raise ValueError(f"female_floor={self.female_floor} must be < female height {fz}")
+            raise ConfigError(f"female_floor={self.female_floor} must be < female height {fz}")
         if self.key_depth >= self.female_wall:
-            raise ValueError(f"key_depth={self.key_depth} must be < female_wall={self.female_wall}")
+            raise ConfigError(f"key_depth={self.key_depth} must be < female_wall={self.female_wall}")
         if 2.0 * self.clearance >= min(self.key_width, self.key_depth):
-            raise ValueError(f"clearance={self.clearance} too large for the key "
-                             f"({self.key_width} x {self.key_depth})")
+            raise ConfigError(f"clearance={self.clearance} too large for the key "
+                              f"({self.key_width} x {self.key_depth})")
         cx, _ = self.cavity_size
         if abs(self.key_offset_x) + 0.5 * self.key_width >= 0.5 * cx:
-            raise ValueError(f"key_offset_x={self.key_offset_x} puts the key slot outside the "
-                             f"socket (half width {0.5 * cx})")
+            raise ConfigError(f"key_offset_x={self.key_offset_x} puts the key slot outside the "
+                              f"socket (half width {0.5 * cx})")
         if self.plug_height >= self.cavity_depth:
-            raise ValueError(f"plug_height={self.plug_height} must be < socket depth "
-                             f"{self.cavity_depth} so the shoulder seats on the rim")
+            raise ConfigError(f"plug_height={self.plug_height} must be < socket depth "
+                              f"{self.cavity_depth} so the shoulder seats on the rim")
         if not 0.0 < self.lead_in < self.plug_height:
-            raise ValueError(f"lead_in={self.lead_in} must be in (0, plug_height={self.plug_height})")
+            raise ConfigError(f"lead_in={self.lead_in} must be in (0, plug_height={self.plug_height})")
         hx, hy, _ = self.male_housing_size
         if hx <= cx or hy <= self.cavity_size[1] + 2.0 * self.key_depth:
-            raise ValueError(f"male_housing_size={self.male_housing_size} must overhang the "
-                             f"socket {self.cavity_size} so the shoulder rests on the rim")
+            raise ConfigError(f"male_housing_size={self.male_housing_size} must overhang the "
+                              f"socket {self.cavity_size} so the shoulder rests on the rim")
 
     @property
     def cavity_size(self) -> tuple[float, float]:

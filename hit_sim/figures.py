@@ -95,7 +95,7 @@ def _new_figure(width_in: float, height_in: float) -> Figure:
 def _require(trace: Mapping[str, Any], keys: Sequence[str], what: str) -> None:
     missing = [k for k in keys if k not in trace]
     if missing:
-        raise ValueError(f"trace lacks {', '.join(missing)} needed for the {what} figure")
+        raise ValueError(f"trace lacks {', '.join(missing)} needed for the {what} figure (expected keys: {', '.join(keys)})")
 
 
 def _labels(trace: Mapping[str, Any], key: str, count: int, default: Sequence[str]) -> list[str]:
@@ -350,10 +350,10 @@ def sweep_figure(rows: Sequence[Mapping[str, Any]]) -> tuple[Figure, PlotData]:
         ``<metric>/std`` over the systems that have values, ``<metric>/systems``.
     """
     if not rows:
-        raise ValueError("sweep_figure needs at least one result row")
+        raise ValueError(f"sweep_figure needs at least one result row, got {len(rows)} rows")
     missing = [i for i, r in enumerate(rows) if "system" not in r]
     if missing:
-        raise ValueError(f"result row {missing[0]} has no 'system'")
+        raise ValueError(f"result row {missing[0]} has no 'system' key, got keys {sorted(map(str, rows[missing[0]]))}")
     systems = _system_order({str(r["system"]) for r in rows})
     panels: list[tuple[str, str, list[str], np.ndarray, np.ndarray]] = []
     for key, title in TABLE_METRICS:

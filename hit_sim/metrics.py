@@ -180,7 +180,7 @@ class MetricsAccumulator:
                trace: dict[str, np.ndarray], protective_stops: int = 0) -> dict[str, Any]:
         """The ``metrics.json`` record (JSON-serialisable); the accuracies come from ``trace``."""
         if termination not in (*TERMINATIONS, RUNNING, STOPPED):
-            raise ValueError(f"termination must be one of {TERMINATIONS}, got {termination!r}")
+            raise ValueError(f"termination must be one of {(*TERMINATIONS, RUNNING, STOPPED)}, got {termination!r}")
         completed = termination == "completed"
         guided = self.has_cooperation
         return {

@@ -60,7 +60,7 @@ class Registry(Generic[T]):
 
     def __init__(self, kind: str, modules: Sequence[str] = ()) -> None:
         if not kind:
-            raise ValueError("Registry kind must be a non-empty string")
+            raise ConfigError(f"Registry kind must be a non-empty string, got {kind!r}")
         self.kind = kind
         self._modules = tuple(modules)
         self._entries: dict[str, T] = {}
@@ -74,13 +74,14 @@ class Registry(Generic[T]):
         registering a different object under a taken name is an error.
         """
         if not isinstance(name, str) or not name or ":" in name:
-            raise ValueError(f"{self.kind} name must be a non-empty string without ':' (got {name!r})")
+            raise ConfigError(f"{self.kind} name must be a non-empty string without ':' (got {name!r})")
 
         def decorator(obj: T) -> T:
             previous = self._entries.get(name)
             if previous is not None and previous is not obj and _qualname(previous) != _qualname(obj):
-                raise ValueError(
-                    f"{self.kind} {name!r} is already registered to {_qualname(previous)}"
+                raise ConfigError(
+                    f"{self.kind} {name!r} is already registered to {_qualname(previous)}, got {_qualname(obj)}; "
+                    f"expected a name not taken"
                 )
             self._entries[name] = obj
             return obj

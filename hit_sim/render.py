@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 
 from hit_sim.config import OutputConfig
-from hit_sim.errors import HitSimError, ModelError
+from hit_sim.errors import ConfigError, HitSimError, ModelError
 
 if TYPE_CHECKING:
     import mujoco
@@ -76,7 +76,7 @@ def ensure_gl_backend(default: str = "egl", *, probe: bool = True) -> str:
         HitSimError: one line naming the backend and what to install or set.
     """
     if default not in _GL_BACKENDS:
-        raise ValueError(f"default={default!r} is not a GL backend; allowed: {', '.join(_GL_BACKENDS)}")
+        raise ConfigError(f"default={default!r} is not a GL backend; allowed: {', '.join(_GL_BACKENDS)}")
     backend = os.environ.get("MUJOCO_GL", "").strip().lower()
     if not backend:
         os.environ["MUJOCO_GL"] = backend = default
@@ -170,7 +170,7 @@ def frame_indices(t: np.ndarray, fps: float) -> np.ndarray:
     if t.ndim != 1 or t.size == 0:
         raise HitSimError(f"trace 't' must be a non-empty 1-D array, got shape {t.shape}")
     if not fps > 0.0:
-        raise ValueError(f"fps must be > 0, got {fps!r}")
+        raise ConfigError(f"fps must be > 0, got {fps!r}")
     if not np.all(np.isfinite(t)):
         raise HitSimError("trace 't' holds non-finite times")
     if t.size == 1:
@@ -498,7 +498,7 @@ def benchmark_render(model: mujoco.MjModel, cfg: OutputConfig | None = None,
     import mujoco
 
     if frames < 1:
-        raise ValueError(f"frames must be >= 1, got {frames!r}")
+        raise ConfigError(f"frames must be >= 1, got {frames!r}")
     cfg = cfg or OutputConfig()
     data = mujoco.MjData(model)
     k = 6

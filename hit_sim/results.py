@@ -429,7 +429,7 @@ def t_quantile(dof: int, level: float = 0.95) -> float:
 def mean_std(values: Sequence[float]) -> MetricStats:
     """Mean, sample std (ddof = 1, 0.0 for one value) and 95 % t-interval of a non-empty sequence."""
     if not values:
-        raise ValueError("mean_std needs at least one value")
+        raise ValueError(f"mean_std needs at least one value, got {values!r}")
     arr = np.asarray(values, dtype=float)
     if arr.size == 1:
         return MetricStats(mean=float(arr[0]), std=0.0, n=1)

@@ -22,6 +22,7 @@ from hit_sim.connectors import (
     male_collision_boxes,
     seated_offset,
 )
+from hit_sim.errors import ConfigError
 
 G = DEFAULT_GEOMETRY
 
@@ -132,11 +133,11 @@ def test_box_union_of_touching_boxes_is_one_closed_box() -> None:
 
 
 def test_invalid_geometry_is_rejected_with_the_value() -> None:
-    with pytest.raises(ValueError, match=r"clearance=0.003"):
+    with pytest.raises(ConfigError, match=r"clearance=0.003"):
         dataclasses.replace(G, clearance=0.003)
-    with pytest.raises(ValueError, match=r"male_mass must be > 0, got -1"):
+    with pytest.raises(ConfigError, match=r"^male_mass must be > 0, got -1.0$"):
         ConnectorGeometry(male_mass=-1.0)
-    with pytest.raises(ValueError, match=r"plug_height=0.02"):
+    with pytest.raises(ConfigError, match=r"plug_height=0.02"):
         ConnectorGeometry(plug_height=0.02)
 
 

@@ -14,6 +14,7 @@ import hit_sim.env
 from hit_sim.config import Scenario
 from hit_sim.env import HitEnv
 from hit_sim.env.dm import HitDmEnv
+from hit_sim.errors import ConfigError
 from hit_sim.scenario import load_scenario
 from hit_sim.trial import run_trial
 
@@ -158,3 +159,8 @@ def test_dm_env_episode_ends_by_truncation_with_discount_one_and_renders() -> No
     assert frame.shape == (env.scenario.output.height, env.scenario.output.width, 3) and frame.std() > 10
     assert env.step(action).step_type == StepType.FIRST  # the next episode
     assert env.cell.scenario.seed == 5
+
+
+def test_an_unknown_render_mode_is_a_config_error() -> None:
+    with pytest.raises(ConfigError, match=r"^render_mode must be one of \['rgb_array'\] or None, got 'human'$"):
+        HitEnv(render_mode="human")

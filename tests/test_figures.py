@@ -87,7 +87,8 @@ def test_trajectory_force_figure_splits_path_by_module() -> None:
 def test_missing_trace_key_is_named() -> None:
     trace = _trace()
     del trace["ft_force"]
-    with pytest.raises(ValueError, match="trace lacks ft_force needed for the trajectory/force"):
+    with pytest.raises(ValueError, match=r"^trace lacks ft_force needed for the trajectory/force figure "
+                                         r"\(expected keys: t, tcp, mode, ft_force, human_force\)$"):
         trajectory_force_figure(trace)
 
 
@@ -127,7 +128,7 @@ def test_sweep_figure_mean_std_and_na_skipped() -> None:
 def test_write_sweep_figure(tmp_path: Path) -> None:
     path = write_sweep_figure(_rows(), tmp_path / "sweep.png")
     assert iio.imread(path).shape[1] == 5 * 3 * 120  # five panels with values
-    with pytest.raises(ValueError, match="at least one result row"):
+    with pytest.raises(ValueError, match=r"^sweep_figure needs at least one result row, got 0 rows$"):
         write_sweep_figure([], tmp_path / "empty.png")
 
 

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from hit_sim.constants import PHYSICS_DT
+from hit_sim.errors import ConfigError
 from hit_sim.human.motion import (
     MIN_JERK_PEAK_FACTOR,
     Dwell,
@@ -100,7 +101,7 @@ def test_reach_duration_model_ranges() -> None:
     assert MIN_JERK_PEAK_FACTOR * 0.6 / reach_duration(0.6, 100.0) == pytest.approx(1.5)
     with pytest.raises(ValueError, match="distance_m"):
         reach_duration(-0.1)
-    with pytest.raises(ValueError, match="speed_factor"):
+    with pytest.raises(ConfigError, match=r"^speed_factor must be positive, got 0.0$"):
         reach_duration(0.3, 0.0)
 
 
@@ -222,7 +223,7 @@ def test_trajectory_rests_outside_the_plan_and_rejects_gaps() -> None:
         tr.append(Hold(2.0, 1.0, [0.2, 0.0, 1.0]))
     with pytest.raises(ValueError, match="but the plan ends at"):
         tr.append(Hold(1.75, 1.0, [0.3, 0.0, 1.0]))
-    with pytest.raises(ValueError, match="duration must be a positive"):
+    with pytest.raises(ConfigError, match=r"^duration must be a positive finite number of seconds, got 0.0$"):
         Reach(0.0, 0.0, [0, 0, 0], [1, 0, 0])
     with pytest.raises(ValueError, match="goal must have 3 elements"):
         Reach(0.0, 1.0, [0, 0, 0], [1, 0])
@@ -238,3 +239,24 @@ def test_prune_keeps_the_future() -> None:
     tr.prune(6.0)
     assert len(tr.segments) < n
     np.testing.assert_array_equal(tr.sample(ts), expected)
+
+
+def test_bad_parameters_are_config_errors_and_bad_states_stay_value_errors() -> None:
+    """Settings (durations, speeds, counts, amplitudes) raise ConfigError; positions, times and
+    segments that do not join are run-time data and raise a plain ValueError."""
+    rng = np.random.default_rng(0)
+    with pytest.raises(ConfigError, match=r"^n_components must be >= 1, got 0$"):
+        Tremor.sample(rng, 0.001, n_components=0)
+    with pytest.raises(ConfigError, match=r"^max_speed must be positive, got -1.0$"):
+        Trajectory([0.0, 0.0, 1.0], max_speed=-1.0)
+    with pytest.raises(ConfigError, match=r"^up_share must be in \[0, 1\], got 1.5$"):
+        bow_vector([0, 0, 0], [1, 0, 0], 0.1, up_share=1.5)
+    with pytest.raises(ConfigError, match=r"^tremor amplitudes must be >= 0 \[m\], got \[\[-1.0\], \[0.0\], \[0.0\]\]$"):
+        Tremor(np.full((3, 1), 10.0), np.array([[-1.0], [0.0], [0.0]]), np.zeros((3, 1)))
+    with pytest.raises(ValueError, match=r"^goal must have 3 elements, got shape \(2,\)$") as info:
+        Reach(0.0, 1.0, [0, 0, 0], [1, 0])
+    assert type(info.value) is ValueError
+    with pytest.raises(ValueError, match=r"^a dwell without corrections must start at its final position "
+                                         r"\[0.0, 0.0, 0.0\], got start \[0.1, 0.0, 0.0\]$") as info:
+        make_dwell(0.0, 1.0, [0.1, 0, 0], [0, 0, 0], rng, n_corrections=0)
+    assert type(info.value) is ValueError

@@ -106,6 +106,8 @@ def test_zero_likelihood_raises_and_keeps_posterior() -> None:
         bf.update(np.ones(3))
     with pytest.raises(ValueError, match="finite and non-negative"):
         bf.update(np.array([-1.0, 1.0]))
+    with pytest.raises(ValueError, match=r"^give exactly one of likelihood or log_likelihood, got both$"):
+        bf.step(np.ones(2), log_likelihood=np.zeros(2))
 
 
 def test_bayes_filter_rejects_bad_construction() -> None:

@@ -83,6 +83,13 @@ def test_conditional_override_and_validation() -> None:
     np.testing.assert_allclose(bottom, [0.05, 0.15, 0.8], atol=1e-15)
     with pytest.raises(ValueError, match="columns must sum to 1"):
         h.step(np.ones(3), conditionals={0: c * 2})
+    # Run-time arguments of step stay plain ValueErrors, naming the value.
+    with pytest.raises(ValueError, match=r"^give exactly one of likelihood or log_likelihood, got neither$") as info:
+        h.step()
+    assert type(info.value) is ValueError
+    with pytest.raises(ValueError, match=r"^likelihood must be a finite non-negative \(3,\) array, got shape \(2,\): "
+                                         r"\[1.0, 1.0\]$"):
+        h.step(np.ones(2), conditionals={0: c})
     with pytest.raises(ConfigError, match="top level must have conditional=None"):
         HierarchicalTracker([Level(("a",), 0.5, conditional=np.ones((1, 1)))])
     with pytest.raises(ConfigError, match=r"levels\[0\].conditional must have shape \(3, 2\)"):

@@ -43,7 +43,8 @@ def test_gilm_inside_box_predicts_rest_and_fr_ball_moves_with_tcp() -> None:
     # Inside a box the mean is the last position: the residuals are the jitter itself.
     const = -3 * 4 * np.log(SIGMA * np.sqrt(2 * np.pi))
     assert ll_far[0] == pytest.approx(const - 0.5 * 4 * 0.004**2 / SIGMA**2, abs=1e-9)
-    with pytest.raises(ValueError, match="robot_state .* is required"):
+    with pytest.raises(ValueError, match=r"^robot_state \(TCP position \[m\]\) is required when fr_radius is set "
+                                         r"\(fr_radius=.*\), got None$"):
         model.log_likelihood(hist)
     with pytest.raises(ValueError, match=r"fewer than n_predict = 9"):
         GaussianILM(np.zeros((1, 3)), n_predict=9).log_likelihood(hist)

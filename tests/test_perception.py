@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from hit_sim.config import PerceptionConfig
-from hit_sim.errors import ModelError
+from hit_sim.errors import ConfigError, ModelError
 from hit_sim.human.motion import Trajectory
 from hit_sim.perception import (
     FORCE_NOISE_STD,
@@ -355,8 +355,13 @@ def test_inv3_matches_numpy_on_covariances() -> None:
 def test_fusion_checks_shapes_and_survives_a_singular_view() -> None:
     with pytest.raises(ValueError, match=r"positions \(n, 3\) and covariances \(n, 3, 3\), got \(2, 3\) and \(1, 3, 3\)"):
         fuse_detections(np.zeros((2, 3)), np.eye(3)[None])
-    with pytest.raises(ValueError, match="at least one detection"):
+    with pytest.raises(ValueError, match=r"^fuse_detections needs at least one detection, got positions of shape \(0, 3\)$"):
         fuse_detections(np.zeros((0, 3)), np.zeros((0, 3, 3)))
     # A singular covariance gives numpy's inf/NaN, not an exception.
     z, R = fuse_detections(np.zeros((2, 3)), np.zeros((2, 3, 3)))
     assert not np.isfinite(R).all()
+
+
+def test_a_bad_cutoff_is_a_config_error() -> None:
+    with pytest.raises(ConfigError, match=r"^cutoff_hz must be a positive finite frequency \[Hz\], got 0.0$"):
+        low_pass_time_constant(0.0)

@@ -42,10 +42,12 @@ def test_taken_name_rejected_but_same_object_is_idempotent() -> None:
 
     reg.register("f")(f)
     reg.register("f")(f)  # re-import of the same module
-    with pytest.raises(ValueError, match="already registered"):
+    with pytest.raises(ConfigError, match="already registered"):
         reg.register("f")(lambda: None)
-    with pytest.raises(ValueError, match="without ':'"):
+    with pytest.raises(ConfigError, match=r"^widget name must be a non-empty string without ':' \(got 'a:b'\)$"):
         reg.register("a:b")
+    with pytest.raises(ConfigError, match=r"^Registry kind must be a non-empty string, got ''$"):
+        Registry("")
 
 
 def test_import_path() -> None:

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from hit_sim.config import OutputConfig
-from hit_sim.errors import HitSimError, ModelError
+from hit_sim.errors import ConfigError, HitSimError, ModelError
 from hit_sim.render import (
     FrameState,
     OverlayInfo,
@@ -92,6 +92,10 @@ def test_frame_indices_resample_by_time() -> None:
     np.testing.assert_array_equal(frame_indices(t, 60.0), [0, 0, 1, 1, 2, 2, 3, 3, 4, 4, 5, 5])
     with pytest.raises(HitSimError, match="strictly increasing"):
         frame_indices(np.array([0.0, 0.1, 0.1]), 30.0)
+    with pytest.raises(ConfigError, match=r"^fps must be > 0, got 0.0$"):
+        frame_indices(t, 0.0)
+    with pytest.raises(ConfigError, match=r"^default='vulkan' is not a GL backend; allowed: egl, osmesa, glfw, glx$"):
+        ensure_gl_backend("vulkan", probe=False)
 
 
 @pytest.mark.slow

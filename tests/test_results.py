@@ -94,3 +94,10 @@ def test_groups_by_setting() -> None:
     # Within a setting the systems pair: HIT − coexistence is -2.0 in the defaults and -3.0 in the other.
     assert "| HIT System − Coexistence Mode | 1 | -2.0 |" in md
     assert "| HIT System − Coexistence Mode | 1 | -3.0 |" in md
+
+
+def test_empty_samples_are_value_errors_naming_the_value() -> None:
+    with pytest.raises(ValueError, match=r"^mean_std needs at least one value, got \[\]$"):
+        mean_std([])
+    with pytest.raises(ValueError, match=r"^t_quantile needs dof >= 1, got 0$"):
+        t_quantile(0)

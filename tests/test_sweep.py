@@ -449,3 +449,12 @@ def test_a_trial_that_kills_its_ray_worker_is_an_error_row(tmp_path: Path, ray_c
     rows = _csv_rows(out / "results.csv")
     assert rows[0]["error"].startswith("WorkerLost: the trial's Ray task failed (")
     assert rows[0]["system"] == "hit" and rows[1]["error"] == "" and rows[1]["completion_time"]
+
+
+def test_process_executor_arguments_are_config_errors() -> None:
+    from hit_sim.executors.process import ProcessExecutor
+
+    with pytest.raises(ConfigError, match=r"^ProcessExecutor needs workers >= 1 \(got 0\)$"):
+        ProcessExecutor(workers=0)
+    with pytest.raises(ConfigError, match=r"^start_method must be 'forkserver' or 'spawn' \(got 'fork'\)$"):
+        ProcessExecutor(workers=1, start_method="fork")

@@ -34,6 +34,7 @@ from hit_sim.env.interface import (
     observation_to_dict,
 )
 from hit_sim.env.reward import RewardTracker
+from hit_sim.errors import ConfigError
 from hit_sim.intention.two_level import HIGH_LABELS, LOW_LABELS
 from hit_sim.systems import SystemPolicy
 
@@ -73,7 +74,7 @@ class HitEnv(gym.Env):
     def __init__(self, scenario: str | Path | Scenario | None = None, *, overrides: Any = (),
                  render_mode: str | None = None) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+            raise ConfigError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         self.scenario = load(scenario, overrides)
         self.render_mode = render_mode
         self.action_space = spaces.Dict({f.name: _space(f) for f in ACTION_FIELDS})

@@ -21,6 +21,7 @@ from collections.abc import Callable, Iterator, Sequence
 from multiprocessing.connection import Connection, wait
 from typing import Any
 
+from hit_sim.errors import ConfigError
 from hit_sim.executors.base import Executor, Task, WorkerLost
 
 __all__ = ["ProcessExecutor"]
@@ -91,12 +92,12 @@ class ProcessExecutor(Executor):
 
     def __init__(self, workers: int | None = None, start_method: str | None = None) -> None:
         if workers is not None and workers < 1:
-            raise ValueError(f"ProcessExecutor needs workers >= 1 (got {workers})")
+            raise ConfigError(f"ProcessExecutor needs workers >= 1 (got {workers})")
         self.workers = workers or os.cpu_count() or 1
         if start_method is None:
             start_method = "forkserver" if sys.platform.startswith("linux") else "spawn"
         if start_method not in ("forkserver", "spawn"):
-            raise ValueError(f"start_method must be 'forkserver' or 'spawn' (got {start_method!r})")
+            raise ConfigError(f"start_method must be 'forkserver' or 'spawn' (got {start_method!r})")
         self._ctx = multiprocessing.get_context(start_method)
         if start_method == "forkserver":
             self._ctx.set_forkserver_preload(PRELOAD)

@@ -32,6 +32,8 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from hit_sim.errors import ConfigError
+
 FloatArray = NDArray[np.float64]
 
 # Peak speed of a minimum-jerk reach is this times distance / duration.
@@ -60,7 +62,7 @@ def _vec3(value: ArrayLike, name: str) -> FloatArray:
 
 def _check_duration(duration: float) -> None:
     if not (math.isfinite(duration) and duration > 0.0):
-        raise ValueError(f"duration must be a positive finite number of seconds, got {duration}")
+        raise ConfigError(f"duration must be a positive finite number of seconds, got {duration}")
 
 
 # --- Normalised profiles -----------------------------------------------------
@@ -106,9 +108,9 @@ def reach_duration(distance_m: float, speed_factor: float = 1.0, *,
     if not (math.isfinite(distance_m) and distance_m >= 0.0):
         raise ValueError(f"distance_m must be a non-negative finite number, got {distance_m}")
     if not (math.isfinite(speed_factor) and speed_factor > 0.0):
-        raise ValueError(f"speed_factor must be positive, got {speed_factor}")
+        raise ConfigError(f"speed_factor must be positive, got {speed_factor}")
     if not max_peak_speed > 0.0:
-        raise ValueError(f"max_peak_speed must be positive, got {max_peak_speed}")
+        raise ConfigError(f"max_peak_speed must be positive, got {max_peak_speed}")
     duration = (REACH_BASE_DURATION + REACH_DURATION_PER_M * distance_m) / speed_factor
     return max(duration, MIN_REACH_DURATION, MIN_JERK_PEAK_FACTOR * distance_m / max_peak_speed)
 
@@ -123,7 +125,7 @@ def bow_vector(start: ArrayLike, goal: ArrayLike, curvature: float, *,
     ``side_sign``; hands lift a little and swing sideways when they reach.
     """
     if not 0.0 <= up_share <= 1.0:
-        raise ValueError(f"up_share must be in [0, 1], got {up_share}")
+        raise ConfigError(f"up_share must be in [0, 1], got {up_share}")
     p0, p1 = _vec3(start, "start"), _vec3(goal, "goal")
     delta = p1 - p0
     dist = float(np.linalg.norm(delta))
@@ -321,12 +323,13 @@ class Dwell:
 
     def __post_init__(self) -> None:
         if not self.pieces:
-            raise ValueError("a Dwell needs at least one piece")
+            raise ValueError(f"a Dwell needs at least one piece, got pieces={self.pieces!r}")
         for prev, nxt in zip(self.pieces, self.pieces[1:], strict=False):
             if abs(prev.t_end - nxt.t0) > _TIME_TOL or np.any(
                 np.abs(prev.end_position - nxt.start_position) > _POS_TOL
             ):
-                raise ValueError(f"Dwell pieces must join: one ends at t={prev.t_end}, next starts at t={nxt.t0}")
+                raise ValueError(f"Dwell pieces must join: one ends at t={prev.t_end} at {prev.end_position.tolist()}, "
+                                 f"the next starts at t={nxt.t0} at {nxt.start_position.tolist()}")
         object.__setattr__(self, "_starts", tuple(p.t0 for p in self.pieces))
 
     @property
@@ -385,15 +388,16 @@ def make_dwell(t0: float, duration: float, start: ArrayLike, final: ArrayLike,
     """
     _check_duration(duration)
     if n_corrections < 0:
-        raise ValueError(f"n_corrections must be >= 0, got {n_corrections}")
+        raise ConfigError(f"n_corrections must be >= 0, got {n_corrections}")
     if jitter_m < 0.0:
-        raise ValueError(f"jitter_m must be >= 0, got {jitter_m}")
+        raise ConfigError(f"jitter_m must be >= 0, got {jitter_m}")
     if move_time <= 0.0:
-        raise ValueError(f"move_time must be positive, got {move_time}")
+        raise ConfigError(f"move_time must be positive, got {move_time}")
     p_start, p_final = _vec3(start, "start"), _vec3(final, "final")
     if n_corrections == 0:
         if np.any(np.abs(p_start - p_final) > _POS_TOL):
-            raise ValueError("a dwell without corrections must start at its final position")
+            raise ValueError(f"a dwell without corrections must start at its final position {p_final.tolist()}, "
+                             f"got start {p_start.tolist()}")
         return Dwell((Hold(t0, duration, p_start),))
     slot = duration / n_corrections
     move = min(move_time, 0.5 * slot)
@@ -430,13 +434,13 @@ class Tremor:
     def __post_init__(self) -> None:
         shapes = {np.shape(self.frequencies_hz), np.shape(self.amplitudes_m), np.shape(self.phases_rad)}
         if len(shapes) != 1 or len(next(iter(shapes))) != 2 or next(iter(shapes))[0] != 3:
-            raise ValueError(f"tremor arrays must share one shape (3, K), got {sorted(shapes)}")
+            raise ConfigError(f"tremor arrays must share one shape (3, K), got {sorted(shapes)}")
         for name in ("frequencies_hz", "amplitudes_m", "phases_rad"):
             arr = np.array(getattr(self, name), dtype=float)
             arr.flags.writeable = False
             object.__setattr__(self, name, arr)
         if np.any(self.amplitudes_m < 0.0):
-            raise ValueError("tremor amplitudes must be >= 0")
+            raise ConfigError(f"tremor amplitudes must be >= 0 [m], got {self.amplitudes_m.tolist()}")
 
     @classmethod
     def sample(cls, rng: np.random.Generator, amplitude_m: float, *,
@@ -447,12 +451,12 @@ class Tremor:
         amplitudes are random shares of ``amplitude_m / sqrt(3)``.
         """
         if not (math.isfinite(amplitude_m) and amplitude_m >= 0.0):
-            raise ValueError(f"amplitude_m must be a non-negative number of metres, got {amplitude_m}")
+            raise ConfigError(f"amplitude_m must be a non-negative number of metres, got {amplitude_m}")
         lo, hi = band_hz
         if not 0.0 < lo <= hi:
-            raise ValueError(f"band_hz must satisfy 0 < lo <= hi, got {band_hz}")
+            raise ConfigError(f"band_hz must satisfy 0 < lo <= hi, got {band_hz}")
         if n_components < 1:
-            raise ValueError(f"n_components must be >= 1, got {n_components}")
+            raise ConfigError(f"n_components must be >= 1, got {n_components}")
         freqs = rng.uniform(lo, hi, size=(3, n_components))
         phases = rng.uniform(0.0, 2.0 * math.pi, size=(3, n_components))
         shares = rng.uniform(0.5, 1.0, size=(3, n_components))
@@ -513,7 +517,7 @@ class Trajectory:
         if not math.isfinite(t0):
             raise ValueError(f"t0 must be finite, got {t0}")
         if not max_speed > 0.0:
-            raise ValueError(f"max_speed must be positive, got {max_speed}")
+            raise ConfigError(f"max_speed must be positive, got {max_speed}")
         self._origin = _vec3(start_position, "start_position")
         self._t_origin = float(t0)
         self.tremor = tremor

@@ -55,7 +55,8 @@ def normalise_log(log_likelihood: np.ndarray, log_prior: np.ndarray) -> np.ndarr
     if not np.isfinite(top):
         raise ValueError(
             "likelihood times prior is zero for every intention; the observation is "
-            "impossible under the model (check the likelihood or raise the model noise)"
+            "impossible under the model (check the likelihood or raise the model noise): got "
+            f"log_likelihood {np.asarray(log_likelihood).tolist()} and log_prior {np.asarray(log_prior).tolist()}"
         )
     p = np.exp(s - top)
     return p / p.sum()
@@ -128,7 +129,8 @@ class BayesFilter:
              log_likelihood: np.ndarray | None = None) -> np.ndarray:
         """``predict()`` then ``update`` (or ``update_log``); give exactly one of the two."""
         if (likelihood is None) == (log_likelihood is None):
-            raise ValueError("give exactly one of likelihood or log_likelihood")
+            raise ValueError("give exactly one of likelihood or log_likelihood, got "
+                             f"{'neither' if likelihood is None else 'both'}")
         self.predict()
         if likelihood is not None:
             return self.update(likelihood)

@@ -86,7 +86,8 @@ class GaussianILM:
         if hist.ndim != 2 or hist.shape[1] != 3 or hist.shape[0] < 2:
             raise ValueError(f"history_human must have shape (T, 3) with T >= 2, got {hist.shape}")
         if not np.isfinite(hist).all():
-            raise ValueError("history_human must be finite")
+            raise ValueError("history_human must be finite, got non-finite values in rows "
+                             f"{np.flatnonzero(~np.isfinite(hist).all(axis=1)).tolist()}")
         n_tr = hist.shape[0] - 1
         n = n_tr if self.n_predict is None else self.n_predict
         if n > n_tr:
@@ -103,14 +104,16 @@ class GaussianILM:
     def _robot_history(self, robot_state: np.ndarray | None, t: int) -> np.ndarray:
         """The TCP position per history sample (t, 3), from (3,) (held still) or (t, 3)."""
         if robot_state is None:
-            raise ValueError("robot_state (TCP position [m]) is required when fr_radius is set")
+            raise ValueError(f"robot_state (TCP position [m]) is required when fr_radius is set "
+                             f"(fr_radius={self.fr_radius}), got None")
         tcp = np.asarray(robot_state, dtype=float)
         if tcp.shape == (3,):
             tcp = np.tile(tcp, (t, 1))
         elif tcp.shape != (t, 3):
             raise ValueError(f"robot_state must have shape (3,) or ({t}, 3), got {tcp.shape}")
         if not np.isfinite(tcp).all():
-            raise ValueError("robot_state must be finite")
+            raise ValueError("robot_state must be finite, got non-finite values in rows "
+                             f"{np.flatnonzero(~np.isfinite(tcp).all(axis=1)).tolist()}")
         return np.ascontiguousarray(tcp)
 
 

@@ -139,18 +139,21 @@ class HierarchicalTracker:
             The marginal posterior of every level, bottom first.
         """
         if (likelihood is None) == (log_likelihood is None):
-            raise ValueError("give exactly one of likelihood or log_likelihood")
+            raise ValueError("give exactly one of likelihood or log_likelihood, got "
+                             f"{'neither' if likelihood is None else 'both'}")
         m0 = self._sizes[0]
         if likelihood is not None:
             lik = np.asarray(likelihood, dtype=float)
             if lik.shape != (m0,) or (~np.isfinite(lik) | (lik < 0)).any():
-                raise ValueError(f"likelihood must be a finite non-negative ({m0},) array")
+                raise ValueError(f"likelihood must be a finite non-negative ({m0},) array, "
+                                 f"got shape {lik.shape}: {lik.tolist()}")
             with np.errstate(divide="ignore"):
                 ll = np.log(lik)
         else:
             ll = np.asarray(log_likelihood, dtype=float)
             if ll.shape != (m0,) or has_nan_or_posinf(ll):
-                raise ValueError(f"log_likelihood must be a ({m0},) array without NaN or +inf")
+                raise ValueError(f"log_likelihood must be a ({m0},) array without NaN or +inf, "
+                                 f"got shape {ll.shape}: {ll.tolist()}")
         conditionals = conditionals or {}
         n_lv = self.n_levels
         log_liks = [ll]
@@ -187,7 +190,8 @@ class HierarchicalTracker:
         if override is not None:
             c = np.asarray(override, dtype=float)
         elif lv.conditional is None:
-            raise ValueError(f"level {l_idx} has no conditional: pass conditionals={{{l_idx}: C}}")
+            raise ValueError(f"level {l_idx} has no conditional: pass conditionals={{{l_idx}: C}} "
+                             f"(got none, and levels[{l_idx}].conditional is None)")
         elif callable(lv.conditional):
             c = np.asarray(lv.conditional(predicted), dtype=float)
         else:
@@ -199,7 +203,8 @@ class HierarchicalTracker:
             return np.where(ok[None, :], c / np.where(ok, sums, 1.0)[None, :],
                             r / r.sum(axis=0)[None, :])
         if c.shape != want or (~np.isfinite(c) | (c < 0.0)).any():
-            raise ValueError(f"conditional of level {l_idx} must be a finite non-negative {want} array")
+            raise ValueError(f"conditional of level {l_idx} must be a finite non-negative {want} array, "
+                             f"got shape {c.shape}: {c.tolist()}")
         if (np.abs(c.sum(axis=0) - 1.0) > 1e3 * SUM_TOL).any():
             raise ValueError(f"conditional of level {l_idx}: columns must sum to 1, "
                              f"got {c.sum(axis=0).tolist()}")

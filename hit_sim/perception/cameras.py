@@ -83,7 +83,7 @@ def fuse_detections(positions: FloatArray, covariances: FloatArray) -> tuple[Flo
         raise ValueError(f"fuse_detections needs positions (n, 3) and covariances (n, 3, 3), "
                          f"got {pos.shape} and {cov.shape}")
     if len(pos) == 0:
-        raise ValueError("fuse_detections needs at least one detection")
+        raise ValueError(f"fuse_detections needs at least one detection, got positions of shape {pos.shape}")
     z, R = np.empty(3), np.empty((3, 3))
     fuse_into(pos, cov, np.ones(len(pos), dtype=bool), z, R)
     return z, R

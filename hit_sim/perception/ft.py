@@ -49,7 +49,7 @@ DEFAULT_CUTOFF_HZ = 10.0  # low-pass cut-off for control use (chosen)
 def low_pass_time_constant(cutoff_hz: float) -> float:
     """Time constant ``1 / (2 pi f_c)`` [s] of a first-order low-pass with cut-off ``cutoff_hz``."""
     if not (math.isfinite(cutoff_hz) and cutoff_hz > 0.0):
-        raise ValueError(f"cutoff_hz must be positive, got {cutoff_hz}")
+        raise ConfigError(f"cutoff_hz must be a positive finite frequency [Hz], got {cutoff_hz}")
     return 1.0 / (2.0 * math.pi * cutoff_hz)
 
 
