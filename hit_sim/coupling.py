@@ -3,8 +3,10 @@
 DESIGN.md, "Human force". While engaged, the force ``F = k (palm - hold) - d v_hold``,
 clipped to the subject's force limit, acts at the hold point on the gripper's side (via
 ``xfrc_applied`` on the Hand-E body, with its moment), so the wrist F/T sensor measures
-it; it is recomputed every 2 ms physics step. The hand's own collision geoms are switched
-off while it holds on: the coupling is the hand-gripper contact.
+it, and its reaction acts on the palm of the dynamic arm (``human_arm``); it is recomputed
+every 2 ms physics step. The hand keeps colliding with the gripper while it holds on (the
+hold point lies outside the gripper's collision box): the hand rests against the gripper
+and pulls it through the spring, it never overlaps it.
 """
 
 from __future__ import annotations
@@ -16,7 +18,9 @@ import numpy as np
 
 from hit_sim import constants as C
 
-HOLD_OFFSET = 0.045  # [m] hold point on the gripper's side, from the handle site toward the human (chosen)
+HOLD_OFFSET = 0.06  # [m] hold point on the gripper's side, from the handle site toward the human (chosen:
+# the Hand-E is 31 mm half wide there; 29 mm more leave the dynamic hand's box clear of it at the yaws
+# the shoulder gives, so holding is the spring, and the hand meets the gripper only when pushed into it)
 
 __all__ = ["HOLD_OFFSET", "HandCoupling"]
 
@@ -43,9 +47,7 @@ class HandCoupling:
         # The handle site sits on the gripper's axis; the hold point is on the side that faces the
         # human when the tool points down (body -y is world +y then).
         self.hold_local = np.array([0.0, -HOLD_OFFSET, 0.0])
-        self.human_geoms = np.array([model.geom(g).id for g in C.HUMAN_GEOMS])
-        self._contype = model.geom_contype[self.human_geoms].copy()
-        self._conaffinity = model.geom_conaffinity[self.human_geoms].copy()
+        self.arm_body = model.body(C.HUMAN_ARM_BODY).id
         self.engaged = False
         self.force = np.zeros(3)
         self._vel = np.zeros(6)
@@ -66,20 +68,15 @@ class HandCoupling:
         return self._vel[3:].copy()
 
     def engage(self, data: mujoco.MjData) -> None:
-        """Take hold: the coupling acts from the next :meth:`apply`; the hand's collisions go off."""
+        """Take hold: the coupling acts from the next :meth:`apply`."""
         self.engaged = True
-        self.model.geom_contype[self.human_geoms] = 0
-        self.model.geom_conaffinity[self.human_geoms] = 0
 
     def disengage(self, data: mujoco.MjData) -> None:
-        """Let go. The hand's collisions stay off until :meth:`restore_collisions` (once clear)."""
+        """Let go: no force on the gripper or the hand from now on."""
         self.engaged = False
         self.force = np.zeros(3)
         data.xfrc_applied[self.body] = 0.0
-
-    def restore_collisions(self) -> None:
-        self.model.geom_contype[self.human_geoms] = self._contype
-        self.model.geom_conaffinity[self.human_geoms] = self._conaffinity
+        data.xfrc_applied[self.arm_body] = 0.0
 
     def apply(self, data: mujoco.MjData) -> np.ndarray:
         """Compute the force for the current state and write it into ``xfrc_applied``; returns it (3,) [N].
@@ -105,6 +102,12 @@ class HandCoupling:
         out = data.xfrc_applied[self.body]
         out[0], out[1], out[2] = fx, fy, fz
         out[3], out[4], out[5] = ry * fz - rz * fy, rz * fx - rx * fz, rx * fy - ry * fx
+        # The reaction on the hand, at the palm (the weld to the script's target carries it).
+        a0 = data.xipos[self.arm_body].tolist()
+        px, py, pz = palm[0] - a0[0], palm[1] - a0[1], palm[2] - a0[2]
+        back = data.xfrc_applied[self.arm_body]
+        back[0], back[1], back[2] = -fx, -fy, -fz
+        back[3], back[4], back[5] = -(py * fz - pz * fy), -(pz * fx - px * fz), -(px * fy - py * fx)
         self.force = np.array([fx, fy, fz])
         return self.force
 

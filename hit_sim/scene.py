@@ -4,9 +4,10 @@ A table with the UR5e + Hand-E mounted on it; four square task regions
 (``region_1`` … ``region_4``), each holding a fixed female connector; a
 rectangular preparation area (``prep_area``) holding the four male connectors
 as free bodies; the ``top`` and ``side`` cameras of the paper; and the human's
-right wrist as a mocap body (``human_wrist``) with a hand and forearm that can
-touch the robot, carry a part (weld ``carry_i``) and pull the gripper through a
-force-limited spring-damper (``hit_sim.coupling.HandCoupling``).
+right wrist as a mocap target (``human_wrist``) holding, by a soft weld
+(``human_hold``), a dynamic hand and forearm (``human_arm``) that collide with
+the table, the parts and the robot, carry a part (weld ``carry_i``) and pull the
+gripper through a force-limited spring-damper (``hit_sim.coupling.HandCoupling``).
 
 Collision groups (the bit masks of ``hit_sim.constants``; a pair collides when
 ``contype`` of one meets ``conaffinity`` of the other):
@@ -14,10 +15,10 @@ Collision groups (the bit masks of ``hit_sim.constants``; a pair collides when
 ====  ===================  ==================================================
 bit   what                 collides with
 ====  ===================  ==================================================
-1     table, floor         robot, male parts
+1     table, floor         robot, male parts, human
 2     robot                table, male parts, human, female housings
-4     male parts           table, robot, other males, seal/seat
-8     human hand/forearm   robot
+4     male parts           table, robot, other males, seal/seat, human
+8     human hand/forearm   robot, table, floor, male parts
 16    seal and seat        male parts (the insertion model, see insertion.py)
 32    female housings      robot
 ====  ===================  ==================================================
@@ -59,6 +60,16 @@ TABLE_CENTER_Y = 0.35  # [m] table spans y in [-0.25, 0.95]
 HAND_HALF = (0.045, 0.04, 0.012)  # [m] palm + fingers, adult hand (chosen)
 HAND_OFFSET = (0.05, 0.0, -0.012)  # [m]
 FOREARM = ((0.0, 0.0, 0.0), (-0.26, 0.0, 0.0), 0.03)  # from, to [m], radius [m]
+# Segment masses of a 75 kg adult: hand 0.006 M, forearm 0.016 M (Winter, "Biomechanics and Motor
+# Control of Human Movement", Table 4.1, Dempster's data).
+HAND_MASS = 0.45  # [kg]
+FOREARM_MASS = 1.2  # [kg]
+# The weld holding the dynamic arm to the script's mocap target (chosen): a 15 ms time constant,
+# critically damped, smooths the target's 30 Hz steps (a 37 mm step moves the arm at most
+# 37 mm / (e * 15 ms) = 0.9 m/s, under 2 mm per 2 ms step) and follows a 1.5 m/s reach within
+# about 2 * 15 ms * 1.5 m/s = 45 mm at its fastest, with no lag at the reach's end (at rest).
+ARM_WELD_SOLREF = (0.015, 1.0)
+ARM_WELD_SOLIMP = (0.95, 0.95, 0.001, 0.5, 2)  # constant impedance: a linear spring-damper
 
 
 def look_at_xyaxes(pos: np.ndarray, target: np.ndarray, up: tuple[float, float, float] = (0, 0, 1)) -> np.ndarray:
@@ -221,22 +232,38 @@ def build_spec(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
             if g.name.endswith(("_housing", "_plug", "_key_rib")):
                 g.density = geo.male_mass / total_volume
 
-    # The human's right wrist: mocap body with hand and forearm.
+    # The human's right wrist: the script moves a mocap target (``human_wrist``); the hand and
+    # forearm are a dynamic body (``human_arm``) held to it by a soft weld solved inside mj_step, so
+    # the arm moves smoothly between the script's 30 Hz poses and is stopped by what it touches.
     start = lay.prep_center + np.array([0.0, 0.12, 0.25])
-    wrist = world.add_body(name=C.HUMAN_WRIST_BODY, pos=start, mocap=True)
-    wrist.add_site(name=C.HUMAN_WRIST_SITE, size=[0.008, 0, 0], rgba=[1, 0.2, 0.2, 1], group=4)
+    target = world.add_body(name=C.HUMAN_WRIST_BODY, pos=start, mocap=True)
+    target.add_site(name="human_wrist_target", size=[0.004, 0, 0], rgba=[1, 0.6, 0.2, 0.5], group=5)
+    arm = world.add_body(name=C.HUMAN_ARM_BODY, pos=start)
+    arm.add_freejoint(name=C.HUMAN_ARM_JOINT)
+    # The shoulder carries the arm's weight: gravity compensated, so the weld only moves it.
+    arm.gravcomp = 1.0
+    # It is moved by the script every tick: it never sleeps (a sleeping body would ignore its weld).
+    arm.sleep = mujoco.mjtSleepPolicy.mjSLEEP_NEVER
+    arm.add_site(name=C.HUMAN_WRIST_SITE, size=[0.008, 0, 0], rgba=[1, 0.2, 0.2, 1], group=4)
     # Where the hand holds things (a part, the gripper): the middle of the fingers' front.
-    wrist.add_site(name=C.HUMAN_GRIP_SITE, pos=[HAND_OFFSET[0] + HAND_HALF[0], 0.0, HAND_OFFSET[2]],
-                   size=[0.006, 0, 0], group=4)
+    arm.add_site(name=C.HUMAN_GRIP_SITE, pos=[HAND_OFFSET[0] + HAND_HALF[0], 0.0, HAND_OFFSET[2]],
+                 size=[0.006, 0, 0], group=4)
     skin = [0.86, 0.68, 0.56, 1]
-    wrist.add_geom(name=C.HUMAN_GEOMS[0], type=mujoco.mjtGeom.mjGEOM_BOX, size=HAND_HALF, pos=HAND_OFFSET,
-                   rgba=skin, contype=HUMAN_BITS, conaffinity=ROBOT_BITS, solref=[0.02, 1.0])
-    wrist.add_geom(name=C.HUMAN_GEOMS[1], type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                   fromto=list(FOREARM[0]) + list(FOREARM[1]), size=[FOREARM[2], 0, 0], rgba=[0.3, 0.4, 0.6, 1],
-                   contype=HUMAN_BITS, conaffinity=ROBOT_BITS, solref=[0.02, 1.0])
+    human_affinity = ROBOT_BITS | WORLD_BITS | MALE_BITS  # robot, table and floor, male parts
+    arm.add_geom(name=C.HUMAN_GEOMS[0], type=mujoco.mjtGeom.mjGEOM_BOX, size=HAND_HALF, pos=HAND_OFFSET,
+                 rgba=skin, contype=HUMAN_BITS, conaffinity=human_affinity, solref=[0.02, 1.0],
+                 mass=HAND_MASS)
+    arm.add_geom(name=C.HUMAN_GEOMS[1], type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                 fromto=list(FOREARM[0]) + list(FOREARM[1]), size=[FOREARM[2], 0, 0], rgba=[0.3, 0.4, 0.6, 1],
+                 contype=HUMAN_BITS, conaffinity=human_affinity, solref=[0.02, 1.0], mass=FOREARM_MASS)
+    hold = spec.add_equality(name=C.HUMAN_HOLD_WELD, type=mujoco.mjtEq.mjEQ_WELD, name1=C.HUMAN_WRIST_BODY,
+                             name2=C.HUMAN_ARM_BODY, objtype=mujoco.mjtObj.mjOBJ_BODY, active=True,
+                             solref=list(ARM_WELD_SOLREF), solimp=list(ARM_WELD_SOLIMP))
+    # data: anchor (3), the arm's pose in the target's frame (3 + 4: the same frame), torque scale.
+    hold.data[:11] = [0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 1]
 
     for i in range(C.NUM_PARTS):
-        spec.add_equality(name=C.CARRY_WELDS[i], type=mujoco.mjtEq.mjEQ_WELD, name1=C.HUMAN_WRIST_BODY,
+        spec.add_equality(name=C.CARRY_WELDS[i], type=mujoco.mjtEq.mjEQ_WELD, name1=C.HUMAN_ARM_BODY,
                           name2=C.MALE_BODIES[i], objtype=mujoco.mjtObj.mjOBJ_BODY, active=False,
                           solref=[0.01, 1.0])
         spec.add_equality(name=C.LATCH_WELDS[i], type=mujoco.mjtEq.mjEQ_WELD, name1=C.FEMALE_BODIES[i],

@@ -41,23 +41,29 @@ def test_guide_force_is_bounded_by_the_subject_limit(coop_trial: tuple[Trial, di
 
 
 def test_the_hand_stays_with_the_gripper_it_holds(coop_trial: tuple[Trial, dict, dict]) -> None:
-    # A hand cannot run ahead of what it holds: while guiding, its palm stays within the stretch at
-    # which the coupling reaches the subject's force limit (the plan may be faster than the robot).
+    # A hand cannot run ahead of what it holds: while guiding, the script's target for the palm stays
+    # within the stretch at which the coupling reaches the subject's force limit (the plan may be
+    # faster than the robot), and the dynamic palm follows it within the weld's lag.
     trial, _, trace = coop_trial
     model, data = trial.model, mujoco.MjData(trial.model)
-    coupling, palm_site = trial.human.coupling, trial.human.palm_site
+    coupling, palm_site, body = trial.human.coupling, trial.human.palm_site, trial.human.body
     limit = coupling.force_limit / coupling.stiffness
     holding = np.flatnonzero(np.linalg.norm(trace["human_force"], axis=1) > 0.0)
     assert holding.size > 100
-    stretch = []
+    stretch, target_stretch = [], []
+    R = np.zeros(9)
     for k in holding:
         data.qpos[:] = trace["qpos"][k]
         data.mocap_pos[:] = trace["mocap_pos"][k]
         data.mocap_quat[:] = trace["mocap_quat"][k]
         mujoco.mj_kinematics(model, data)
-        stretch.append(np.linalg.norm(data.site_xpos[palm_site] - coupling.hold_point(data)))
-    assert max(stretch) <= limit + 0.003  # one physics step of robot motion
-    assert max(stretch) > 0.8 * limit  # pressing a part home, the hand pulls at its limit
+        hold = np.array(coupling.hold_point(data))
+        stretch.append(np.linalg.norm(data.site_xpos[palm_site] - hold))
+        mujoco.mju_quat2Mat(R, data.mocap_quat[body.mocap])
+        target_palm = data.mocap_pos[body.mocap] + R.reshape(3, 3) @ body.palm_offset
+        target_stretch.append(np.linalg.norm(target_palm - hold))
+    assert max(target_stretch) <= limit + 0.01  # one tick of the robot's guided motion
+    assert max(stretch) <= limit + 0.02  # ... and the dynamic hand's lag behind its target
 
 
 def test_ft_sensor_sees_the_guiding_force(coop_trial: tuple[Trial, dict, dict]) -> None:

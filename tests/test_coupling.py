@@ -16,7 +16,7 @@ def test_apply_agrees_with_its_numpy_twin_and_respects_the_limit() -> None:
     rng = np.random.default_rng(0)
     coupling = HandCoupling(model, stiffness=400.0, damping=8.0, force_limit=25.0)
     coupling.engage(data)
-    mocap = int(model.body_mocapid[model.body(C.HUMAN_WRIST_BODY).id])
+    arm_q = int(model.jnt_qposadr[model.joint(C.HUMAN_ARM_JOINT).id])  # the dynamic arm's position
     key = model.key(C.HOME_KEY).id
     saturated = 0
     for _ in range(200):
@@ -24,9 +24,9 @@ def test_apply_agrees_with_its_numpy_twin_and_respects_the_limit() -> None:
         data.qpos[:6] += rng.normal(0.0, 0.4, 6)
         data.qvel[:6] = rng.normal(0.0, 0.2, 6)
         mujoco.mj_forward(model, data)
-        palm_to_wrist = data.mocap_pos[mocap] - data.site_xpos[coupling.palm_site]
+        palm_to_wrist = data.qpos[arm_q:arm_q + 3] - data.site_xpos[coupling.palm_site]
         stretch = rng.normal(0.0, rng.choice([0.005, 0.1]), 3)  # palm from the handle [m]
-        data.mocap_pos[mocap] = data.site_xpos[coupling.grasp_site] + palm_to_wrist + stretch
+        data.qpos[arm_q:arm_q + 3] = data.site_xpos[coupling.grasp_site] + palm_to_wrist + stretch
         mujoco.mj_forward(model, data)
         force = coupling.apply(data).copy()
         ref_force, ref_torque = coupling.wrench_reference(data)

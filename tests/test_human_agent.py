@@ -12,6 +12,7 @@ import pytest
 from hit_sim import constants as C
 from hit_sim.config import PerceptionConfig
 from hit_sim.human.agent import COEXISTENCE, PREP, HumanAgent, RobotView
+from hit_sim.human.body import HumanBody
 from hit_sim.human.subjects import draw_task_sequence, get_subject, sample_trial_subject
 from hit_sim.insertion import InsertionModel, PartState
 from hit_sim.perception import Perception
@@ -146,16 +147,19 @@ def test_robot_between_side_camera_and_wrist_drops_that_view() -> None:
     mujoco.mj_forward(model, data)
     perception = Perception(model, PerceptionConfig(dropout_top=0.0, dropout_side=0.0), np.random.default_rng(0))
     hand = model.body(C.HUMAN_WRIST_BODY).mocapid[0]
+    body = HumanBody(model)
     side = data.cam(C.SIDE_CAMERA).xpos.copy()
     gripper = data.body(C.GRIPPER_BODY).xpos.copy()
     # Put the wrist on the far side of the gripper, on the side camera's line of sight through it.
     direction = (gripper - side) / np.linalg.norm(gripper - side)
     data.mocap_pos[hand] = gripper + 0.25 * direction
+    body.place_arm(data)  # the dynamic arm the cameras see, at the target
     mujoco.mj_forward(model, data)
     blocked = perception.detector.detect(data)
     assert not blocked.visible[1] and not blocked.detected[1]
     # Move the wrist well clear of the robot: both views see it.
     data.mocap_pos[hand] = np.array([0.2, 0.75, 0.95])
+    body.place_arm(data)
     mujoco.mj_forward(model, data)
     clear = perception.detector.detect(data)
     assert clear.visible.all() and clear.detected.all()

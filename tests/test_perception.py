@@ -24,7 +24,7 @@ from hit_sim.perception import (
 )
 from hit_sim.perception.ft import low_pass_time_constant
 
-# Two cameras looking at a mocap wrist at (0, 0, 0.5): "top" from 1.5 m above
+# Two cameras looking at a wrist (body ``human_arm``, the body the cameras see) at (0, 0, 0.5): "top" from 1.5 m above
 # (MuJoCo cameras look along -z), "side" from 2 m along +x. The forearm sticks
 # out towards the side camera, so the side ray passes through it; the blocker
 # box can be moved onto the side camera's line of sight.
@@ -33,10 +33,10 @@ XML = """
   <worldbody>
     <camera name="top" pos="0 0 2"/>
     <camera name="side" pos="2 0 0.5" xyaxes="0 1 0 0 0 1"/>
-    <body name="human_wrist" mocap="true" pos="0 0 0.5">
+    <body name="human_arm" mocap="true" pos="0 0 0.5">
       <geom name="human_hand" type="sphere" size="0.04" contype="0" conaffinity="0"/>
     </body>
-    <body name="human_arm" mocap="true" pos="0 0 0.5">
+    <body name="forearm_holder" mocap="true" pos="0 0 0.5">
       <geom name="human_forearm" type="capsule" fromto="0.05 0 0 0.3 0 0" size="0.03"
             contype="0" conaffinity="0"/>
     </body>

@@ -81,8 +81,9 @@ def test_contact_forces_are_measured_on_every_physics_step(monkeypatch: pytest.M
     n = len(gated["trace"]["t"])
     for key in ("part_force", "human_contact_force"):
         assert gated["trace"][key].shape == (n,)
-        # (equal but for rounding: one multi-step mj_step call and single calls round alike but for ~1e-10)
-        np.testing.assert_allclose(gated["trace"][key], every["trace"][key], rtol=1e-6, atol=1e-6)
+        # (equal but for rounding: one multi-step mj_step call and single calls differ by ~1e-10, which
+        # the guided press's stiff contacts amplify to ~1e-5 of a kN force by the trial's end)
+        np.testing.assert_allclose(gated["trace"][key], every["trace"][key], rtol=1e-4, atol=1e-4)
     m = gated["metrics"]
     assert m["max_part_force"] == pytest.approx(float(gated["trace"]["part_force"].max()))
     assert m["max_human_contact_force"] == pytest.approx(float(gated["trace"]["human_contact_force"].max()))
@@ -120,3 +121,129 @@ def test_joint_velocity_commands_ramp_at_the_urscript_acceleration() -> None:
     assert peak_acc == pytest.approx(C.URSCRIPT_JOINT_ACCEL, rel=0.02)  # ramps at the limit, not beyond
     np.testing.assert_allclose(d.act[w.arm.act], target, atol=1e-9)  # and arrives (0.3 / 1.4 = 0.21 s)
     assert sat == 0
+
+
+# -- the hand: a dynamic body held to the script's mocap target (issue 15, item 3) -------------------
+HUMAN_STEP_BOUND = 0.005  # [m] no human body moves more than this in one 2 ms step (issue 15)
+PENETRATION_BOUND = 0.010  # [m] the hand and forearm sink at most this far into the robot (issue 15)
+
+
+class _HumanRecorder:
+    """A substep hook that asks for every physics step singly and records, after each, how far the
+    hand and forearm moved, how deep they sink into the robot, and how far the arm is from its
+    mocap target."""
+
+    def __init__(self, world) -> None:  # noqa: ANN001 - World
+        from hit_sim import constants as C
+
+        self.world = world
+        self.arm = world.model.body(C.HUMAN_ARM_BODY).id
+        self.target = int(world.model.body(C.HUMAN_WRIST_BODY).mocapid[0])
+        self.prev: np.ndarray | None = None
+        self.max_step = 0.0
+        self.max_penetration = 0.0
+        self.max_lag = 0.0
+        self.steps = 0
+        self.robot_contact_steps = 0
+
+    def wants_fine_steps(self, tcp: np.ndarray) -> bool:
+        return True
+
+    def begin_advance(self, t0: float, t1: float) -> None:
+        pass
+
+    def before_substep(self) -> None:
+        pass
+
+    def after_coarse_advance(self) -> None:
+        raise AssertionError("every advance must be fine")
+
+    def after_substep(self) -> None:
+        d, idx = self.world.data, self.world.index
+        self.steps += 1
+        pos = d.geom_xpos[idx.human_geoms].copy()  # hand and forearm centres, after mj_step's kinematics
+        corners = d.geom_xmat[idx.human_geoms].reshape(-1, 3, 3) @ np.array([0.1, 0.05, 0.0])
+        pos = np.concatenate([pos, pos + corners])  # a point 10 cm off each centre catches rotation too
+        if self.prev is not None:
+            self.max_step = max(self.max_step, float(np.linalg.norm(pos - self.prev, axis=1).max()))
+        self.prev = pos
+        self.max_lag = max(self.max_lag, float(np.linalg.norm(d.xpos[self.arm] - d.mocap_pos[self.target])))
+        touching = False
+        for k in range(d.ncon):
+            g1, g2 = d.contact.geom[k]
+            if (idx.is_human[g1] and idx.is_robot[g2]) or (idx.is_human[g2] and idx.is_robot[g1]):
+                touching = True
+                self.max_penetration = max(self.max_penetration, -float(d.contact.dist[k]))
+        self.robot_contact_steps += touching
+
+
+def _record_human(system: str, time_limit: float) -> tuple[_HumanRecorder, CellEnv]:
+    from hit_sim.systems import SystemPolicy
+
+    env = CellEnv(Scenario(system=system, seed=0, time_limit=time_limit))
+    obs = env.reset()
+    rec = _HumanRecorder(env.world)
+    env.hooks = (*env.hooks, rec)
+    policy = SystemPolicy(env.world.make_system(), env.dt_tick)
+    while True:
+        step = env.step(policy(obs))
+        obs = step.observation
+        if step.terminated or step.truncated:
+            return rec, env
+
+
+@pytest.mark.parametrize("system", ["coexistence", "hit", "cooperation"])
+def test_the_human_moves_smoothly_and_does_not_sink_into_the_robot(system: str) -> None:
+    """Over a short trial, recorded on every 2 ms physics step: no point of the hand or forearm moves
+    more than 5 mm in a step (the mocap target jumps up to ~37 mm per 30 Hz tick; the weld smooths
+    it), and the hand never sinks 10 mm into the robot. In cooperation the hand takes hold of the
+    gripper within the trial (the coupling, not overlap)."""
+    rec, env = _record_human(system, 12.0)
+    assert rec.steps == round(env.world.data.time / env.world.model.opt.timestep)
+    assert 0.0 < rec.max_step < HUMAN_STEP_BOUND
+    assert rec.max_penetration < PENETRATION_BOUND
+    assert rec.max_lag > 0.005  # the arm is dynamic: it trails its target in a reach (not a mocap)
+    if system == "cooperation":
+        assert any(e.kind == "grip" for e in env.world.human.events)
+
+
+def test_the_hand_collides_with_the_table_and_the_parts_and_the_weld_holds_it_to_its_target() -> None:
+    """The dynamic arm follows its mocap target, but a target inside the table or a part leaves the
+    hand on top of it, held there by contact; the contact types are the compiled ones."""
+    import mujoco
+
+    from hit_sim import constants as C
+    from hit_sim.world import build_world
+
+    w = build_world(Scenario(system="hit", seed=0, time_limit=5.0))
+    m, d = w.model, w.data
+    body = w.human.body
+    hand = m.geom(C.HUMAN_GEOMS[0]).id
+    contype = m.geom_contype.copy(), m.geom_conaffinity.copy()
+
+    def settle(target: np.ndarray) -> set[str]:
+        body.set_wrist(d, target)
+        touched: set[str] = set()
+        for _ in range(400):
+            mujoco.mj_step(m, d)
+            for k in range(d.ncon):
+                g1, g2 = d.contact.geom[k]
+                if hand in (g1, g2):
+                    other = g2 if g1 == hand else g1
+                    touched.add(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, m.geom_bodyid[other]))
+        mujoco.mj_kinematics(m, d)
+        return touched
+
+    free = w.layout.prep_center + np.array([0.0, 0.2, 0.15])
+    settle(free)
+    np.testing.assert_allclose(d.xpos[body.hand_body], free, atol=1e-3)  # at its target in free space
+    table_z = w.layout.table_z
+    below = np.array([free[0], free[1], table_z - 0.03])  # the wrist 3 cm under the table top
+    assert C.TABLE_BODY in settle(below)
+    hand_bottom = d.geom_xpos[hand][2] - m.geom_size[hand][2]
+    assert hand_bottom > table_z - PENETRATION_BOUND  # the table holds the hand up (soft skin: it sinks a little)
+    part_top = w.insertion.part_top(d, 0)
+    into_part = body.wrist_for_palm(part_top + [0.0, 0.0, -0.01])  # the palm 1 cm into male 1's top
+    assert C.MALE_BODIES[0] in settle(into_part)
+    np.testing.assert_array_equal(m.geom_contype, contype[0])
+    np.testing.assert_array_equal(m.geom_conaffinity, contype[1])

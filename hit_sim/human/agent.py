@@ -1,4 +1,4 @@
-"""The simulated human: a scripted, stochastic state machine driving the ``human_wrist`` mocap.
+"""The simulated human: a scripted, stochastic state machine driving the ``human_wrist`` mocap target.
 
 The script (one Python generator, advanced once per 30 Hz tick) follows the
 hidden task sequence: fetch a male part from the preparation area, carry it
@@ -181,7 +181,7 @@ class HumanAgent:
     # -- the body's names, as the trial and the tests use them ------------------------------------
     @property
     def hand_body(self) -> int:
-        """Id of the mocap wrist body."""
+        """Id of the dynamic arm body ``human_arm`` (the wrist the cameras see; parts weld to it)."""
         return self.body.hand_body
 
     @property
@@ -206,7 +206,8 @@ class HumanAgent:
         self._data = data
         self._script = self._main()
         self.coupling.disengage(data)
-        self.coupling.restore_collisions()
+        self.body.set_wrist(data, start)
+        self.body.place_arm(data)
 
     def tick(self, t: float, data: mujoco.MjData, view: RobotView) -> None:
         """Advance the script to time ``t`` [s] (30 Hz)."""
@@ -457,7 +458,6 @@ class HumanAgent:
         u = body.toward_human(self.robot.view.grasp)
         yield from self._move(self.traj.end_position + LET_GO_BACK * np.append(u, 0.0) + [0, 0, LET_GO_UP],
                               LET_GO_TIME)
-        self.coupling.restore_collisions()  # the hand is clear of the gripper now
         self.state.low, self.state.high = PREP, COEXISTENCE
 
     def _grip(self, data: mujoco.MjData, i: int) -> None:

@@ -1,10 +1,12 @@
 """The human's right arm as the script moves it: the mocap wrist, the palm, the shoulder's yaw.
 
-The wrist body ``human_wrist`` is a mocap body; the palm (site ``human_grip``, the
-front of the fingers) sits at a fixed offset in the wrist's frame, and the forearm
-points from the shoulder to the wrist (a yaw about the vertical). The script plans
-palm poses (where the hand must hold a part or the gripper); this module turns them
-into wrist poses and writes them into the mocap.
+The script moves the mocap target ``human_wrist``; the hand and forearm are the dynamic
+body ``human_arm``, held to the target by a soft weld inside ``mj_step`` (so it moves
+smoothly and is stopped by what it touches). The palm (site ``human_grip``, the front of
+the fingers) sits at a fixed offset in the arm's wrist frame, and the forearm points from
+the shoulder to the wrist (a yaw about the vertical). The script plans palm poses (where
+the hand must hold a part or the gripper); this module turns them into wrist poses and
+writes them into the mocap target.
 """
 
 from __future__ import annotations
@@ -28,7 +30,8 @@ class HumanBody:
     """The arm's geometry in the work cell.
 
     Args:
-        model: the work cell (mocap body ``human_wrist``, site ``human_grip``).
+        model: the work cell (mocap target ``human_wrist``, dynamic arm ``human_arm``, site
+            ``human_grip``).
         shoulder: the right shoulder, world frame [m]; the scene's default.
     """
 
@@ -36,18 +39,29 @@ class HumanBody:
                  shoulder: tuple[float, float, float] = SceneConfig().human_shoulder) -> None:
         self.shoulder = np.asarray(shoulder, float)
         self._shoulder_xy = (float(self.shoulder[0]), float(self.shoulder[1]))
-        self.hand_body = model.body(C.HUMAN_WRIST_BODY).id
-        self.mocap = int(model.body_mocapid[self.hand_body])
+        self.hand_body = model.body(C.HUMAN_ARM_BODY).id  # the dynamic arm: what cameras and parts see
+        self.target_body = model.body(C.HUMAN_WRIST_BODY).id
+        self.mocap = int(model.body_mocapid[self.target_body])
+        joint = model.joint(C.HUMAN_ARM_JOINT).id
+        self.arm_qpos = int(model.jnt_qposadr[joint])
+        self.arm_dof = int(model.jnt_dofadr[joint])
         self.palm_site = model.site(C.HUMAN_GRIP_SITE).id
         self.palm_offset = model.site_pos[self.palm_site].copy()  # in the wrist's frame [m]
 
     def set_wrist(self, data: mujoco.MjData, pos: np.ndarray) -> None:
-        """Put the mocap wrist at ``pos`` (3,) [m], its forearm along the shoulder-wrist line."""
+        """Put the mocap target at ``pos`` (3,) [m], its forearm along the shoulder-wrist line."""
         data.mocap_pos[self.mocap] = pos
         x, y, _ = pos.tolist()
         sx, sy = self._shoulder_xy
         yaw = math.atan2(y - sy, x - sx)
         data.mocap_quat[self.mocap] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
+
+    def place_arm(self, data: mujoco.MjData) -> None:
+        """Start the dynamic arm at rest at the mocap target's pose (a trial's initial condition)."""
+        qa = self.arm_qpos
+        data.qpos[qa:qa + 3] = data.mocap_pos[self.mocap]
+        data.qpos[qa + 3:qa + 7] = data.mocap_quat[self.mocap]
+        data.qvel[self.arm_dof:self.arm_dof + 6] = 0.0
 
     def held_back(self, data: mujoco.MjData, wrist: np.ndarray, coupling: HandCoupling) -> np.ndarray:
         """The wrist for a planned ``wrist`` (3,) [m] while the hand holds the gripper.
@@ -57,12 +71,12 @@ class HumanBody:
         that goes faster than the robot gives is followed that much behind (the force stays at
         the limit).
         """
-        # The palm's offset from the wrist as of the last kinematics (the yaw changes slowly).
-        # Every physics step while guiding: in floats, palm = wrist + (palm_site - mocap),
+        # The palm's offset from the (dynamic) wrist as of the last kinematics (the yaw changes
+        # slowly). Every physics step while guiding: in floats, palm = wrist + (palm_site - wrist),
         # stretch = palm - hold.
         w0, w1, w2 = wrist.tolist()
         s0, s1, s2 = data.site_xpos[self.palm_site].tolist()
-        m0, m1, m2 = data.mocap_pos[self.mocap].tolist()
+        m0, m1, m2 = data.xpos[self.hand_body].tolist()
         h0, h1, h2 = coupling.hold_point(data)
         stretch = np.array([(w0 + (s0 - m0)) - h0, (w1 + (s1 - m1)) - h1, (w2 + (s2 - m2)) - h2])
         dist = norm(stretch)

@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hit_sim.config import PerceptionConfig
-from hit_sim.constants import CAMERAS, HUMAN_GEOMS, HUMAN_WRIST_BODY
+from hit_sim.constants import CAMERAS, HUMAN_ARM_BODY, HUMAN_GEOMS
 from hit_sim.errors import ConfigError, ModelError
 from hit_sim.perception._kernels import fuse_into
 
@@ -114,7 +114,7 @@ class SkeletonDetector:
                  depth_ratio: float = DEFAULT_DEPTH_RATIO,
                  occlusion: bool = True,
                  check_fov: bool = True,
-                 wrist_body: str = HUMAN_WRIST_BODY,
+                 wrist_body: str = HUMAN_ARM_BODY,
                  ignore_geoms: Sequence[str] = HUMAN_GEOMS,
                  occlusion_margin_m: float = DEFAULT_OCCLUSION_MARGIN,
                  aspect: float = DEFAULT_ASPECT) -> None:

@@ -18,8 +18,8 @@ from numpy.typing import NDArray
 
 from hit_sim.config import PerceptionConfig
 from hit_sim.constants import (
+    HUMAN_ARM_BODY,
     HUMAN_GEOMS,
-    HUMAN_WRIST_BODY,
     SIDE_CAMERA,
     TOP_CAMERA,
     WRIST_FORCE_SENSOR,
@@ -67,7 +67,7 @@ class Perception:
     """Cameras + Kalman filter + F/T sensor for one trial.
 
     Args:
-        model: the compiled scene (cameras ``top`` and ``side``, body ``human_wrist``).
+        model: the compiled scene (cameras ``top`` and ``side``, the dynamic arm ``human_arm``).
         cfg: perception section of the scenario.
         rng: the trial's perception generator; split into independent camera
             and F/T streams, so sampling the F/T at 500 Hz does not change the
@@ -76,7 +76,7 @@ class Perception:
     """
 
     def __init__(self, model: mujoco.MjModel, cfg: PerceptionConfig, rng: np.random.Generator, *,
-                 wrist_body: str = HUMAN_WRIST_BODY, ignore_geoms: tuple[str, ...] = HUMAN_GEOMS,
+                 wrist_body: str = HUMAN_ARM_BODY, ignore_geoms: tuple[str, ...] = HUMAN_GEOMS,
                  depth_ratio: float = DEFAULT_DEPTH_RATIO, check_fov: bool = True) -> None:
         if not (math.isfinite(cfg.rate_hz) and cfg.rate_hz > 0.0):
             raise ConfigError(f"perception rate_hz must be positive, got {cfg.rate_hz}")
