@@ -161,34 +161,52 @@ def bench_env(repeats: int = 3, time_limit: float = 30.0) -> dict[str, Any]:
             "run_trial_ticks_per_s": _stats(native)}
 
 
-def _dynamic_hand_step_cost(n: int = 3000) -> float:
-    """Extra seconds per physics step [s] of the work cell with the dynamic arm over the cell without it
-    (its weld, carry welds and contact sensors removed too), both stepped from the home keyframe."""
+def _step_cost(strip: Callable[[Any], None], n: int = 3000) -> float:
+    """Extra seconds per physics step [s] of the work cell over the cell that ``strip`` (applied to its
+    MjSpec) takes a mechanism out of, both stepped from their initial state, alternating, the best
+    of five each (a shared machine's load hits both alike)."""
     import mujoco
 
-    from hit_sim import constants as C
     from hit_sim.scene import build_spec
 
-    def per_step(model: mujoco.MjModel, data: mujoco.MjData) -> float:
-        t0 = time.perf_counter()
-        mujoco.mj_step(model, data, nstep=n)
-        return (time.perf_counter() - t0) / n
-
     bare = build_spec()
-    for eq in list(bare.equalities):
-        if eq.name in (C.HUMAN_HOLD_WELD, *C.CARRY_WELDS):
-            bare.delete(eq)
-    for sensor in list(bare.sensors):
-        if sensor.name in C.HUMAN_CONTACT_SENSORS:
-            bare.delete(sensor)
-    bare.delete(bare.body(C.HUMAN_ARM_BODY))
+    strip(bare)
     models = (build_spec().compile(), bare.compile())
     datas = tuple(mujoco.MjData(model) for model in models)
     best = [math.inf, math.inf]
-    for _ in range(5):  # alternating, the best of each: a shared machine's load hits both alike
+    for _ in range(5):
         for k in range(2):
-            best[k] = min(best[k], per_step(models[k], datas[k]))
+            t0 = time.perf_counter()
+            mujoco.mj_step(models[k], datas[k], nstep=n)
+            best[k] = min(best[k], (time.perf_counter() - t0) / n)
     return max(best[0] - best[1], 0.0)
+
+
+def _without_dynamic_hand(spec: Any) -> None:
+    """The cell without the dynamic arm (its weld, carry welds and contact sensors removed too)."""
+    from hit_sim import constants as C
+
+    for eq in list(spec.equalities):
+        if eq.name in (C.HUMAN_HOLD_WELD, *C.CARRY_WELDS):
+            spec.delete(eq)
+    for sensor in list(spec.sensors):
+        if sensor.name in C.HUMAN_CONTACT_SENSORS:
+            spec.delete(sensor)
+    spec.delete(spec.body(C.HUMAN_ARM_BODY))
+
+
+def _without_part_mechanisms(spec: Any) -> None:
+    """The cell with fixed seals (no slides, no locks), no guide welds and non-colliding socket walls."""
+    from hit_sim import constants as C
+
+    for eq in list(spec.equalities):
+        if eq.name in (*C.SEAL_LOCKS, *C.GUIDE_WELDS):
+            spec.delete(eq)
+    for name in C.SEAL_JOINTS:
+        spec.delete(spec.joint(name))
+    for geom in spec.geoms:
+        if geom.name.startswith(C.CAVITY_GEOM_PREFIXES):
+            geom.contype = 0
 
 
 def bench_fidelity(time_limit: float = 60.0, seed: int = 0,
@@ -203,6 +221,8 @@ def bench_fidelity(time_limit: float = 60.0, seed: int = 0,
     * ``dynamic_hand``: the dynamic hand and forearm (a free body held to the mocap target by a weld
       inside ``mj_step``): the extra time of a physics step of the work cell at rest over the same cell
       compiled without the arm, times the trial's physics steps, as a share of its wall time;
+    * ``parts_by_contact``: the seals on their slides, the guide welds and the colliding socket walls:
+      likewise, over the cell with fixed seals and no guides or walls;
     * ``saturated_steps``: per system, the physics steps in which any arm actuator's torque is at
       its limit (counted on every step: the trial is stepped singly).
     """
@@ -247,11 +267,12 @@ def bench_fidelity(time_limit: float = 60.0, seed: int = 0,
         mujoco.mj_jacSite(m, d, jac, None, w.index.tcp_site)
         ramp_rates(qd + 0.1, qd, jac[:, w.arm.qvel], env.dt_tick)
     ramp_s = (time.perf_counter() - t0) / n
-    arm_s = _dynamic_hand_step_cost()
+    arm_s = _step_cost(_without_dynamic_hand)
+    parts_s = _step_cost(_without_part_mechanisms)
     steps = round(float(d.time) / m.opt.timestep)
     cost = {"contact_forces": statistics.median(walls_on) / statistics.median(walls_off) - 1.0,
             "ft_low_pass": ft_s * reads / wall, "ramp": ramp_s * (env.tick + 1) / wall,
-            "dynamic_hand": arm_s * steps / wall}
+            "dynamic_hand": arm_s * steps / wall, "parts_by_contact": parts_s * steps / wall}
 
     class _Saturation(SubstepHook):
         def __init__(self, world) -> None:  # noqa: ANN001 - a World

@@ -66,10 +66,15 @@ PREP_SITE = "prep_area"
 MALE_BODIES: tuple[str, ...] = tuple(f"male_{i}" for i in range(1, NUM_PARTS + 1))
 FEMALE_BODIES: tuple[str, ...] = tuple(f"female_{i}" for i in range(1, NUM_PARTS + 1))
 SEAL_GEOMS: tuple[str, ...] = tuple(f"{f}_seal" for f in FEMALE_BODIES)  # resists insertion
+SEAL_BODIES: tuple[str, ...] = tuple(f"{f}_seal_plate" for f in FEMALE_BODIES)  # the seal on its slide
+SEAL_JOINTS: tuple[str, ...] = tuple(f"{f}_seal_slide" for f in FEMALE_BODIES)
+SEAL_LOCKS: tuple[str, ...] = tuple(f"{f}_seal_lock" for f in FEMALE_BODIES)  # joint equality: seal closed
 SEAT_GEOMS: tuple[str, ...] = tuple(f"{f}_seat" for f in FEMALE_BODIES)  # where a seated male rests
 CAVITY_GEOM_PREFIXES: tuple[str, ...] = tuple(f"{f}_cavity_" for f in FEMALE_BODIES)  # socket walls
 CARRY_WELDS: tuple[str, ...] = tuple(f"carry_{i}" for i in range(1, NUM_PARTS + 1))  # hand holds male i
 LATCH_WELDS: tuple[str, ...] = tuple(f"latch_{i}" for i in range(1, NUM_PARTS + 1))  # male i latched home
+# Soft welds female i -> male i that move the part at a bounded speed (placing, the chamfer, a jam).
+GUIDE_WELDS: tuple[str, ...] = tuple(f"guide_{i}" for i in range(1, NUM_PARTS + 1))
 
 # --- Intention labels and modes ---------------------------------------------------
 # Low level (paper §IV-C, §IV-D): the order of the trace's ``p_low`` and ``gt_low``; high level:
@@ -88,7 +93,7 @@ WORLD_BITS = 1  # table, floor
 ROBOT_BITS = 2
 MALE_BITS = 4
 HUMAN_BITS = 8  # hand, forearm (collide with table, male parts and robot)
-SEAL_BITS = 16  # seal, seat and socket walls (switched by the insertion model)
+SEAL_BITS = 16  # seal, seat and socket walls (fixed at compile time; the seal opens by sliding away)
 FEMALE_BITS = 32  # female housings
 
 # --- Physics ------------------------------------------------------------------

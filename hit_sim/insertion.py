@@ -11,14 +11,20 @@ fingertips) at some lateral offset from the part's axis:
 * if the part is still seated on its female (lateral offset of its axis from
   the socket axis within ``capture_tolerance``, the chamfer's reach, and yaw
   within ``yaw_tolerance``) and the push axis lies within ``jam_offset`` of the
-  part's axis, the seal gives way: its collision is
-  switched off and the robot's push drives the male down the insertion
-  travel onto the *seat* geom; once fully seated, the latch (a weld between
-  male and female) engages and the pair stays assembled;
+  part's axis, the seal gives way: its lock (a joint equality holding the seal
+  plate on its slide) switches off, a soft guide weld centres the plug in the
+  chamfer and then draws it down between the socket walls (compiled colliding)
+  onto the *seat* geom, pushing the seal plate away; once fully seated, the
+  latch (a weld between male and female) engages and the pair stays assembled;
 * otherwise the plug jams: the off-axis moment pops it out of the mouth and
-  the part is displaced sideways (by ``knock_distance``, away from the push
-  axis, or along its own misalignment), where it
-  stays for the human to re-align.
+  the guide weld moves the part, lifted clear of the mouth, sideways (by
+  ``knock_distance``, away from the push axis, or along its own misalignment)
+  and lets it drop there for the human to re-align.
+
+Every move of a part is physics: contacts, or a guide weld (``guide_i``, solref
+20 ms, switched with ``eq_active``) that moves it at a bounded speed; placing
+lets go of the part over its female with the subject's error the same way.
+Nothing switches a geom's contact bits at run time.
 
 So a push fails because of where and how hard the robot pushes relative to
 the part's seat, and whether the part was still seated, never by a coin flip;
@@ -38,11 +44,23 @@ import numpy as np
 from hit_sim import connectors
 from hit_sim import constants as C
 from hit_sim.config import InsertionConfig
-from hit_sim.constants import SEAL_BITS
 
 RELEASE_FORCE = 1.0  # [N] below this the gripper has let go of a part (chosen)
 PLACE_HEIGHT = 0.0005  # [m] a part is put down this far above its aligned pose, to settle (chosen)
 LATCH_MARGIN = 0.0005  # [m] the latch engages this close above the seated pose (chosen)
+GUIDE_REACHED = 0.0002  # [m] a guide weld has moved its part when within this of its pose (chosen) ...
+GUIDE_REACHED_YAW = np.deg2rad(0.5)  # [rad] ... and within this yaw
+GUIDE_TIMEOUT = 0.5  # [s] a guide lets go after this long, reached or not (chosen: held by the robot)
+SEAT_TIMEOUT = 1.0  # [s] a plug not home this long after the seal opened is wedged: the push failed (chosen)
+KNOCK_LIFT = 0.0005  # [m] a jammed plug is lifted this far clear of the mouth's chamfer (chosen)
+
+
+class GuidePhase(IntEnum):
+    NONE = 0
+    PLACE = 1  # to where the human lets go, then released
+    CENTRE = 2  # the chamfer centres the plug on the socket axis at the mouth
+    SEAT = 3  # down between the walls onto the seat, then latched
+    KNOCK = 4  # a jam: lifted and moved aside, then released
 
 
 class PartState(IntEnum):
@@ -90,6 +108,9 @@ class InsertionModel:
                                        if (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or "")
                                        .startswith(prefix)]) for prefix in C.CAVITY_GEOM_PREFIXES]
         self.latch_eq = np.array([model.equality(name).id for name in C.LATCH_WELDS])
+        self.guide_eq = np.array([model.equality(name).id for name in C.GUIDE_WELDS])
+        self.seal_lock = np.array([model.equality(name).id for name in C.SEAL_LOCKS])
+        self.seal_qpos = np.array([model.jnt_qposadr[model.joint(name).id] for name in C.SEAL_JOINTS])
         self.carry_eq = np.array([model.equality(name).id for name in C.CARRY_WELDS])
         gripper_bodies = {model.body(b).id for b in (C.GRIPPER_BODY, *C.FINGER_BODIES)}
         self.gripper_geom = np.array([g for g in range(model.ngeom) if model.geom_bodyid[g] in gripper_bodies
@@ -102,19 +123,24 @@ class InsertionModel:
         self._is_gripper[self.gripper_geom] = True
         self.aligned_offset = connectors.aligned_offset(geometry)
         self.seated_offset = connectors.seated_offset(geometry)
-        self._seal_contype = model.geom_contype[self.seal_geom].copy()
         self.state = [PartState.PREP] * n
+        self.guide = [GuidePhase.NONE] * n
+        self._guide_since = [0.0] * n
         self.events: list[PushEvent] = []
         # A push is decided once per contact episode: after a decision the part is "pressed"
         # until the gripper's force on it falls below RELEASE_FORCE.
         self._pressed = [False] * n
         self._force = np.zeros(6)
 
-    def reset(self) -> None:
-        self.model.geom_contype[self.seal_geom] = self._seal_contype
-        for geoms in self.cavity_geoms:
-            self.model.geom_contype[geoms] = 0
+    def reset(self, data: mujoco.MjData | None = None) -> None:
+        """Forget the pushes; with ``data``, close the seals and release every guide and latch."""
+        if data is not None:
+            data.eq_active[self.seal_lock] = 1
+            data.eq_active[self.guide_eq] = 0
+            data.eq_active[self.latch_eq] = 0
+            data.qpos[self.seal_qpos] = 0.0
         self.state = [PartState.PREP] * C.NUM_PARTS
+        self.guide = [GuidePhase.NONE] * C.NUM_PARTS
         self.events = []
         self._pressed = [False] * C.NUM_PARTS
 
@@ -152,15 +178,37 @@ class InsertionModel:
 
     # -- human actions ----------------------------------------------------------
     def place(self, data: mujoco.MjData, i: int, error_xy: np.ndarray, yaw: float = 0.0) -> None:
-        """Put male ``i`` on its female with lateral error ``error_xy`` (2,) [m] and ``yaw`` [rad]."""
+        """Let go of male ``i`` over its female with lateral error ``error_xy`` (2,) [m] and ``yaw``
+        [rad]: the carry weld gives way to the guide weld, which moves the part from the hand to
+        ``PLACE_HEIGHT`` above that pose at a bounded speed and releases it to drop onto the seal."""
         data.eq_active[self.carry_eq[i]] = 0
-        pos = self.aligned_pose(data, i) + np.array([error_xy[0], error_xy[1], PLACE_HEIGHT])
-        qa, va = self.male_qpos[i], self.male_qvel[i]
-        data.qpos[qa:qa + 3] = pos
-        data.qpos[qa + 3:qa + 7] = (np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2))
-        data.qvel[va:va + 6] = 0.0
+        pose = self.aligned_offset + np.array([error_xy[0], error_xy[1], PLACE_HEIGHT])
+        self._guide_to(data, i, pose, yaw, GuidePhase.PLACE)
         if self.state[i] != PartState.ASSEMBLED:
             self.state[i] = PartState.PLACED
+
+    def _guide_to(self, data: mujoco.MjData, i: int, pose_in_female: np.ndarray, yaw: float,
+                  phase: GuidePhase) -> None:
+        """Switch on male ``i``'s guide weld toward ``pose_in_female`` (3,) [m] and ``yaw`` [rad]."""
+        eq = self.guide_eq[i]
+        self.model.eq_data[eq, 0:3] = 0.0
+        self.model.eq_data[eq, 3:6] = pose_in_female
+        self.model.eq_data[eq, 6:10] = (np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2))
+        self.model.eq_data[eq, 10] = 1.0
+        data.eq_active[eq] = 1
+        self.guide[i] = phase
+        self._guide_since[i] = float(data.time)
+
+    def _release_guide(self, data: mujoco.MjData, i: int) -> None:
+        data.eq_active[self.guide_eq[i]] = 0
+        self.guide[i] = GuidePhase.NONE
+
+    def _guide_reached(self, data: mujoco.MjData, i: int) -> bool:
+        eq = self.guide_eq[i]
+        d = self.male_pos(data, i) - self.female_pos(data, i) - self.model.eq_data[eq, 3:6]
+        q = self.model.eq_data[eq, 6:10]
+        dyaw = quat_yaw(data.xquat[self.male_body[i]]) - 2.0 * np.arctan2(q[3], q[0])
+        return bool(np.linalg.norm(d) < GUIDE_REACHED and abs(dyaw) < GUIDE_REACHED_YAW)
 
     def pick(self, data: mujoco.MjData, i: int, hand_body: int) -> None:
         """Weld male ``i`` to the human's hand at their current relative pose."""
@@ -180,6 +228,7 @@ class InsertionModel:
         self.model.eq_data[eq, 6:10] = rel_quat
         self.model.eq_data[eq, 10] = 1.0
         data.eq_active[eq] = 1
+        self._release_guide(data, i)
         self.state[i] = PartState.CARRIED
 
     # -- the push ----------------------------------------------------------------
@@ -204,6 +253,8 @@ class InsertionModel:
         new: list[PushEvent] = []
         p = self.params
         for i, state in enumerate(self.state):
+            if self.guide[i] != GuidePhase.NONE:
+                self._advance_guide(data, i)
             if state == PartState.PLACED:
                 force = self.push_force(data, i)
                 if self._pressed[i]:
@@ -234,26 +285,54 @@ class InsertionModel:
         self.events.extend(new)
         return new
 
+    def _advance_guide(self, data: mujoco.MjData, i: int) -> None:
+        """A guide that reached its pose (or ran out of time) lets go, or hands over to the next phase."""
+        phase = self.guide[i]
+        reached = self._guide_reached(data, i)
+        if phase == GuidePhase.CENTRE:
+            if reached or data.time - self._guide_since[i] > GUIDE_TIMEOUT:
+                self._guide_to(data, i, self.seated_offset, 0.0, GuidePhase.SEAT)
+        elif phase == GuidePhase.SEAT:
+            if data.time - self._guide_since[i] > SEAT_TIMEOUT:
+                self._wedged(data, i)
+        elif phase in (GuidePhase.PLACE, GuidePhase.KNOCK):
+            if reached or data.time - self._guide_since[i] > GUIDE_TIMEOUT:
+                self._release_guide(data, i)
+
     def _open_seal(self, data: mujoco.MjData, i: int) -> None:
-        """The seal gives way; the chamfer centres the plug on the socket axis and the walls guide it."""
-        qa = self.male_qpos[i]
-        data.qpos[qa:qa + 2] = self.aligned_pose(data, i)[:2]
-        data.qpos[qa + 3:qa + 7] = (1.0, 0.0, 0.0, 0.0)
-        data.qvel[self.male_qvel[i]:self.male_qvel[i] + 6] = 0.0
-        self.model.geom_contype[self.seal_geom[i]] = 0
-        self.model.geom_contype[self.cavity_geoms[i]] = SEAL_BITS
+        """The seal gives way (its lock off); the chamfer centres the plug on the socket axis (the guide
+        weld, at the mouth), then the walls guide it down."""
+        data.eq_active[self.seal_lock[i]] = 0
+        self._guide_to(data, i, self.aligned_offset, 0.0, GuidePhase.CENTRE)
         self.state[i] = PartState.INSERTING
 
+    def _wedged(self, data: mujoco.MjData, i: int) -> None:
+        """The plug stuck on the walls on its way home (knocked askew while pressed): the seal springs
+        back (its lock on again), the part is popped aside as in a jam, and the push counts as failed."""
+        data.eq_active[self.seal_lock[i]] = 1
+        self.state[i] = PartState.PLACED
+        self._pressed[i] = True  # decided: the next push is a new contact episode
+        for ev in reversed(self.events):
+            if ev.part == i:
+                ev.success = False
+                break
+        self._knock(data, i, np.zeros(2))
+
     def _knock(self, data: mujoco.MjData, i: int, offset_vec: np.ndarray) -> None:
+        """The jam: the guide weld lifts the plug clear of the mouth and moves it ``knock_distance``
+        aside (along its misalignment, or away from the push axis), then lets it drop."""
         d = self.male_pos(data, i)[:2] - self.aligned_pose(data, i)[:2]
         direction = d if np.hypot(*d) > np.hypot(*offset_vec) else -offset_vec
         norm = float(np.hypot(*direction))
         direction = np.array([1.0, 0.0]) if norm < 1e-9 else direction / norm
-        qa = self.male_qpos[i]
-        data.qpos[qa:qa + 2] += self.params.knock_distance * direction
-        data.qvel[self.male_qvel[i]:self.male_qvel[i] + 6] = 0.0
+        rel = self.male_pos(data, i) - self.female_pos(data, i)
+        target = np.array([rel[0] + self.params.knock_distance * direction[0],
+                           rel[1] + self.params.knock_distance * direction[1],
+                           self.aligned_offset[2] + self.geometry.lead_in + KNOCK_LIFT])
+        self._guide_to(data, i, target, quat_yaw(data.xquat[self.male_body[i]]), GuidePhase.KNOCK)
 
     def _latch(self, data: mujoco.MjData, i: int) -> None:
+        self._release_guide(data, i)
         eq = self.latch_eq[i]
         self.model.eq_data[eq, 0:3] = 0.0
         self.model.eq_data[eq, 3:6] = self.seated_offset
@@ -261,6 +340,11 @@ class InsertionModel:
         self.model.eq_data[eq, 10] = 1.0
         data.eq_active[eq] = 1
         self.state[i] = PartState.ASSEMBLED
+
+    @property
+    def guiding(self) -> bool:
+        """Whether a guide weld moves a part now."""
+        return any(phase != GuidePhase.NONE for phase in self.guide)
 
     @property
     def assembled(self) -> list[bool]:

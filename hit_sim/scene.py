@@ -19,7 +19,7 @@ bit   what                 collides with
 2     robot                table, male parts, human, female housings
 4     male parts           table, robot, other males, seal/seat, human
 8     human hand/forearm   robot, table, floor, male parts
-16    seal and seat        male parts (the insertion model, see insertion.py)
+16    seal, seat, walls    male parts (the insertion model, see insertion.py)
 32    female housings      robot
 ====  ===================  ==================================================
 """
@@ -54,6 +54,12 @@ STIFF_SOLIMP = [0.99, 0.9999, 0.0005, 0.5, 2]
 # value: the net contact force [N] of all matching contacts (MuJoCo's "contact" sensor; a subtree as
 # the first object: ``objtype`` xbody).
 CONTACT_NETFORCE = [1 << int(mujoco.mjtConDataField.mjCONDATA_FORCE), 3, 1]
+# The seal plate: a few grams (chosen), damped on its slide so it yields without bouncing (chosen).
+SEAL_MASS = 0.002  # [kg]
+SEAL_DAMPING = 0.5  # [N s/m]
+# The guide welds move a part to a pose at a bounded speed (chosen): a 20 ms time constant moves it
+# at most d / (e * 20 ms), 0.1 m/s (0.2 mm a step) for a 5 mm move.
+GUIDE_SOLREF = (0.02, 1.0)
 TABLE_HALF = (0.6, 0.6, 0.02)  # [m] table top half sizes (chosen)
 TABLE_CENTER_Y = 0.35  # [m] table spans y in [-0.25, 0.95]
 # Human hand and forearm in the wrist frame (+x points from elbow to fingers).
@@ -190,23 +196,39 @@ def build_spec(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
         fem.add_geom(name=f"female_{i + 1}_housing", type=mujoco.mjtGeom.mjGEOM_BOX,
                      size=[fx / 2, fy / 2, fz / 2], pos=[0, 0, fz / 2], contype=FEMALE_BITS,
                      conaffinity=ROBOT_BITS, group=3, rgba=[0.5, 0.5, 0.5, 0.2])
-        # Seal: holds an aligned male with its plug tip lead_in deep in the mouth until a
-        # push opens it; seat: where the male's plug bottom rests when fully inserted.
+        # Seal: holds an aligned male with its plug tip lead_in deep in the mouth until a push
+        # opens it. It is a plate on a vertical slide, locked by a joint equality (seal_lock_i);
+        # the insertion model opens it by switching the lock off (eq_active), and the plug then
+        # pushes it down out of the way. Seat: where the male's plug bottom rests when inserted.
         margin = 0.004
-        fem.add_geom(name=C.SEAL_GEOMS[i], type=mujoco.mjtGeom.mjGEOM_BOX,
-                     size=[fx / 2 + margin, fy / 2 + margin, (aligned_z - seated_z) / 2],
-                     pos=[0, 0, (aligned_z + seated_z) / 2], contype=SEAL_BITS, conaffinity=0,
-                     group=3, rgba=[0.2, 0.8, 0.2, 0.2], solref=[0.004, 1.0], solimp=STIFF_SOLIMP)
+        travel = aligned_z - seated_z
+        seal = fem.add_body(name=C.SEAL_BODIES[i], pos=[0, 0, (aligned_z + seated_z) / 2])
+        seal.add_joint(name=C.SEAL_JOINTS[i], type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 0, 1],
+                       range=[-travel - 0.001, 0.0], limited=True, damping=SEAL_DAMPING)
+        seal.add_geom(name=C.SEAL_GEOMS[i], type=mujoco.mjtGeom.mjGEOM_BOX,
+                      size=[fx / 2 + margin, fy / 2 + margin, travel / 2], contype=SEAL_BITS, conaffinity=0,
+                      group=3, rgba=[0.2, 0.8, 0.2, 0.2], solref=[0.004, 1.0], solimp=STIFF_SOLIMP,
+                      mass=SEAL_MASS)
+        lock = spec.add_equality(name=C.SEAL_LOCKS[i], type=mujoco.mjtEq.mjEQ_JOINT, name1=C.SEAL_JOINTS[i],
+                                 active=True, solref=[0.004, 1.0], solimp=STIFF_SOLIMP)
+        lock.data[:5] = [0, 0, 0, 0, 0]  # the slide's position held at 0: the seal closed
         fem.add_geom(name=C.SEAT_GEOMS[i], type=mujoco.mjtGeom.mjGEOM_BOX,
                      size=[fx / 2, fy / 2, seated_z / 2], pos=[0, 0, seated_z / 2],
                      contype=SEAL_BITS, conaffinity=0, group=3, rgba=[0.8, 0.2, 0.2, 0.2],
                      solref=[0.004, 1.0], solimp=STIFF_SOLIMP)
-        # Socket walls: guide the plug once the seal opens (switched on by the insertion model).
+        # Socket walls, compiled colliding with the males: they guide the plug home. Their top
+        # lead_in stops short of the rim: the mouth's chamfer, where an aligned plug tip rests
+        # (a placed part within the chamfer's capture touches no wall).
+        lead_in = geo.lead_in
         for box in connectors.female_collision_boxes(geo):
             if box.name == "floor":
                 continue
+            half = np.array(box.half_size, float)
+            pos = np.array(box.pos, float)
+            half[2] -= lead_in / 2
+            pos[2] -= lead_in / 2
             fem.add_geom(name=C.CAVITY_GEOM_PREFIXES[i] + box.name, type=mujoco.mjtGeom.mjGEOM_BOX,
-                         size=box.half_size, pos=box.pos, contype=0, conaffinity=0, group=3,
+                         size=half, pos=pos, contype=SEAL_BITS, conaffinity=0, group=3,
                          rgba=[0.5, 0.5, 0.9, 0.2], solref=[0.004, 1.0], solimp=STIFF_SOLIMP)
         fem.add_site(name=f"female_{i + 1}_axis", pos=[0, 0, fz], size=[0.002, 0, 0], group=4)
 
@@ -269,6 +291,9 @@ def build_spec(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
         spec.add_equality(name=C.LATCH_WELDS[i], type=mujoco.mjtEq.mjEQ_WELD, name1=C.FEMALE_BODIES[i],
                           name2=C.MALE_BODIES[i], objtype=mujoco.mjtObj.mjOBJ_BODY, active=False,
                           solref=[0.01, 1.0])
+        spec.add_equality(name=C.GUIDE_WELDS[i], type=mujoco.mjtEq.mjEQ_WELD, name1=C.FEMALE_BODIES[i],
+                          name2=C.MALE_BODIES[i], objtype=mujoco.mjtObj.mjOBJ_BODY, active=False,
+                          solref=list(GUIDE_SOLREF))
 
     # Contact forces a part or the person would feel, measured inside mj_step on every physics step:
     # the net force of the robot's contacts with each male part and with the hand and forearm.

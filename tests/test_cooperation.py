@@ -62,7 +62,9 @@ def test_the_hand_stays_with_the_gripper_it_holds(coop_trial: tuple[Trial, dict,
         mujoco.mju_quat2Mat(R, data.mocap_quat[body.mocap])
         target_palm = data.mocap_pos[body.mocap] + R.reshape(3, 3) @ body.palm_offset
         target_stretch.append(np.linalg.norm(target_palm - hold))
-    assert max(target_stretch) <= limit + 0.01  # one tick of the robot's guided motion
+    # (the clamp takes the palm's offset from the dynamic wrist, which trails the target's yaw a little;
+    # and the hold point moves on within the step)
+    assert max(target_stretch) <= limit + 0.015
     assert max(stretch) <= limit + 0.02  # ... and the dynamic hand's lag behind its target
 
 

@@ -94,8 +94,9 @@ def test_sequence_is_a_permutation_and_every_part_lands_within_its_drawn_error(s
     assert len(resting) >= 3  # (one may be in the hand again, being re-aligned)
     for e in resting:
         offset = ep.insertion.male_pos(ep.data, e.part)[:2] - ep.insertion.aligned_pose(ep.data, e.part)[:2]
-        # The part rests where the human put it: the drawn error, to a tenth of a millimetre.
-        np.testing.assert_allclose(offset, e.error, atol=1e-4)
+        # The part rests where the human let go of it: the drawn error, to the guide weld's 0.2 mm
+        # (insertion.GUIDE_REACHED) and what the 0.5 mm drop onto the seal adds.
+        np.testing.assert_allclose(offset, e.error, atol=5e-4)
         assert ep.insertion.misalignment(ep.data, e.part)[1] < np.deg2rad(5.0)
 
 

@@ -81,9 +81,8 @@ def test_contact_forces_are_measured_on_every_physics_step(monkeypatch: pytest.M
     n = len(gated["trace"]["t"])
     for key in ("part_force", "human_contact_force"):
         assert gated["trace"][key].shape == (n,)
-        # (equal but for rounding: one multi-step mj_step call and single calls differ by ~1e-10, which
-        # the guided press's stiff contacts amplify to ~1e-5 of a kN force by the trial's end)
-        np.testing.assert_allclose(gated["trace"][key], every["trace"][key], rtol=1e-4, atol=1e-4)
+        # (a fine advance and a coarse one run the same physics steps: equal to the bit)
+        np.testing.assert_array_equal(gated["trace"][key], every["trace"][key])
     m = gated["metrics"]
     assert m["max_part_force"] == pytest.approx(float(gated["trace"]["part_force"].max()))
     assert m["max_human_contact_force"] == pytest.approx(float(gated["trace"]["human_contact_force"].max()))
@@ -247,3 +246,104 @@ def test_the_hand_collides_with_the_table_and_the_parts_and_the_weld_holds_it_to
     assert C.MALE_BODIES[0] in settle(into_part)
     np.testing.assert_array_equal(m.geom_contype, contype[0])
     np.testing.assert_array_equal(m.geom_conaffinity, contype[1])
+
+
+# -- parts moved by contact and guide welds, never by assignment (issue 15, item 4) ----------------
+PART_STEP_BOUND = 0.005  # [m] no part moves more than this in one 2 ms step (issue 15)
+
+
+def _cell_with_part_placed(error_xy: tuple[float, float]):  # noqa: ANN202 - (World, part index)
+    """A work cell with male 1 carried to its female and let go with ``error_xy`` [m]; settled."""
+    import mujoco
+
+    from hit_sim.world import build_world
+
+    w = build_world(Scenario(system="hit", seed=0, time_limit=5.0))
+    m, d, ins = w.model, w.data, w.insertion
+    # The initial condition: the part in the hand, 3 mm over its pose (where the script's hand brings it).
+    qa = ins.male_qpos[0]
+    d.qpos[qa:qa + 3] = ins.aligned_pose(d, 0) + [error_xy[0], error_xy[1], 0.003]
+    d.qpos[qa + 3:qa + 7] = (1.0, 0.0, 0.0, 0.0)
+    mujoco.mj_forward(m, d)
+    ins.pick(d, 0, w.human.hand_body)
+    ins.place(d, 0, np.asarray(error_xy, float), 0.0)
+    return w, _step_recording(w, 0, 300)[0], mujoco
+
+
+def _step_recording(w, i: int, n: int, force_z: float = 0.0) -> tuple[float, int]:  # noqa: ANN001
+    """Step ``n`` physics steps (male ``i`` pressed down by ``force_z`` [N]), the insertion rules after
+    each; returns the largest per-step move of the part [m] and the steps with a wall contact."""
+    import mujoco
+
+    from hit_sim import constants as C
+
+    m, d, ins = w.model, w.data, w.insertion
+    walls = set(ins.cavity_geoms[i].tolist())
+    male = set(np.flatnonzero(m.geom_bodyid == ins.male_body[i]).tolist())
+    prev = d.xpos[ins.male_body[i]].copy()
+    biggest, wall_steps = 0.0, 0
+    del C
+    for _ in range(n):
+        d.xfrc_applied[ins.male_body[i], 2] = -force_z
+        mujoco.mj_step(m, d)
+        ins.step(d)
+        now = d.xpos[ins.male_body[i]].copy()
+        biggest = max(biggest, float(np.linalg.norm(now - prev)))
+        prev = now
+        pairs = d.contact.geom[:d.ncon]
+        wall_steps += any((a in walls and b in male) or (b in walls and a in male) for a, b in pairs.tolist())
+    d.xfrc_applied[ins.male_body[i]] = 0.0
+    return biggest, wall_steps
+
+
+def test_a_part_is_let_go_over_its_female_and_seated_through_the_walls_at_a_bounded_speed() -> None:
+    """Placing moves the part from the hand onto the seal (no assignment); a push's opened seal lets the
+    chamfer centre a plug 1 mm off the axis and the walls take it home, latched; never 5 mm a step."""
+    from hit_sim.insertion import GuidePhase, PartState
+
+    w, moved, _ = _cell_with_part_placed((0.001, 0.0))
+    ins, d = w.insertion, w.data
+    assert 0.0 < moved < PART_STEP_BOUND
+    assert ins.guide[0] == GuidePhase.NONE  # let go
+    lateral, _, dz = ins.misalignment(d, 0)
+    assert lateral == pytest.approx(0.001, abs=3e-4) and abs(dz) < 5e-4  # resting on the seal
+    assert ins.is_seated(d, 0)
+    ins._open_seal(d, 0)  # what a push on the axis does once it reaches the insertion force
+    moved, _ = _step_recording(w, 0, 400, force_z=10.0)
+    assert moved < PART_STEP_BOUND
+    assert ins.state[0] == PartState.ASSEMBLED
+    assert ins.misalignment(d, 0)[0] < ins.geometry.clearance + 1e-4  # on the axis, between the walls
+
+
+def test_a_plug_pushed_2_mm_off_its_axis_meets_the_walls_and_jams() -> None:
+    """With the seal open, a plug 2 mm off the socket's axis (beyond the chamfer) pressed down by 10 N
+    lands on the socket walls, by contact, and stays out; one 0.1 mm off slides home past them."""
+    w, _, _ = _cell_with_part_placed((0.002, 0.0))
+    ins, d = w.insertion, w.data
+    d.eq_active[ins.seal_lock[0]] = 0  # the seal open, no guide: only contacts act
+    moved, wall_steps = _step_recording(w, 0, 300, force_z=10.0)
+    assert wall_steps > 100  # the walls carry it
+    assert moved < PART_STEP_BOUND
+    _, _, dz = ins.misalignment(d, 0)
+    assert dz > -0.6 * ins.geometry.insertion_travel  # wedged in the mouth (it tilts): not home
+
+    w, _, _ = _cell_with_part_placed((0.0001, 0.0))
+    ins, d = w.insertion, w.data
+    d.eq_active[ins.seal_lock[0]] = 0
+    _step_recording(w, 0, 300, force_z=10.0)
+    _, _, dz = ins.misalignment(d, 0)
+    assert dz < -0.9 * ins.geometry.insertion_travel  # down the socket onto the seat
+
+
+def test_a_jam_moves_the_part_aside_at_a_bounded_speed() -> None:
+    from hit_sim.insertion import GuidePhase
+
+    w, _, _ = _cell_with_part_placed((0.0, 0.0))
+    ins, d = w.insertion, w.data
+    ins._knock(d, 0, np.array([-0.004, 0.0]))  # a push 4 mm off the axis at -x: the part goes to +x
+    moved, _ = _step_recording(w, 0, 400)
+    assert moved < PART_STEP_BOUND
+    assert ins.guide[0] == GuidePhase.NONE
+    lateral, _, dz = ins.misalignment(d, 0)
+    assert lateral == pytest.approx(ins.params.knock_distance, abs=5e-4) and abs(dz) < 1e-3
+    assert not ins.is_seated(d, 0)

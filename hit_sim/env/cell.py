@@ -296,10 +296,12 @@ class CellEnv:
         self.contact.begin_tick()
         fine = any(h.wants_fine_steps(self._tcp) for h in self.hooks)
         step_time = 0.0
+        # The same number of physics steps either way (the tick's end rounded to the nearest step).
+        nstep = int(round((t_next - d.time) / m.opt.timestep))
         if fine:
             for h in self.hooks:
                 h.begin_advance(t0, t_next)
-            while d.time < t_next - 1e-9:
+            for _ in range(nstep):
                 for h in self.hooks:
                     h.before_substep()
                 t_step = time.perf_counter()
@@ -308,7 +310,6 @@ class CellEnv:
                 for h in self.hooks:
                     h.after_substep()
         else:
-            nstep = int(round((t_next - d.time) / m.opt.timestep))
             t_step = time.perf_counter()
             mujoco.mj_step(m, d, nstep=nstep)
             step_time = time.perf_counter() - t_step

@@ -91,8 +91,11 @@ class InsertionHook(SubstepHook):
         self.world = world
 
     def wants_fine_steps(self, tcp: np.ndarray) -> bool:
-        """The TCP is close above a placed (or inserting) part: every contact must be seen."""
+        """The TCP is close above a placed (or inserting) part: every contact must be seen; or a guide
+        weld moves a part (it lets go on the step it got there)."""
         ins, d = self.world.insertion, self.world.data
+        if ins.guiding:
+            return True
         for i, s in enumerate(ins.state):
             if s in (PartState.PLACED, PartState.INSERTING):
                 top = ins.part_top(d, i)
