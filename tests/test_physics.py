@@ -89,6 +89,20 @@ def test_contact_forces_are_measured_on_every_physics_step(monkeypatch: pytest.M
     assert m["max_part_force"] > 1.0  # the guided push pressed a part
 
 
+@pytest.mark.parametrize("system", ["cooperation", "hit", "coexistence"])
+def test_a_push_presses_the_part_with_at_most_150_n(system: str) -> None:
+    """Over the first pushes of a trial (in cooperation the human presses the part home through the
+    robot; in HIT and coexistence the robot's force-controlled push), measured on every physics step
+    where a robot-part contact can occur: the robot-part force stays within the part's bound."""
+    from hit_sim import constants as C
+    from hit_sim.trial import run_trial
+
+    r = run_trial(Scenario(system=system, seed=0, time_limit=25.0))
+    m = r.metrics
+    assert m["push_attempts"] >= 1
+    assert 8.0 < m["max_part_force"] <= C.MAX_PART_FORCE  # pressed (the 8 N insertion force), no impact
+
+
 def test_joint_velocity_commands_ramp_at_the_urscript_acceleration() -> None:
     """A step in the commanded joint velocities reaches the set points as a ramp at 1.4 rad/s^2 (the
     joint that changes most) inside mj_step, and the arm follows without a torque at its limit."""

@@ -26,6 +26,12 @@ PUSH_LEAD_STEPS = round(1.0 / (C.TRACKING_HZ * C.PHYSICS_DT))
 REF_LEASH = 0.02  # [m] how far the admittance reference may lead the TCP (chosen)
 PRESS_LATERAL_GAIN = 0.1  # sideways admittance share while the hand presses down (chosen)
 RELEASE_FILTER_TAU = 0.1  # [s] low-pass of the force the release detection looks at (chosen)
+# Guided, the arm comes down onto a part no faster than the coexistence push (control.push_speed)
+# once the TCP is within this horizontal distance of a part's axis ...
+PRESS_ZONE_XY = 0.04  # [m] (chosen: the gripper's fingers span the part's 28 mm)
+# ... and this high above its top (chosen: a tick's fall at the guided speed, with room).
+PRESS_ZONE_Z = 0.04  # [m]
+PRESS_ZONE_DEPTH = 0.02  # [m] ... down to this below the aligned top (a seated part's top lies 8 mm below)
 
 
 @dataclass(frozen=True)
@@ -258,6 +264,7 @@ class CooperationModule:
 
     cfg: ControlConfig
     approach: bool = True
+    part_tops: np.ndarray | None = None  # (4, 3) TCP with the fingertips on each aligned part [m]
     state: CoopState = CoopState.WAIT
     _v: np.ndarray = field(default_factory=lambda: np.zeros(3))
     _quiet_since: float | None = None
@@ -302,6 +309,10 @@ class CooperationModule:
             # push axis, i.e. it is PRESS_LATERAL_GAIN times as compliant sideways.
             f_eff = f_eff * np.array([PRESS_LATERAL_GAIN, PRESS_LATERAL_GAIN, 1.0])
         self._v = self._v + dt * (f_eff - b * self._v) / m
+        over_part = self._over_part(obs.tcp)
+        if over_part:
+            # Onto a part, no faster than the push (an impact would set the force, not the hand).
+            self._v[2] = max(self._v[2], -cfg.push_speed)
         # The intervention ends when the force, low-passed further (guidance lives below a few
         # hertz, the sensor noise does not), stays below release_force for release_time.
         self._f_slow = self._f_slow + dt / (RELEASE_FILTER_TAU + dt) * (f - self._f_slow)
@@ -325,4 +336,21 @@ class CooperationModule:
         dist = norm(lead)
         if dist > REF_LEASH:
             self._x_ref = obs.tcp + lead * (REF_LEASH / dist)
+        if over_part:
+            # Nor does the reference lead a blocked TCP downward by more than a tick at that speed, so
+            # the servo's stiffness behind the leash cannot press the part.
+            self._x_ref[2] = max(self._x_ref[2], obs.tcp[2] - cfg.push_speed * dt)
         return TcpCommand(target=self._x_ref.copy(), speed_scale=cfg.guided_speed_scale)
+
+    def _over_part(self, tcp: np.ndarray) -> bool:
+        return self.part_tops is not None and over_part(self.part_tops, tcp)
+
+
+def over_part(part_tops: np.ndarray, tcp: np.ndarray) -> bool:
+    """The TCP (3,) [m] is close above a part (``part_tops`` (4, 3) [m], TCP with the fingertips on each
+    aligned part): within ``PRESS_ZONE_XY`` of its axis and ``PRESS_ZONE_Z`` above its top (or down
+    to the seated top below it)."""
+    d = part_tops - tcp
+    height = tcp[2] - part_tops[:, 2]
+    return bool(np.any((np.hypot(d[:, 0], d[:, 1]) < PRESS_ZONE_XY) & (height < PRESS_ZONE_Z)
+                       & (height > -PRESS_ZONE_DEPTH)))

@@ -39,6 +39,7 @@ from hit_sim.env.substeps import (
     ContactForceHook,
     GuidanceHook,
     InsertionHook,
+    PressHook,
     PushHook,
     SubstepHook,
 )
@@ -113,10 +114,12 @@ class CellEnv:
         self.guidance = GuidanceHook(w, self.metrics_acc)
         self.insertion_rules = InsertionHook(w)
         self.contact = ContactForceHook(w)
+        self.press = PressHook(w, self.push)
         # Order matters after each substep: the guidance's work, then the insertion rules (which may
-        # latch a part), then the push's force test, then the contact forces (whose protective stop
+        # latch a part), then the push's force test, the guided press's bound, then the contact forces (whose protective stop
         # overrides any set point).
-        self.hooks: tuple[SubstepHook, ...] = (self.guidance, self.insertion_rules, self.push, self.contact)
+        self.hooks: tuple[SubstepHook, ...] = (self.guidance, self.insertion_rules, self.push, self.press,
+                                               self.contact)
         self.tick = 0
         self.termination = None
         self._busy = False
@@ -245,6 +248,7 @@ class CellEnv:
             d.ctrl[w.arm.actuators] = ramp_rates(qdot, d.act[w.arm.act], self._jac[:, w.arm.qvel],
                                                  self.dt_tick)
         self.push.begin_tick(cmd, self.tick * self.dt_tick)
+        self.press.begin_tick(action.mode, self._tcp)
         self.timer.lap("control")
 
     # -- record ----------------------------------------------------------------------

@@ -12,7 +12,7 @@ import mujoco
 import numpy as np
 
 from hit_sim import constants as C
-from hit_sim.control.modules import PUSH_TIMEOUT, PushOutcome, TcpCommand
+from hit_sim.control.modules import PUSH_TIMEOUT, PushOutcome, TcpCommand, over_part
 from hit_sim.insertion import PartState
 from hit_sim.metrics import MetricsAccumulator
 from hit_sim.monitors import contact_forces, robot_contact_possible
@@ -33,6 +33,10 @@ CONTACT_HORIZON = (C.UR5E_MAX_TCP_SPEED + 2.0) / C.TRACKING_HZ  # [m]
 PROTECTIVE_STOP_SHARE = 0.5
 # ... and holds still this long before the modules move it again (chosen).
 PROTECTIVE_STOP_HOLD = 0.5  # [s]
+# The guided press stops the arm for the rest of a tick once the part pushes back with this much
+# more than the hand pushes down (chosen: the 8 N insertion force and a subject's 25 N push fit
+# beneath it with room, and 150 N, the part's bound, lies far above).
+PRESS_REACTION = 20.0  # [N]
 
 
 class SubstepHook:
@@ -170,6 +174,46 @@ class PushHook(SubstepHook):
         return idx.gripper_mass * float(self._acc[5]) - (float(R[6]) * f0 + float(R[7]) * f1 + float(R[8]) * f2)
 
 
+class PressHook(SubstepHook):
+    """The guided press's force bound: while the cooperation module drives the arm with the TCP close
+    above a part (:func:`hit_sim.control.modules.over_part`, at the tick), the wrist F/T is read
+    every physics step, and once the part pushes back (the vertical external force, net of the
+    hand's own push, above ``PRESS_REACTION``) the arm's velocity set points are zeroed for the
+    rest of the tick. The admittance then sees the balance at its next tick: what the robot puts on
+    the part follows what the hand applies, not the servo's stiffness behind a leashed reference.
+    """
+
+    def __init__(self, world: World, push: PushHook) -> None:
+        self.world = world
+        self.push = push
+        self.active = False
+        self.stopped = False
+        self.stops = 0  # ticks in which the bound stopped the arm
+        self.reads = 0  # F/T reads it made (for the benchmark)
+
+    def begin_tick(self, mode: int, tcp: np.ndarray) -> None:
+        """The tick's module (``mode``) and the TCP (3,) [m] as sensed."""
+        self.active = mode == C.COOPERATION_MODE and over_part(self.world.part_tops, tcp)
+        self.stopped = False
+
+    def wants_fine_steps(self, tcp: np.ndarray) -> bool:
+        return self.active
+
+    def after_substep(self) -> None:
+        if not self.active or self.push.active:
+            return
+        w = self.world
+        if self.stopped:
+            apply_joint_velocities(w.data, w.arm, np.zeros(6))
+            return
+        ft = w.perception.read_ft(w.data)
+        self.reads += 1
+        if self.push.external_force_z(ft.force_filtered) > PRESS_REACTION:
+            apply_joint_velocities(w.data, w.arm, np.zeros(6))
+            self.stopped = True
+            self.stops += 1
+
+
 class ContactForceHook(SubstepHook):
     """The robot-part and robot-human contact forces on every physics step where they can occur.
 
@@ -215,4 +259,4 @@ class ContactForceHook(SubstepHook):
         self.after_substep()
 
 
-__all__ = ["ContactForceHook", "GuidanceHook", "InsertionHook", "PushHook", "SubstepHook"]
+__all__ = ["ContactForceHook", "GuidanceHook", "InsertionHook", "PressHook", "PushHook", "SubstepHook"]
