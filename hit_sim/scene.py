@@ -75,6 +75,9 @@ FOREARM_MASS = 1.2  # [kg]
 # 37 mm / (e * 15 ms) = 0.9 m/s, under 2 mm per 2 ms step) and follows a 1.5 m/s reach within
 # about 2 * 15 ms * 1.5 m/s = 45 mm at its fastest, with no lag at the reach's end (at rest).
 ARM_WELD_SOLREF = (0.015, 1.0)
+# The hand's and forearm's contacts (chosen): a 10 ms time constant keeps them from sinking more than a
+# few millimetres into the robot or the table while the weld pulls them on.
+SKIN_SOLREF = (0.01, 1.0)
 ARM_WELD_SOLIMP = (0.95, 0.95, 0.001, 0.5, 2)  # constant impedance: a linear spring-damper
 
 
@@ -273,11 +276,11 @@ def build_spec(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
     skin = [0.86, 0.68, 0.56, 1]
     human_affinity = ROBOT_BITS | WORLD_BITS | MALE_BITS  # robot, table and floor, male parts
     arm.add_geom(name=C.HUMAN_GEOMS[0], type=mujoco.mjtGeom.mjGEOM_BOX, size=HAND_HALF, pos=HAND_OFFSET,
-                 rgba=skin, contype=HUMAN_BITS, conaffinity=human_affinity, solref=[0.02, 1.0],
+                 rgba=skin, contype=HUMAN_BITS, conaffinity=human_affinity, solref=list(SKIN_SOLREF),
                  mass=HAND_MASS)
     arm.add_geom(name=C.HUMAN_GEOMS[1], type=mujoco.mjtGeom.mjGEOM_CAPSULE,
                  fromto=list(FOREARM[0]) + list(FOREARM[1]), size=[FOREARM[2], 0, 0], rgba=[0.3, 0.4, 0.6, 1],
-                 contype=HUMAN_BITS, conaffinity=human_affinity, solref=[0.02, 1.0], mass=FOREARM_MASS)
+                 contype=HUMAN_BITS, conaffinity=human_affinity, solref=list(SKIN_SOLREF), mass=FOREARM_MASS)
     hold = spec.add_equality(name=C.HUMAN_HOLD_WELD, type=mujoco.mjtEq.mjEQ_WELD, name1=C.HUMAN_WRIST_BODY,
                              name2=C.HUMAN_ARM_BODY, objtype=mujoco.mjtObj.mjOBJ_BODY, active=True,
                              solref=list(ARM_WELD_SOLREF), solimp=list(ARM_WELD_SOLIMP))
