@@ -39,7 +39,9 @@ VALUES: dict[str, Any] = {
 CONTEXTS: dict[str, tuple[str, float]] = {
     **{k: ("cooperation", 30.0) for k in (
         "control.guided_speed_scale", "control.admittance_mass", "control.admittance_damping",
-        "control.contact_force", "control.admittance_deadband", "control.release_force", "control.release_time")},
+        "control.contact_force", "control.admittance_deadband", "control.release_force")},
+    # (the slower press over a part delays the first release past 30 s on this physics)
+    "control.release_time": ("cooperation", 60.0),
     **{k: ("hit", 60.0) for k in (
         "control.detect_prob", "control.detect_hold", "control.coop_hold", "control.apf_gain",
         "control.smoothing_window", "human.max_guided_adjustments", "tracking.high.min_speed")},
