@@ -23,6 +23,17 @@ SEATED_DEPTH_TOL = 0.0025  # [m] TCP height tolerance that counts as "seated" (c
 PUSH_TIMEOUT = 6.0  # [s] a push gives up after this long (chosen)
 # The push's pose target leads the TCP by one 30 Hz tick of descent (about 17 physics steps).
 PUSH_LEAD_STEPS = round(1.0 / (C.TRACKING_HZ * C.PHYSICS_DT))
+# The coexistence module's motion (all chosen):
+READY_POSE_TOL = 0.004  # [m] the TCP is at the ready-to-push pose within 4 mm ...
+READY_REPULSION = 1e-3  # [m/s] ... and with the wrist's repulsion below this (the hand is clear)
+PUSH_BRISK_CLEARANCE = 0.01  # [m] a push descends briskly to this height above the part's top ...
+PUSH_BRISK_SPEED = 0.15  # [m/s] ... at most this fast ...
+PUSH_BRISK_GAIN = 3.0  # [1/s] ... slowing in proportion to the height left, then at control.push_speed
+RETRACT_TOL = 0.005  # [m] a retraction ends this close below the ready height
+ATTRACTION_GAIN = 2.0  # [1/s] the APF's attraction: TCP velocity per metre to the goal
+# The cooperation module's approach to the hand (HIT; chosen):
+APPROACH_STANDOFF = 0.12  # [m] the TCP stops this far from the tracked wrist and lets the hand take hold
+APPROACH_GAIN = 1.0  # [1/s] approach velocity per metre beyond the standoff
 REF_LEASH = 0.02  # [m] how far the admittance reference may lead the TCP (chosen)
 PRESS_LATERAL_GAIN = 0.1  # sideways admittance share while the hand presses down (chosen)
 RELEASE_FILTER_TAU = 0.1  # [s] low-pass of the force the release detection looks at (chosen)
@@ -196,7 +207,7 @@ class CoexistenceModule:
                 return self._move(obs, self.home, rep)
         if self.state == CoexState.REACH:
             assert self._goal is not None
-            if norm(obs.tcp - self._goal) < 0.004 and norm(rep) < 1e-3:
+            if norm(obs.tcp - self._goal) < READY_POSE_TOL and norm(rep) < READY_REPULSION:
                 self.state = CoexState.PUSH
                 self._push_start_t = obs.t
                 self.pushes.append(PushRecord(obs.t, int(self.target_part)))
@@ -206,15 +217,15 @@ class CoexistenceModule:
             assert self._goal is not None
             # Descend briskly to 1 cm above the part, then at the push speed until the force
             # criterion; the pose target holds the push axis (the IK corrects any lateral error).
-            above = obs.tcp[2] - (self._goal[2] - cfg.approach_height + 0.01)
-            vz = max(cfg.push_speed, min(0.15, 3.0 * above))
+            above = obs.tcp[2] - (self._goal[2] - cfg.approach_height + PUSH_BRISK_CLEARANCE)
+            vz = max(cfg.push_speed, min(PUSH_BRISK_SPEED, PUSH_BRISK_GAIN * above))
             target = np.array([self._goal[0], self._goal[1], obs.tcp[2] - vz * C.PHYSICS_DT * PUSH_LEAD_STEPS])
             # Past the seated depth the part is not there (or went in without the force).
             floor = float(self.seated_tops_z[self.target_part]) - 2 * SEATED_DEPTH_TOL
             return TcpCommand(target=target, pushing=True, push_floor_z=floor)
         # RETRACT
         assert self._goal is not None
-        if obs.tcp[2] >= self._goal[2] - 0.005:
+        if obs.tcp[2] >= self._goal[2] - RETRACT_TOL:
             self.state = CoexState.IDLE
             return self._move(obs, self.home, rep)
         return TcpCommand(target=np.array([obs.tcp[0], obs.tcp[1], self._goal[2]]))
@@ -239,7 +250,7 @@ class CoexistenceModule:
 
     def _move(self, obs: Observation, goal: np.ndarray, rep: np.ndarray) -> TcpCommand:
         """Goal attraction plus repulsion from the wrist (the APF; local minima are possible)."""
-        v_att = 2.0 * (goal - obs.tcp)
+        v_att = ATTRACTION_GAIN * (goal - obs.tcp)
         v = v_att + rep
         if norm(rep) < 1e-9:
             return TcpCommand(target=goal)
@@ -294,8 +305,8 @@ class CooperationModule:
             elif self.state == CoopState.APPROACH and np.all(np.isfinite(obs.wrist)):
                 d = obs.wrist - obs.tcp
                 dist = norm(d)
-                if dist > 0.12:  # stop short of the hand and let it take hold
-                    return TcpCommand(velocity=1.0 * d * (1 - 0.12 / dist))
+                if dist > APPROACH_STANDOFF:  # stop short of the hand and let it take hold
+                    return TcpCommand(velocity=APPROACH_GAIN * d * (1 - APPROACH_STANDOFF / dist))
                 return TcpCommand(velocity=np.zeros(3))
             else:
                 return TcpCommand(velocity=np.zeros(3))

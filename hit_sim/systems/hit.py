@@ -11,6 +11,9 @@ from hit_sim.systems.base import System, SystemContext, coexistence_module
 from hit_sim.vec import norm
 
 GRAB_HOLD = 0.2  # [s] a contact force held this long outside a push is a hand on the gripper (chosen)
+# After a guided recovery the robot pushes the part whose top lies within this horizontal distance
+# of where the hand let go (chosen: the parts stand 0.16 m apart, the push axis must be within mm).
+RECOVERY_PUSH_RADIUS = 0.03  # [m]
 GRAB_SETTLE = 0.5  # [s] after a push the F/T reaction must die out before a contact counts as a grab (chosen)
 
 
@@ -86,6 +89,6 @@ class HitSystem(System):
         tops = self.ctx.part_tops
         d = np.linalg.norm(tops[:, :2] - where[:2], axis=1)
         for i in np.argsort(d):
-            if d[i] < 0.03 and int(i) not in self.coex.done:
+            if d[i] < RECOVERY_PUSH_RADIUS and int(i) not in self.coex.done:
                 self.coex.start_push_at(obs.t, int(i), where[:2])
                 break
