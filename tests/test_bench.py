@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from hit_sim import bench
 
@@ -55,6 +56,7 @@ def test_targets_and_report_name_what_is_missed() -> None:
     assert "environment: 180 steps/s under a random policy, 540 under the HIT system" in text
 
 
+@pytest.mark.slow
 def test_fidelity_figures_report_each_fix_and_saturation() -> None:
     fi = bench.bench_fidelity(time_limit=3.0, systems=("coexistence",))
     cost = fi["cost_share_of_hit_trial"]

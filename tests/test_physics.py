@@ -73,6 +73,7 @@ def _cooperation_run(force_fine: bool, monkeypatch: pytest.MonkeyPatch) -> dict[
     return {"trace": r.trace, "metrics": r.metrics}
 
 
+@pytest.mark.slow
 def test_contact_forces_are_measured_on_every_physics_step(monkeypatch: pytest.MonkeyPatch) -> None:
     """The advance runs single steps whenever contact is possible: stepping every physics step singly
     finds the same per-tick maxima, and the trial has robot-part contact to find."""

@@ -286,6 +286,7 @@ def test_render_cli_refuses_a_bad_trace_in_one_line(run_dir: Path, tmp_path: Pat
     assert sorted(p.name for p in folder.iterdir()) == ["scenario.resolved.yaml", "trace.npz"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [2, 15])  # SIGINT, SIGTERM
 def test_signals_stop_render_with_one_line_and_no_partial_file(run_dir: Path, tmp_path: Path, sig: int) -> None:
     import signal

@@ -288,6 +288,7 @@ def _wait_for(predicate: Any, proc: subprocess.Popen[str], timeout: float = 60.0
 
 @pytest.mark.parametrize(("sig", "during"), [(signal.SIGINT, "trial"), (signal.SIGTERM, "trial"),
                                              (signal.SIGTERM, "video"), (signal.SIGINT, "video")])
+@pytest.mark.slow
 def test_signals_stop_a_run_with_one_line_and_leave_nothing(tmp_path: Path, sig: int, during: str) -> None:
     out = tmp_path / "run"
     cmd = [sys.executable, "-m", "hit_sim.run", str(HIT), "--out", str(out), "--set", "output.figures=false",

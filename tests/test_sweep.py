@@ -259,6 +259,7 @@ def _cli(*args: str, timeout: float = 120) -> subprocess.CompletedProcess[str]:
                           text=True, timeout=timeout)
 
 
+@pytest.mark.slow
 def test_a_trial_that_kills_its_worker_is_an_error_row(tmp_path: Path) -> None:
     sweep = _sweep_file(tmp_path, "deaths", [15.0, 20.0, 16.0, 21.0, 22.0])
     out = tmp_path / "o"
@@ -278,6 +279,7 @@ def test_a_trial_that_kills_its_worker_is_an_error_row(tmp_path: Path) -> None:
     assert {p.name: p.stat().st_mtime_ns for p in (out / "trials").iterdir()} == before
 
 
+@pytest.mark.slow
 def test_resume_refuses_another_sweeps_folder(tmp_path: Path) -> None:
     first = _sweep_file(tmp_path, "first", [20.0])
     other = _sweep_file(tmp_path, "other", [21.0])
@@ -298,6 +300,7 @@ def test_resume_refuses_another_sweeps_folder(tmp_path: Path) -> None:
     assert sorted(p.name for p in tmp_path.iterdir()) == ["first.yaml", "o", "other.yaml"]
 
 
+@pytest.mark.slow
 def test_trial_records_are_validated_before_reuse(tmp_path: Path) -> None:
     sweep = _sweep_file(tmp_path, "records", [20.0, 21.0, 22.0])
     out = tmp_path / "o"
@@ -336,6 +339,7 @@ def test_a_nan_commanding_system_is_a_diverged_error_row(tmp_path: Path) -> None
     assert rows[1]["error"] is None and rows[1]["termination"] == "time_limit"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_signals_stop_a_sweep_with_one_line(tmp_path: Path, sig: int) -> None:
     sweep = _sweep_file(tmp_path, "sig", [20.0], seeds="{start: 0, count: 8}")
