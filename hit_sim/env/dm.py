@@ -38,7 +38,7 @@ from hit_sim.env.reward import RewardTracker
 def _spec(f: Field) -> specs.Array:
     if f.discrete:
         return specs.DiscreteArray(int(f.high) + 1, dtype=np.int64, name=f.name)
-    if f.name == "part_assembled":
+    if f.binary:
         return specs.BoundedArray(f.shape, np.int8, 0, 1, name=f.name)
     if np.isinf(f.low) or np.isinf(f.high):
         return specs.Array(f.shape, np.float64, name=f.name)

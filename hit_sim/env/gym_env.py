@@ -42,7 +42,7 @@ from hit_sim.systems import SystemPolicy
 def _space(f: Field) -> spaces.Space:
     if f.discrete:
         return spaces.Discrete(int(f.high) + 1)
-    if f.name == "part_assembled":
+    if f.binary:
         return spaces.MultiBinary(f.shape[0])
     return spaces.Box(low=f.low, high=f.high, shape=f.shape, dtype=np.float64)
 

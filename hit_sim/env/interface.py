@@ -74,8 +74,9 @@ class Field(NamedTuple):
     shape: tuple[int, ...]
     low: float
     high: float
-    discrete: bool = False  # an integer in {0, ..., high}
+    discrete: bool = False  # one integer in {0, ..., high}
     doc: str = ""
+    binary: bool = False  # an array of 0/1 flags (int8)
 
 
 INF = float("inf")
@@ -103,7 +104,7 @@ OBSERVATION_FIELDS: tuple[Field, ...] = (
     Field("ft_force", (3,), -INF, INF, doc="[N]"),
     Field("part_tops", (C.NUM_PARTS, 3), -INF, INF, doc="[m]"),
     Field("part_seated_z", (C.NUM_PARTS,), -INF, INF, doc="[m]"),
-    Field("part_assembled", (C.NUM_PARTS,), 0, 1, doc="0/1"),
+    Field("part_assembled", (C.NUM_PARTS,), 0, 1, doc="0/1", binary=True),
     Field("push_ended", (), 0, 1, True),
     Field("push_force_reached", (), 0, 1, True),
     Field("push_tcp_z", (1,), -INF, INF, doc="[m]"),
