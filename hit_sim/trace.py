@@ -9,11 +9,6 @@ import numpy as np
 
 from hit_sim.intention.two_level import HIGH_LABELS, LOW_LABELS
 
-# Columns a tick records before the physics advances (the state at the tick's time).
-TICK_COLUMNS = ("t", "wrist_true", "wrist_tracked", "tcp", "gt_low", "gt_high", "p_low", "p_high", "mode",
-                "ft_force", "qpos", "mocap_pos", "mocap_quat")
-# Columns recorded after the physics advanced (what happened during the tick).
-AFTER_COLUMNS = ("human_force", "part_force", "human_contact_force")
 INT_COLUMNS = ("gt_low", "gt_high", "mode")
 
 
@@ -43,4 +38,4 @@ class TraceRecorder:
         return trace
 
 
-__all__ = ["AFTER_COLUMNS", "TICK_COLUMNS", "TraceRecorder"]
+__all__ = ["TraceRecorder"]
