@@ -73,6 +73,11 @@ class Timer:
         self._t = now
         return elapsed
 
+    @property
+    def last(self) -> float:
+        """The ``perf_counter`` time of the last lap [s]."""
+        return self._t
+
     def move(self, seconds: float, src: str, dst: str) -> None:
         self.totals[src] -= seconds
         self.totals[dst] += seconds
@@ -130,7 +135,7 @@ class CellEnv:
         self._jac = np.zeros((3, w.model.nv))
         self._prev_tcp = w.data.site_xpos[w.index.tcp_site].copy()
         self.timer.lap("setup")
-        self.wall0 = time.perf_counter()
+        self.wall0 = self.timer.last  # the loop's laps start here: they add up to the wall time
         return self._sense(None)
 
     def step(self, action: RobotAction) -> Step:
