@@ -183,12 +183,15 @@ def _step_cost(strip: Callable[[Any], None], n: int = 3000) -> float:
 
 
 def _without_dynamic_hand(spec: Any) -> None:
-    """The cell without the dynamic arm (its weld, carry welds and contact sensors removed too)."""
+    """The cell without the dynamic arm (its drive, carry welds and contact sensors removed too)."""
     from hit_sim import constants as C
 
     for eq in list(spec.equalities):
-        if eq.name in (C.HUMAN_HOLD_WELD, *C.CARRY_WELDS):
+        if eq.name in C.CARRY_WELDS:
             spec.delete(eq)
+    for actuator in list(spec.actuators):
+        if actuator.name.startswith(C.HUMAN_DRIVE_PREFIX):
+            spec.delete(actuator)
     for sensor in list(spec.sensors):
         if sensor.name in C.HUMAN_CONTACT_SENSORS:
             spec.delete(sensor)

@@ -4,8 +4,8 @@ A table with the UR5e + Hand-E mounted on it; four square task regions
 (``region_1`` … ``region_4``), each holding a fixed female connector; a
 rectangular preparation area (``prep_area``) holding the four male connectors
 as free bodies; the ``top`` and ``side`` cameras of the paper; and the human's
-right wrist as a mocap target (``human_wrist``) holding, by a soft weld
-(``human_hold``), a dynamic hand and forearm (``human_arm``) that collide with
+right wrist as a mocap target (``human_wrist``) driving, by six force-bounded
+servos (``human_drive_*``), a dynamic hand and forearm (``human_arm``) that collide with
 the table, the parts and the robot, carry a part (weld ``carry_i``) and pull the
 gripper through a force-limited spring-damper (``hit_sim.coupling.HandCoupling``).
 
@@ -65,20 +65,28 @@ TABLE_CENTER_Y = 0.35  # [m] table spans y in [-0.25, 0.95]
 # Human hand and forearm in the wrist frame (+x points from elbow to fingers).
 HAND_HALF = (0.045, 0.04, 0.012)  # [m] palm + fingers, adult hand (chosen)
 HAND_OFFSET = (0.05, 0.0, -0.012)  # [m]
-FOREARM = ((0.0, 0.0, 0.0), (-0.26, 0.0, 0.0), 0.03)  # from, to [m], radius [m]
+FOREARM_LENGTH = 0.26  # [m] wrist to elbow (chosen)
+FOREARM = ((0.0, 0.0, 0.0), (-FOREARM_LENGTH, 0.0, 0.0), 0.03)  # from, to [m], radius [m]
 # Segment masses of a 75 kg adult: hand 0.006 M, forearm 0.016 M (Winter, "Biomechanics and Motor
 # Control of Human Movement", Table 4.1, Dempster's data).
 HAND_MASS = 0.45  # [kg]
 FOREARM_MASS = 1.2  # [kg]
-# The weld holding the dynamic arm to the script's mocap target (chosen): a 15 ms time constant,
-# critically damped, smooths the target's 30 Hz steps (a 37 mm step moves the arm at most
-# 37 mm / (e * 15 ms) = 0.9 m/s, under 2 mm per 2 ms step) and follows a 1.5 m/s reach within
-# about 2 * 15 ms * 1.5 m/s = 45 mm at its fastest, with no lag at the reach's end (at rest).
-ARM_WELD_SOLREF = (0.015, 1.0)
+# The arm's drive from the script's mocap target (chosen): a 15 ms time constant, critically damped,
+# smooths the target's 30 Hz steps and follows a 1.5 m/s reach within about 2 * 15 ms * 1.5 m/s =
+# 45 mm at its fastest, with no lag at the reach's end (at rest) ...
+ARM_DRIVE_TAU = 0.015  # [s]
+# ... bounded per axis (chosen): 25 N is about three times what the subjects' fastest reach needs
+# (1.65 kg at a minimum-jerk reach's peak acceleration, 5.77 D / T^2 = 4.5 m/s^2 for 0.5 m in 0.8 s)
+# and keeps a hand pushing on an obstacle (the robot) far under ISO/TS 15066's 140 N for the hand
+# (at most sqrt(3) * 25 = 43 N quasi-static; at 40 N a cooperation bump reached 139 N).
+ARM_DRIVE_FORCE = 25.0  # [N]
+ARM_DRIVE_TORQUE = 5.0  # [N m] (chosen, with the same margin over the reach's rotations)
+# The arm's inertia about the wrist (a 0.26 m, 1.2 kg forearm rod about its end, m L^2 / 3, plus the
+# hand): what the rotational servos move.
+ARM_DRIVE_INERTIA = FOREARM_MASS * FOREARM_LENGTH**2 / 3.0 + HAND_MASS * 0.05**2  # [kg m^2]
 # The hand's and forearm's contacts (chosen): a 10 ms time constant keeps them from sinking more than a
 # few millimetres into the robot or the table while the weld pulls them on.
 SKIN_SOLREF = (0.01, 1.0)
-ARM_WELD_SOLIMP = (0.95, 0.95, 0.001, 0.5, 2)  # constant impedance: a linear spring-damper
 
 
 def look_at_xyaxes(pos: np.ndarray, target: np.ndarray, up: tuple[float, float, float] = (0, 0, 1)) -> np.ndarray:
@@ -258,16 +266,17 @@ def build_spec(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
                 g.density = geo.male_mass / total_volume
 
     # The human's right wrist: the script moves a mocap target (``human_wrist``); the hand and
-    # forearm are a dynamic body (``human_arm``) held to it by a soft weld solved inside mj_step, so
-    # the arm moves smoothly between the script's 30 Hz poses and is stopped by what it touches.
+    # forearm are a dynamic body (``human_arm``) driven toward it by force-bounded servos inside
+    # mj_step, so the arm moves smoothly between the script's 30 Hz poses and is stopped by what it
+    # touches, pressing on it no harder than a person's reach would.
     start = lay.prep_center + np.array([0.0, 0.12, 0.25])
     target = world.add_body(name=C.HUMAN_WRIST_BODY, pos=start, mocap=True)
-    target.add_site(name="human_wrist_target", size=[0.004, 0, 0], rgba=[1, 0.6, 0.2, 0.5], group=5)
+    target.add_site(name=C.HUMAN_TARGET_SITE, size=[0.004, 0, 0], rgba=[1, 0.6, 0.2, 0.5], group=5)
     arm = world.add_body(name=C.HUMAN_ARM_BODY, pos=start)
     arm.add_freejoint(name=C.HUMAN_ARM_JOINT)
-    # The shoulder carries the arm's weight: gravity compensated, so the weld only moves it.
+    # The shoulder carries the arm's weight: gravity compensated, so the drive only moves it.
     arm.gravcomp = 1.0
-    # It is moved by the script every tick: it never sleeps (a sleeping body would ignore its weld).
+    # It is moved by the script every tick: it never sleeps (a sleeping body would ignore its drive).
     arm.sleep = mujoco.mjtSleepPolicy.mjSLEEP_NEVER
     arm.add_site(name=C.HUMAN_WRIST_SITE, size=[0.008, 0, 0], rgba=[1, 0.2, 0.2, 1], group=4)
     # Where the hand holds things (a part, the gripper): the middle of the fingers' front.
@@ -281,11 +290,23 @@ def build_spec(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
     arm.add_geom(name=C.HUMAN_GEOMS[1], type=mujoco.mjtGeom.mjGEOM_CAPSULE,
                  fromto=list(FOREARM[0]) + list(FOREARM[1]), size=[FOREARM[2], 0, 0], rgba=[0.3, 0.4, 0.6, 1],
                  contype=HUMAN_BITS, conaffinity=human_affinity, solref=list(SKIN_SOLREF), mass=FOREARM_MASS)
-    hold = spec.add_equality(name=C.HUMAN_HOLD_WELD, type=mujoco.mjtEq.mjEQ_WELD, name1=C.HUMAN_WRIST_BODY,
-                             name2=C.HUMAN_ARM_BODY, objtype=mujoco.mjtObj.mjOBJ_BODY, active=True,
-                             solref=list(ARM_WELD_SOLREF), solimp=list(ARM_WELD_SOLIMP))
-    # data: anchor (3), the arm's pose in the target's frame (3 + 4: the same frame), torque scale.
-    hold.data[:11] = [0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 1]
+    # The arm's drive: six position servos from the mocap target's site to the wrist site (MuJoCo's
+    # site transmission with a reference site: the wrist's offset and rotation in the target's frame),
+    # a critically damped spring-damper of time constant ARM_DRIVE_TAU whose force and torque are
+    # bounded like a person's: the hand follows the script while nothing is in its way, and pushes
+    # on what stops it with at most ARM_DRIVE_FORCE per axis.
+    m_arm = HAND_MASS + FOREARM_MASS
+    i_arm = ARM_DRIVE_INERTIA
+    for k, axis in enumerate(("x", "y", "z", "rx", "ry", "rz")):
+        gear = [0.0] * 6
+        gear[k] = 1.0
+        mass, cap = (m_arm, ARM_DRIVE_FORCE) if k < 3 else (i_arm, ARM_DRIVE_TORQUE)
+        kp, kv = mass / ARM_DRIVE_TAU**2, 2.0 * mass / ARM_DRIVE_TAU
+        spec.add_actuator(name=f"{C.HUMAN_DRIVE_PREFIX}{axis}", trntype=mujoco.mjtTrn.mjTRN_SITE,
+                          target=C.HUMAN_WRIST_SITE, refsite=C.HUMAN_TARGET_SITE, gear=gear,
+                          gaintype=mujoco.mjtGain.mjGAIN_FIXED, gainprm=[kp] + [0.0] * 9,
+                          biastype=mujoco.mjtBias.mjBIAS_AFFINE, biasprm=[0.0, -kp, -kv] + [0.0] * 7,
+                          forcelimited=True, forcerange=[-cap, cap])
 
     for i in range(C.NUM_PARTS):
         spec.add_equality(name=C.CARRY_WELDS[i], type=mujoco.mjtEq.mjEQ_WELD, name1=C.HUMAN_ARM_BODY,

@@ -362,3 +362,94 @@ def test_a_jam_moves_the_part_aside_at_a_bounded_speed() -> None:
     lateral, _, dz = ins.misalignment(d, 0)
     assert lateral == pytest.approx(ins.params.knock_distance, abs=5e-4) and abs(dz) < 1e-3
     assert not ins.is_seated(d, 0)
+
+
+def test_a_hand_driven_into_the_still_robot_presses_it_with_at_most_the_drive_bound() -> None:
+    """The arm's drive is force-bounded like a person's: a reach whose target ends 10 cm past the
+    gripper leaves the hand against it, pressing with the drive's bound (under ISO/TS 15066's 140 N for the hand), not
+    with a stiffness times the overlap (the old weld pressed ~370 N for 5 cm)."""
+    import mujoco
+
+    from hit_sim import constants as C
+    from hit_sim.monitors import contact_forces
+    from hit_sim.robot.controller import apply_joint_velocities
+    from hit_sim.scene import ARM_DRIVE_FORCE
+    from hit_sim.world import build_world
+
+    w = build_world(Scenario(system="hit", seed=0, time_limit=5.0))
+    m, d = w.model, w.data
+    body = w.human.body
+    grasp = d.site_xpos[w.index.grasp_site].copy()
+    toward = body.toward_human(grasp)
+    outside = grasp + np.array([toward[0], toward[1], 0.0]) * 0.15
+    body.set_wrist(d, outside)
+    for _ in range(300):  # the hand settles beside the gripper, not touching
+        apply_joint_velocities(d, w.arm, np.zeros(6))
+        mujoco.mj_step(m, d)
+    assert max(contact_forces(d, w.index)[1:]) == 0.0
+    inside = grasp - np.array([toward[0], toward[1], 0.0]) * 0.10  # the wrist target 10 cm past the gripper
+    forces = []
+    for k in range(500):  # the target moves there at a reach's 0.5 m/s, then stays
+        body.set_wrist(d, outside + (inside - outside) * min(1.0, k * C.PHYSICS_DT * 0.5 / 0.25))
+        apply_joint_velocities(d, w.arm, np.zeros(6))
+        mujoco.mj_step(m, d)
+        forces.append(max(contact_forces(d, w.index)[1:]))
+    late = np.array(forces[250:])  # quasi-static: after the first half second
+    assert late.max() > 0.3 * ARM_DRIVE_FORCE  # it does press on the gripper ...
+    assert late.max() <= math.sqrt(3.0) * ARM_DRIVE_FORCE + 5.0  # ... with at most the drive's bound
+    assert max(forces) < C.ISO_TS_15066_HAND_FORCE
+
+
+def test_the_protective_stop_holds_while_the_person_still_presses() -> None:
+    """A contact over half the region's limit stops the arm; it stays stopped past the minimum hold
+    while the person still presses with more than the release share, and resumes once the contact
+    has stayed below it for the release time."""
+    from hit_sim import constants as C
+    from hit_sim.env.substeps import (
+        PROTECTIVE_RELEASE_CLEAR,
+        PROTECTIVE_RELEASE_SHARE,
+        PROTECTIVE_STOP_HOLD,
+        PROTECTIVE_STOP_SHARE,
+        ContactForceHook,
+    )
+    from hit_sim.world import build_world
+
+    w = build_world(Scenario(system="hit", seed=0, time_limit=5.0))
+    hook = ContactForceHook(w)
+    d = w.data
+    limit = C.ISO_TS_15066_HAND_FORCE
+    adr = w.index.human_force_adr[0]
+
+    def step(force: float) -> bool:
+        hook.before_substep()
+        d.time += C.PHYSICS_DT
+        d.sensordata[adr] = (force, 0.0, 0.0)
+        hook.after_substep()
+        return hook.stopped(d.time)
+
+    assert not step(0.0)
+    assert step(PROTECTIVE_STOP_SHARE * limit + 1.0)
+    assert hook.protective_stops == 1
+    pressed = (PROTECTIVE_RELEASE_SHARE + 0.1) * limit
+    n_hold = round(2 * PROTECTIVE_STOP_HOLD / C.PHYSICS_DT)
+    assert all(step(pressed) for _ in range(n_hold))  # twice the minimum hold, still pressed: held
+    eased = (PROTECTIVE_RELEASE_SHARE - 0.1) * limit
+    n_clear = round(PROTECTIVE_RELEASE_CLEAR / C.PHYSICS_DT)
+    held = [step(eased) for _ in range(n_clear + 2)]
+    assert all(held[:n_clear - 1]) and not held[-1]  # released once eased for the release time
+    assert hook.protective_stops == 1  # one stop, not one per step
+
+
+@pytest.mark.slow
+def test_robot_human_contact_forces_stay_within_iso_ts_15066_in_a_cooperation_trial() -> None:
+    """The trial whose robot met the reaching hand hardest on the weld-held hand (620 N in the study;
+    seed 2, subject s5 bumped with 500 N): every robot-hand and robot-forearm contact, measured on
+    every physics step, stays within ISO/TS 15066's quasi-static limits."""
+    from hit_sim import constants as C
+    from hit_sim.config import HumanConfig
+    from hit_sim.trial import run_trial
+
+    r = run_trial(Scenario(system="cooperation", seed=2, time_limit=90.0, human=HumanConfig(subject="s5")))
+    m = r.metrics
+    assert m["protective_stops"] >= 1  # the robot did meet the hand
+    assert 0.0 < m["max_human_contact_force"] < min(C.HUMAN_CONTACT_LIMITS)

@@ -217,3 +217,31 @@ def test_push_loop_gives_up_after_the_timeout() -> None:
         assert obs.t < PUSH_TIMEOUT + 1.0
     assert not obs.push.force_reached
     assert PUSH_TIMEOUT < obs.push.t - t_start <= PUSH_TIMEOUT + 2 * C.PHYSICS_DT
+
+
+def test_the_admittance_waits_while_a_protective_stop_holds_the_arm() -> None:
+    """While the controller holds the arm, the guided admittance does not integrate the force it
+    cannot follow: its reference stays at the TCP and its velocity at zero, so the stop's end is no
+    jump (on the weld-held hand, a held 32 N push became a 180 N bump when the stop ended)."""
+    from hit_sim.config import ControlConfig
+    from hit_sim.control.modules import CooperationModule, CoopState, Observation
+
+    module = CooperationModule(ControlConfig(), approach=False)
+    module.reset()
+    tcp = np.array([0.1, 0.4, 1.0])
+    push = np.array([0.0, 20.0, 0.0])  # the hand pulls along +y
+
+    def obs(t: float, stopped: bool) -> Observation:
+        return Observation(t, tcp, np.full(3, np.nan), np.full(5, 0.2), 0.0, push, arm_stopped=stopped)
+
+    module.command(obs(0.0, False), 1 / 30)  # takes hold
+    assert module.state == CoopState.GUIDED
+    for k in range(30):  # a second of protective stop
+        cmd = module.command(obs((k + 1) / 30, True), 1 / 30)
+        np.testing.assert_array_equal(cmd.target, tcp)
+    moving = module.command(obs(31 / 30, False), 1 / 30)
+    free = CooperationModule(ControlConfig(), approach=False)
+    free.reset()
+    first = free.command(obs(0.0, False), 1 / 30)  # the touch: the admittance's first tick from rest
+    # After the stop the admittance starts from rest, exactly as at the first touch.
+    np.testing.assert_allclose(moving.target, first.target)

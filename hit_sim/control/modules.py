@@ -66,6 +66,7 @@ class Observation:
     force_ext: np.ndarray  # (3,) external force on the gripper from the F/T signal [N]
     push: PushOutcome | None = None  # a push that ended during the last tick
     assembled: tuple[bool, ...] = ()  # (4,) the pairs latched home (the robot is told of each)
+    arm_stopped: bool = False  # a protective stop holds the arm: the controller ignores commands
 
 
 @dataclass(frozen=True)
@@ -310,6 +311,12 @@ class CooperationModule:
                 return TcpCommand(velocity=np.zeros(3))
             else:
                 return TcpCommand(velocity=np.zeros(3))
+        if obs.arm_stopped:
+            # The controller holds the arm: the admittance waits too, instead of integrating a force
+            # the arm cannot follow into a jump when the stop ends.
+            self._v = np.zeros(3)
+            self._x_ref = obs.tcp.copy()
+            return TcpCommand(target=self._x_ref.copy(), speed_scale=cfg.guided_speed_scale)
         # Admittance M dv/dt + D v = F_ext, with a soft dead band: the force's magnitude is
         # reduced by admittance_deadband, so the sensor's noise never moves the arm and the
         # response stays continuous above it.

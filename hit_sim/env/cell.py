@@ -193,7 +193,8 @@ class CellEnv:
     def _observation(self, outcome: PushOutcome | None) -> Observation:
         return Observation(self.tick * self.dt_tick, self._tcp, self._wrist, self.world.tracker.mif_probabilities,
                            float(self._p_high[1]), self._f_ext, push=outcome,
-                           assembled=tuple(self.world.insertion.assembled))
+                           assembled=tuple(self.world.insertion.assembled),
+                           arm_stopped=self.contact.stopped(self.world.data.time))
 
     def _final_observation(self, outcome: PushOutcome | None) -> Observation:
         """The observation after the last tick: the robot's own state now, the tracks as last sensed."""

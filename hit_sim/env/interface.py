@@ -109,6 +109,7 @@ OBSERVATION_FIELDS: tuple[Field, ...] = (
     Field("push_force_reached", (), 0, 1, True),
     Field("push_tcp_z", (1,), -INF, INF, doc="[m]"),
     Field("push_time", (1,), 0.0, INF, doc="[s]"),
+    Field("arm_stopped", (), 0, 1, True, "a protective stop holds the arm (its commands wait)"),
 )
 
 
@@ -186,6 +187,7 @@ def observation_to_dict(obs: Observation, env: Any) -> dict[str, Any]:
         "push_force_reached": int(push is not None and push.force_reached),
         "push_tcp_z": np.array([push.tcp_z if push is not None else 0.0]),
         "push_time": np.array([push.t if push is not None else 0.0]),
+        "arm_stopped": int(obs.arm_stopped),
     }
 
 
@@ -203,7 +205,8 @@ def observation_from_dict(obs: Any) -> Observation:
         wrist=wrist, p_parts=np.asarray(obs["p_parts"], dtype=np.float64).copy(),
         p_cooperation=float(np.asarray(obs["p_high"]).reshape(2)[1]),
         force_ext=np.asarray(obs["ft_force"], dtype=np.float64).copy(), push=push,
-        assembled=tuple(bool(x) for x in np.asarray(obs["part_assembled"]).reshape(C.NUM_PARTS)))
+        assembled=tuple(bool(x) for x in np.asarray(obs["part_assembled"]).reshape(C.NUM_PARTS)),
+        arm_stopped=bool(int(np.asarray(obs["arm_stopped"]).reshape(()))))
 
 
 __all__ = ["ACTION_FIELDS", "OBSERVATION_FIELDS", "Field", "action_from_dict", "action_to_dict",

@@ -31,8 +31,14 @@ CONTACT_HORIZON = (C.UR5E_MAX_TCP_SPEED + 2.0) / C.TRACKING_HZ  # [m]
 # The protective stop: the robot stops when a contact with the human exceeds this share of the
 # body region's ISO/TS 15066 quasi-static limit (chosen: room for the stopping distance) ...
 PROTECTIVE_STOP_SHARE = 0.5
-# ... and holds still this long before the modules move it again (chosen).
+# ... and holds still this long before the modules move it again (chosen), and longer while the
+# person still presses on it with more than this share of the limit (chosen): it resumes once the
+# contact has eased, not into a hand that is still there.
 PROTECTIVE_STOP_HOLD = 0.5  # [s]
+PROTECTIVE_RELEASE_SHARE = 0.25
+# The contact has eased once it stayed below that share this long (chosen: contact forces chatter
+# from step to step; a hand still pressing rises above it within a few steps).
+PROTECTIVE_RELEASE_CLEAR = 0.2  # [s]
 # The guided press stops the arm for the rest of a tick once the part pushes back with this much
 # more than the hand pushes down (chosen: the 8 N insertion force and a subject's 25 N push fit
 # beneath it with room, and 150 N, the part's bound, lies far above).
@@ -204,14 +210,20 @@ class PressHook(SubstepHook):
             return
         w = self.world
         if self.stopped:
-            apply_joint_velocities(w.data, w.arm, np.zeros(6))
+            self._brake()
             return
         ft = w.perception.read_ft(w.data)
         self.reads += 1
         if self.push.external_force_z(ft.force_filtered) > PRESS_REACTION:
-            apply_joint_velocities(w.data, w.arm, np.zeros(6))
+            self._brake()
             self.stopped = True
             self.stops += 1
+
+    def _brake(self) -> None:
+        """Bring the set points to zero within the actuators' rate limit (URScript's deceleration)."""
+        w = self.world
+        d = w.data
+        d.ctrl[w.arm.actuators] = -d.act[w.arm.act] / w.model.opt.timestep  # clipped to the ctrlrange
 
 
 class ContactForceHook(SubstepHook):
@@ -221,16 +233,19 @@ class ContactForceHook(SubstepHook):
     so the advance runs single steps whenever a robot geom is within ``CONTACT_HORIZON`` of a
     part or the human; the forces come from MuJoCo's contact sensors (evaluated inside
     ``mj_step``). A robot-human force above ``PROTECTIVE_STOP_SHARE`` of the body region's
-    ISO/TS 15066 limit stops the arm (its velocity set points zeroed) for ``PROTECTIVE_STOP_HOLD``.
+    ISO/TS 15066 limit stops the arm (its velocity set points zeroed) for ``PROTECTIVE_STOP_HOLD``,
+    and for as long after as the person still presses with more than ``PROTECTIVE_RELEASE_SHARE`` of it.
     """
 
     def __init__(self, world: World) -> None:
         self.world = world
         self.stop_limits = tuple(PROTECTIVE_STOP_SHARE * f for f in C.HUMAN_CONTACT_LIMITS)
+        self.release_limits = tuple(PROTECTIVE_RELEASE_SHARE * f for f in C.HUMAN_CONTACT_LIMITS)
         self.part_force = 0.0  # [N] the tick's largest robot-part force
         self.human_force = 0.0  # [N] the tick's largest robot-human force
         self.stopped_until = -1.0  # [s] physics time the protective stop holds until
         self.protective_stops = 0
+        self._held = False
 
     def begin_tick(self) -> None:
         self.part_force = self.human_force = 0.0
@@ -243,19 +258,25 @@ class ContactForceHook(SubstepHook):
         """Whether the protective stop holds the arm at physics time ``t`` [s]."""
         return t < self.stopped_until
 
+    def before_substep(self) -> None:
+        self._held = self.stopped(self.world.data.time)  # the stop holds over the coming step
+
     def after_substep(self) -> None:
         w = self.world
         part, hand, forearm = contact_forces(w.data, w.index)
         self.part_force = max(self.part_force, part)
         self.human_force = max(self.human_force, hand, forearm)
+        d = w.data
         if hand > self.stop_limits[0] or forearm > self.stop_limits[1]:
-            d = w.data
             if not self.stopped(d.time):
                 self.protective_stops += 1
             self.stopped_until = d.time + PROTECTIVE_STOP_HOLD
             apply_joint_velocities(d, w.arm, np.zeros(6))
+        elif self._held and (hand > self.release_limits[0] or forearm > self.release_limits[1]):
+            self.stopped_until = max(self.stopped_until, d.time + PROTECTIVE_RELEASE_CLEAR)  # still pressed
 
     def after_coarse_advance(self) -> None:
+        self._held = self.stopped(self.world.data.time - C.PHYSICS_DT)
         self.after_substep()
 
 

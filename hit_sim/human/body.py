@@ -1,8 +1,8 @@
 """The human's right arm as the script moves it: the mocap wrist, the palm, the shoulder's yaw.
 
 The script moves the mocap target ``human_wrist``; the hand and forearm are the dynamic
-body ``human_arm``, held to the target by a soft weld inside ``mj_step`` (so it moves
-smoothly and is stopped by what it touches). The palm (site ``human_grip``, the front of
+body ``human_arm``, driven toward the target by force-bounded servos inside ``mj_step`` (so it
+moves smoothly, is stopped by what it touches and presses on it with at most the drive's bound). The palm (site ``human_grip``, the front of
 the fingers) sits at a fixed offset in the arm's wrist frame, and the forearm points from
 the shoulder to the wrist (a yaw about the vertical). The script plans palm poses (where
 the hand must hold a part or the gripper); this module turns them into wrist poses and
