@@ -205,6 +205,36 @@ class RewardConfig:
 
 
 @dataclass(frozen=True)
+class SSMConfig:
+    """Speed and separation monitoring (ISO/TS 15066:2016 §5.5.4; :mod:`hit_sim.ssm`, docs/ssm.md).
+
+    With ``enabled`` (or a system that monitors by itself: ``coexistence_ssm``, ``hit_ssm``) the
+    coexistence module's speed is the largest that keeps the separation at or above the
+    protective separation distance S_p, instead of the fixed 30 % slider. S_p and its violation
+    time are computed for every system either way (metrics ``ssm_violation_time``).
+    """
+
+    enabled: bool = _f(False, "the speed law sets the automated motion's speed for any system (the systems "
+                              "coexistence_ssm and hit_ssm monitor regardless)")
+    human_speed: str = _f("iso13855", "human speed toward the robot in S_h: iso13855 (1.6 m/s, ISO/TS 15066 "
+                                      "§5.5.4.2.3 when not monitored) or tracked (the keypoints' tracked velocity)",
+                          choices=("iso13855", "tracked"))
+    reaction_time: float = _f(2.0 / 30.0, "T_r [s]: one 30 Hz camera frame (a motion begins just after a frame) "
+                                          "plus one control tick until the set points change (chosen)", 0.0, 2.0)
+    detection_capability: float = _f(0.020, "d [m] of ISO 13855 C = 8 (d - 14 mm) for 14 < d <= 40 mm: what the "
+                                            "hand/forearm geoms can miss of the body, about a finger (chosen)",
+                                     0.014, 0.040)
+    sigma_k: float = _f(3.0, "Z_d = sigma_k times the largest position std of a tracked keypoint (chosen)",
+                        0.0, 10.0)
+    robot_uncertainty: float = _f(3e-5, "Z_r [m]: UR5e pose repeatability +-0.03 mm (UR5e datasheet)", 0.0, 0.1)
+    max_tcp_speed: float = _f(1.0, "ceiling of the speed law [m/s] (UR5e datasheet TCP speed)", 0.01, 1.0)
+    crawl_speed: float = _f(0.01, "below this allowed TCP speed [m/s] the monitor issues a protective stop "
+                                  "(chosen)", 0.0, 0.5)
+    resume_margin: float = _f(0.05, "hysteresis: a stop ends once the separation exceeds S_p at the crawl speed "
+                                    "by this [m] (chosen)", 0.0, 1.0)
+
+
+@dataclass(frozen=True)
 class Scenario:
     """One trial: scene, subject, hidden sequence, system, parameters, seed."""
 
@@ -220,3 +250,4 @@ class Scenario:
     insertion: InsertionConfig = field(default_factory=InsertionConfig)
     output: OutputConfig = field(default_factory=OutputConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)
+    ssm: SSMConfig = field(default_factory=SSMConfig)

@@ -118,6 +118,9 @@ class MetricsAccumulator:
         self.max_human_contact_force = 0.0  # [N]
         self.t_last_assembly: float | None = None
         self.n_assembled = 0
+        self.ssm_violation_time = 0.0  # [s]
+        self._automated_speed_sum = 0.0  # [m/s] summed over the automated ticks
+        self._automated_ticks = 0
 
     # -- every physics step while the human guides ---------------------------------
     def add_guidance(self, force: np.ndarray, hold_velocity: np.ndarray) -> None:
@@ -143,6 +146,15 @@ class MetricsAccumulator:
         """A tick's largest robot-part and robot-human contact forces [N] (over its physics steps)."""
         self.max_part_force = max(self.max_part_force, part_force)
         self.max_human_contact_force = max(self.max_human_contact_force, human_contact_force)
+
+    def add_ssm(self, violation: bool, tcp_speed: float, dt_tick: float, *, automated: bool) -> None:
+        """A tick of the separation monitor: whether the separation fell short of S_p while the robot
+        moved toward the person (counted while the human coexists), and the TCP speed [m/s]."""
+        if violation:
+            self.ssm_violation_time += dt_tick
+        if automated:
+            self._automated_speed_sum += tcp_speed
+            self._automated_ticks += 1
 
     def add_path(self, step_len: float, *, guided: bool, automated: bool) -> None:
         """TCP path [m] of one tick, charged to guidance or to the coexistence module."""
@@ -177,7 +189,7 @@ class MetricsAccumulator:
     def finish(self, *, system: str, subject: str, seed: int, task_sequence: tuple[int, ...],
                time_limit: float, termination: str, duration: float, ticks: int, n_assembled: int,
                push_attempts: int, failed_pushes: int, adjustments: int, ik_failures: int,
-               trace: dict[str, np.ndarray], protective_stops: int = 0) -> dict[str, Any]:
+               trace: dict[str, np.ndarray], protective_stops: int = 0, ssm_stops: int = 0) -> dict[str, Any]:
         """The ``metrics.json`` record (JSON-serialisable); the accuracies come from ``trace``."""
         if termination not in (*TERMINATIONS, RUNNING, STOPPED):
             raise ValueError(f"termination must be one of {(*TERMINATIONS, RUNNING, STOPPED)}, got {termination!r}")
@@ -204,6 +216,10 @@ class MetricsAccumulator:
             "max_part_force": float(self.max_part_force),
             "max_human_contact_force": float(self.max_human_contact_force),
             "protective_stops": int(protective_stops),
+            "ssm_violation_time": float(self.ssm_violation_time),
+            "ssm_stops": int(ssm_stops),
+            "automated_tcp_speed": (self._automated_speed_sum / self._automated_ticks
+                                    if self.has_coexistence and self._automated_ticks else None),
             "ik_failures": int(ik_failures),
             "termination": termination,
             "sim_time": duration,

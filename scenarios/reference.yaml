@@ -178,3 +178,23 @@ reward:
   separation: 1.0
   # separation below which the separation cost applies [m] (chosen) [float; 0.0 <= value <= 2.0]
   separation_margin: 0.1
+# Speed and separation monitoring (ISO/TS 15066:2016 §5.5.4; :mod:`hit_sim.ssm`, docs/ssm.md).
+ssm:
+  # the speed law sets the automated motion's speed for any system (the systems coexistence_ssm and hit_ssm monitor regardless) [true/false]
+  enabled: false
+  # human speed toward the robot in S_h: iso13855 (1.6 m/s, ISO/TS 15066 §5.5.4.2.3 when not monitored) or tracked (the keypoints' tracked velocity) [string; one of iso13855, tracked]
+  human_speed: iso13855
+  # T_r [s]: one 30 Hz camera frame (a motion begins just after a frame) plus one control tick until the set points change (chosen) [float; 0.0 <= value <= 2.0]
+  reaction_time: 0.06666666666666667
+  # d [m] of ISO 13855 C = 8 (d - 14 mm) for 14 < d <= 40 mm: what the hand/forearm geoms can miss of the body, about a finger (chosen) [float; 0.014 <= value <= 0.04]
+  detection_capability: 0.02
+  # Z_d = sigma_k times the largest position std of a tracked keypoint (chosen) [float; 0.0 <= value <= 10.0]
+  sigma_k: 3.0
+  # Z_r [m]: UR5e pose repeatability +-0.03 mm (UR5e datasheet) [float; 0.0 <= value <= 0.1]
+  robot_uncertainty: 3.0e-05
+  # ceiling of the speed law [m/s] (UR5e datasheet TCP speed) [float; 0.01 <= value <= 1.0]
+  max_tcp_speed: 1.0
+  # below this allowed TCP speed [m/s] the monitor issues a protective stop (chosen) [float; 0.0 <= value <= 0.5]
+  crawl_speed: 0.01
+  # hysteresis: a stop ends once the separation exceeds S_p at the crawl speed by this [m] (chosen) [float; 0.0 <= value <= 1.0]
+  resume_margin: 0.05

@@ -21,6 +21,10 @@ REPO = Path(__file__).resolve().parents[1]
 STORE = Path(__file__).with_name("fingerprints.json")
 CASES = (("hit", 0, "s1"), ("hit", 3, "s4"), ("coexistence", 1, "s2"), ("cooperation", 2, "s5"))
 TIME_LIMIT = 20.0  # [s] long enough for reaches, a push and guidance
+# Keys added after the store was written (issue 18, speed and separation monitoring): new records
+# the stored trials lack; every stored key must still match to the bit.
+ADDED_METRICS = {"ssm_violation_time", "ssm_stops", "automated_tcp_speed"}
+ADDED_TRACE = {"separation", "ssm_sp", "tcp_speed"}
 
 
 def fingerprint(system: str, seed: int, subject: str) -> dict:
@@ -43,9 +47,10 @@ def test_trial_matches_its_fingerprint(case: tuple[str, int, str]) -> None:
     stored = json.loads(STORE.read_text())[_key(case)]
     now = json.loads(json.dumps(fingerprint(*case)))  # the JSON round trip the store went through
     changed = [k for k in stored["trace"] if stored["trace"][k] != now["trace"].get(k)]
-    assert now["metrics"] == stored["metrics"]
+    assert {k: v for k, v in now["metrics"].items() if k not in ADDED_METRICS - stored["metrics"].keys()} \
+        == stored["metrics"]
     assert not changed, f"trace arrays changed: {changed}"
-    assert now["trace"].keys() == stored["trace"].keys()
+    assert now["trace"].keys() - ADDED_TRACE == stored["trace"].keys() - ADDED_TRACE
 
 
 if __name__ == "__main__":

@@ -48,6 +48,7 @@ from hit_sim.human.agent import RobotView
 from hit_sim.metrics import MetricsAccumulator
 from hit_sim.monitors import human_robot_contact, separation
 from hit_sim.robot.controller import apply_joint_velocities, ramp_rates
+from hit_sim.ssm import MonitorState, SpeedSeparationMonitor, closest_points, keypoints_from_wrist, speed_share
 from hit_sim.trace import TraceRecorder
 from hit_sim.vec import norm
 from hit_sim.world import World, build_world
@@ -115,6 +116,12 @@ class CellEnv:
         self.insertion_rules = InsertionHook(w)
         self.contact = ContactForceHook(w)
         self.press = PressHook(w, self.push)
+        # Speed and separation monitoring: evaluated every tick for every system (its metrics), in
+        # charge of the automated motion's speed where the system or the scenario asks for it.
+        self.ssm = SpeedSeparationMonitor(self.scenario.ssm)
+        self.ssm_active = bool(self.scenario.ssm.enabled or getattr(cls, "speed_monitoring", False))
+        self._jac_point = np.zeros((3, w.model.nv))
+        self._jac_tcp = np.zeros((3, w.model.nv))
         # Order matters after each substep: the guidance's work, then the insertion rules (which may
         # latch a part), then the push's force test, the guided press's bound, then the contact forces (whose protective stop
         # overrides any set point).
@@ -217,7 +224,13 @@ class CellEnv:
         d = w.data
         cmd = action.command
         q = d.qpos[w.arm.qpos]
+        t_ssm = time.perf_counter()
+        law = self.ssm_active and action.mode != C.COOPERATION_MODE and cmd.speed_scale is None
+        st = self._ssm_state = self._monitor(law)
+        ssm_elapsed = time.perf_counter() - t_ssm
         scale = cmd.speed_scale or w.coexistence_share
+        if law and not st.stopped:
+            scale = speed_share(st.allowed)  # the speed law instead of the fixed 30 % slider
         if scale != w.controller.speed_scale:
             w.controller.set_speed_scale(scale)
         if cmd.target is not None:
@@ -235,7 +248,8 @@ class CellEnv:
             self._switch_tick = self.tick
         if self.tick - self._switch_tick < window:
             qdot = np.mean(self._qdot_hist, axis=0)
-        if self.contact.stopped(d.time):
+        if self.contact.stopped(d.time) or (law and st.stopped):
+            # A protective stop (a contact force, or the separation monitor): the set points zeroed.
             apply_joint_velocities(d, w.arm, np.zeros(6))
         elif action.mode == C.COOPERATION_MODE:
             # Guided: the admittance's set points at once (its loop is not stable behind the ramp's
@@ -250,6 +264,25 @@ class CellEnv:
         self.push.begin_tick(cmd, self.tick * self.dt_tick)
         self.press.begin_tick(action.mode, self._tcp)
         self.timer.lap("control")
+        self.timer.move(ssm_elapsed, "control", "ssm")
+
+    def _monitor(self, in_charge: bool) -> MonitorState:
+        """The separation monitor at the tick's state: the closest human-robot pair (every human
+        geom, every robot geom), the velocity of the robot's closest point and of the TCP, the
+        person's tracked keypoints (the wrist's Kalman estimate)."""
+        w = self.world
+        m, d, idx = w.model, w.data, w.index
+        query = closest_points(m, d, idx.human_geoms, idx.robot_geoms, idx.human_rbound, idx.robot_rbound)
+        if query.robot_geom >= 0:
+            mujoco.mj_jac(m, d, self._jac_point, None, query.robot_point, int(m.geom_bodyid[query.robot_geom]))
+            v_point = self._jac_point @ d.qvel
+        else:
+            v_point = np.zeros(3)
+        mujoco.mj_jacSite(m, d, self._jac_tcp, None, idx.tcp_site)
+        tcp_speed = norm(self._jac_tcp @ d.qvel)
+        est = self._est
+        keypoints = keypoints_from_wrist(est.position, est.velocity, est.position_cov, est.valid)
+        return self.ssm.update(query, keypoints, v_point, tcp_speed, in_charge=in_charge)
 
     # -- record ----------------------------------------------------------------------
     def _record_tick(self, action: RobotAction) -> None:
@@ -260,7 +293,8 @@ class CellEnv:
             t=self.tick * self.dt_tick, wrist_true=d.xpos[w.human.hand_body].copy(), wrist_tracked=self._wrist,
             tcp=self._tcp, gt_low=w.human.gt_low, gt_high=w.human.gt_high, p_low=w.tracker.low_posterior,
             p_high=self._p_high, mode=action.mode, ft_force=self._f_ext, qpos=d.qpos.copy(),
-            mocap_pos=d.mocap_pos.copy(), mocap_quat=d.mocap_quat.copy())
+            mocap_pos=d.mocap_pos.copy(), mocap_quat=d.mocap_quat.copy(), separation=self._ssm_state.separation,
+            ssm_sp=self._ssm_state.sp, tcp_speed=self._ssm_state.tcp_speed)
         # Separation and unintended contacts count while the human means to coexist: reaching
         # for and holding the gripper is contact by design.
         acc = self.metrics_acc
@@ -268,6 +302,8 @@ class CellEnv:
         if coexisting:
             acc.add_separation(separation(m, d, w.index, cap=acc.separation_cap()))
         acc.add_contact_state(human_robot_contact(m, d, w.index), coexisting)
+        acc.add_ssm(self._ssm_state.violation and coexisting, self._ssm_state.tcp_speed, self.dt_tick,
+                    automated=action.mode != C.COOPERATION_MODE and w.system_cls.has_coexistence)
         self.timer.lap("logging")
 
     def _record_after(self, action: RobotAction) -> None:
@@ -345,6 +381,7 @@ class CellEnv:
             ticks=self.tick + 1, n_assembled=sum(w.insertion.assembled), push_attempts=len(events),
             failed_pushes=sum(1 for e in events if not e.success), adjustments=int(sum(w.human.adjustments)),
             ik_failures=w.controller.ik_failures, protective_stops=self.contact.protective_stops,
+            ssm_stops=self.ssm.stops,
             trace=self.trace() if trace is None else trace)
 
     def _check_end(self, action: RobotAction) -> bool:

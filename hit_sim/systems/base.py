@@ -43,6 +43,9 @@ class System:
     guidance = "none"  # how the human may use the robot: none | recovery | always
     has_coexistence = True
     has_cooperation = False
+    # Speed and separation monitoring sets the coexistence module's speed (hit_sim.ssm), instead of
+    # the fixed 30 % slider; a scenario's ssm.enabled turns it on for any system.
+    speed_monitoring = False
 
     def __init__(self, ctx: SystemContext) -> None:
         self.ctx = ctx

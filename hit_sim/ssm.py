@@ -1,0 +1,419 @@
+"""Speed and separation monitoring (SSM), ISO/TS 15066:2016 §5.5.4.
+
+The protective separation distance (ISO/TS 15066 Eq. 1, constant speeds over the interval)
+
+    S_p = S_h + S_r + S_s + C + Z_d + Z_r
+    S_h = v_h (T_r + T_s)     the person's approach while the robot reacts and stops
+    S_r = v_r T_r             the robot's approach while it reacts
+    S_s                       the robot's stopping distance at its speed
+    C                         intrusion distance (ISO 13855)
+    Z_d                       the person's position uncertainty (the tracked keypoints' covariance)
+    Z_r                       the robot's position uncertainty
+
+is computed by :func:`protective_separation` from a set of tracked keypoints
+(:class:`Keypoints`: positions (k, 3), velocities (k, 3), covariances (k, 3, 3)) and the
+separation between a set of human geoms and the robot's (:func:`closest_points`), so a
+body with more keypoints and geoms plugs in unchanged. :func:`allowed_speed` inverts
+S_p for the robot's speed (S_p is quadratic in it: T_s and S_s come from the measured
+stop, :data:`RAMP_STOP`), and :class:`SpeedSeparationMonitor` turns it into the
+coexistence module's speed limit with a protective stop and hysteresis.
+:func:`measure_stopping` runs the simulated arm's own controlled stop (docs/ssm.md).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import mujoco
+import numpy as np
+
+from hit_sim import constants as C
+from hit_sim._kernels import min_sphere_gap
+from hit_sim.config import SSMConfig
+from hit_sim.errors import ConfigError
+from hit_sim.robot.controller import ArmIndices, apply_joint_velocities, ramp_rates
+
+# ISO/TS 15066:2016 §5.5.4.2.3 (after ISO 13855:2010 §6.2.3, K = 1600 mm/s): the speed of a person
+# whose speed is not monitored, in the direction that reduces the separation most. (ISO 13855
+# takes K = 2000 mm/s for hand/arm approach within 500 mm; 1.6 m/s is what ISO/TS 15066 names.)
+ISO_HUMAN_SPEED = 1.6  # [m/s]
+# ISO 13855:2010 §6.2.3, C = 8 (d - 14 mm) for a detection capability 14 mm < d <= 40 mm.
+ISO13855_C_SLOPE = 8.0  # [-]
+ISO13855_C_D0 = 0.014  # [m]
+# The separation query looks this far (the work cell is about 1.5 m across); farther is reported as it.
+SEPARATION_HORIZON = 3.0  # [m]
+# A robot point moves "toward the person" faster than this (chosen: above the servo's creep at rest).
+TOWARD_SPEED = 0.005  # [m/s]
+# The speed law's limit is rounded down to this step, so the controller caches a bounded set of
+# joint-speed limits (chosen: 1 % of the UR5e's 1 m/s).
+SPEED_STEP = 0.01  # [m/s]
+
+
+@dataclass(frozen=True)
+class StoppingModel:
+    """Stopping time and distance of the arm at TCP speed ``v`` [m/s], fitted to a measurement.
+
+    ``T_s(v) = time_offset + v / decel``, ``S_s(v) = distance_offset_s v + v**2 / (2 decel)``:
+    a constant deceleration ``decel`` [m/s^2] after a delay (``time_offset`` [s],
+    ``distance_offset_s`` [s]: the distance covered at the initial speed before the ramp bites).
+    """
+
+    decel: float  # [m/s^2]
+    time_offset: float  # [s]
+    distance_offset_s: float  # [s]
+    source: str = ""
+
+    def time(self, v: float) -> float:
+        """T_s [s] from TCP speed ``v`` [m/s]."""
+        return self.time_offset + v / self.decel
+
+    def distance(self, v: float) -> float:
+        """S_s [m] from TCP speed ``v`` [m/s]."""
+        return self.distance_offset_s * v + v * v / (2.0 * self.decel)
+
+
+# The simulated arm's controlled stop: the set points ramp to zero at URScript's default
+# accelerations (1.4 rad/s^2 per joint, 1.2 m/s^2 at the TCP; hit_sim.robot.controller.ramp_rates),
+# the way the speed law slows the arm. Fitted to measure_stopping(STOP_SPEEDS) on the home pose
+# (docs/ssm.md table; tests/test_ssm.py re-measures it).
+RAMP_STOP = StoppingModel(decel=0.745, time_offset=0.009, distance_offset_s=0.042,
+                          source="measure_stopping, ramp to zero at URScript accelerations (docs/ssm.md)")
+STOP_SPEEDS = (0.075, 0.25, 0.5, 0.75, 1.0)  # [m/s] TCP speeds of the measurement
+
+
+class Keypoints(NamedTuple):
+    """Tracked keypoints of the person, world frame (k of them; the wrist alone for now)."""
+
+    positions: np.ndarray  # (k, 3) [m]
+    velocities: np.ndarray  # (k, 3) [m/s]
+    covariances: np.ndarray  # (k, 3, 3) [m^2]
+    valid: np.ndarray  # (k,) bool: the keypoint has been tracked
+
+
+def keypoints_from_wrist(position: np.ndarray, velocity: np.ndarray, covariance: np.ndarray,
+                         valid: bool) -> Keypoints:
+    """The tracked right wrist (the perception's Kalman estimate) as a one-keypoint set."""
+    return Keypoints(np.asarray(position, float).reshape(1, 3), np.asarray(velocity, float).reshape(1, 3),
+                     np.asarray(covariance, float).reshape(1, 3, 3), np.array([bool(valid)]))
+
+
+class SeparationQuery(NamedTuple):
+    """The closest human-robot pair: distance [m] and the two points (3,) [m] (world frame)."""
+
+    distance: float
+    human_point: np.ndarray
+    robot_point: np.ndarray
+    robot_geom: int  # -1 where nothing lay within the horizon
+
+
+def closest_points(model: mujoco.MjModel, data: mujoco.MjData, human_geoms: np.ndarray, robot_geoms: np.ndarray,
+                   human_rbound: np.ndarray, robot_rbound: np.ndarray,
+                   horizon: float = SEPARATION_HORIZON) -> SeparationQuery:
+    """Smallest distance between geoms ``human_geoms`` (h,) and ``robot_geoms`` (r,) with its points.
+
+    The bounding-sphere pruning of :func:`hit_sim.monitors.min_distance`: pairs in the order of
+    their sphere gap, stopping at the first whose gap is no smaller than the best distance.
+    ``horizon`` [m] is returned (points NaN) when no pair is closer.
+    """
+    best, pair = horizon, (-1, -1)
+    nan = np.full(3, np.nan)
+    if min_sphere_gap(data.geom_xpos, human_geoms, robot_geoms, human_rbound, robot_rbound) >= best:
+        return SeparationQuery(best, nan, nan, -1)
+    hx = data.geom_xpos[human_geoms]
+    rx = data.geom_xpos[robot_geoms]
+    lower = np.linalg.norm(hx[:, None, :] - rx[None, :, :], axis=2)
+    lower -= human_rbound[:, None]
+    lower -= robot_rbound[None, :]
+    fromto = np.zeros(6)
+    best_fromto = np.full(6, np.nan)
+    n_r = len(robot_geoms)
+    for flat in np.argsort(lower, axis=None):
+        i, j = divmod(int(flat), n_r)
+        if lower[i, j] >= best:
+            break
+        dist = mujoco.mj_geomDistance(model, data, int(human_geoms[i]), int(robot_geoms[j]), best, fromto)
+        if dist < best:
+            best, pair = dist, (i, j)
+            best_fromto[:] = fromto
+    if pair[0] < 0:
+        return SeparationQuery(best, nan, nan, -1)
+    return SeparationQuery(float(best), best_fromto[:3].copy(), best_fromto[3:].copy(), int(robot_geoms[pair[1]]))
+
+
+def intrusion_distance(detection_capability: float) -> float:
+    """ISO 13855 C [m] for a detection capability ``d`` [m], 14 mm < d <= 40 mm: 8 (d - 14 mm)."""
+    if not 0.014 <= detection_capability <= 0.040:
+        raise ConfigError(f"detection_capability must be in [0.014, 0.040] m (ISO 13855 C = 8 (d - 14 mm)), "
+                          f"got {detection_capability}")
+    return ISO13855_C_SLOPE * (detection_capability - ISO13855_C_D0)
+
+
+def position_uncertainty(keypoints: Keypoints, sigma_k: float) -> float:
+    """Z_d [m]: ``sigma_k`` times the largest position std (the covariance's largest eigenvalue's
+    root) over the tracked keypoints; 0 where none is tracked."""
+    cov = keypoints.covariances[keypoints.valid]
+    if not len(cov):
+        return 0.0
+    return sigma_k * math.sqrt(max(0.0, float(np.max(np.linalg.eigvalsh(cov)))))
+
+
+def human_approach_speed(keypoints: Keypoints, robot_point: np.ndarray, mode: str) -> float:
+    """v_h [m/s]: 1.6 m/s (``iso13855``), or the largest tracked keypoint speed toward ``robot_point``
+    (3,) [m] (``tracked``; 1.6 m/s while no keypoint is tracked or the point is unknown)."""
+    if mode == "iso13855":
+        return ISO_HUMAN_SPEED
+    if mode != "tracked":
+        raise ConfigError(f"human_speed must be iso13855 or tracked, got {mode!r}")
+    ok = keypoints.valid
+    if not ok.any() or not np.all(np.isfinite(robot_point)):
+        return ISO_HUMAN_SPEED
+    d = robot_point - keypoints.positions[ok]
+    u = d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
+    return max(0.0, float(np.max(np.sum(keypoints.velocities[ok] * u, axis=1))))
+
+
+class SeparationBudget(NamedTuple):
+    """The terms of S_p [m] (ISO/TS 15066 §5.5.4.2.3) and their sum."""
+
+    s_h: float
+    s_r: float
+    s_s: float
+    c: float
+    z_d: float
+    z_r: float
+
+    @property
+    def total(self) -> float:
+        return self.s_h + self.s_r + self.s_s + self.c + self.z_d + self.z_r
+
+
+def protective_separation(v_h: float, v_r: float, robot_speed: float, reaction_time: float,
+                          stopping: StoppingModel, c: float, z_d: float, z_r: float) -> SeparationBudget:
+    """S_p's terms for human speed ``v_h`` and robot speed ``v_r`` toward each other [m/s], the robot's
+    TCP speed ``robot_speed`` [m/s] (its stop), reaction time ``reaction_time`` [s]."""
+    t_s = stopping.time(robot_speed)
+    return SeparationBudget(v_h * (reaction_time + t_s), v_r * reaction_time, stopping.distance(robot_speed),
+                            c, z_d, z_r)
+
+
+def allowed_speed(separation: float, v_h: float, reaction_time: float, stopping: StoppingModel, c: float,
+                  z_d: float, z_r: float, v_max: float) -> float:
+    """The largest TCP speed v [m/s] in [0, ``v_max``] with S_p(v) <= ``separation`` [m], where the robot
+    moves at v toward the person (the worst direction): S_p(v) = a + b v + q v^2 with
+    a = v_h (T_r + t0) + C + Z_d + Z_r, b = v_h / decel + T_r + d0, q = 1 / (2 decel); -1 when even
+    v = 0 violates S_p (the protective stop's case)."""
+    a = v_h * (reaction_time + stopping.time_offset) + c + z_d + z_r
+    b = v_h / stopping.decel + reaction_time + stopping.distance_offset_s
+    q = 1.0 / (2.0 * stopping.decel)
+    room = separation - a
+    if room < 0.0:
+        return -1.0
+    v = 2.0 * room / (b + math.sqrt(b * b + 4.0 * q * room))  # the positive root, cancellation-free
+    return min(v, v_max)
+
+
+class MonitorState(NamedTuple):
+    """One tick of the monitor."""
+
+    separation: float  # [m]
+    sp: float  # [m] S_p at the robot's present speed and approach
+    allowed: float  # [m/s] the speed law's TCP limit (0 while stopped)
+    stopped: bool  # the protective stop holds
+    violation: bool  # separation < S_p while the robot moved toward the person
+    tcp_speed: float  # [m/s]
+
+
+class SpeedSeparationMonitor:
+    """S_p each tick, the speed law and the protective stop with hysteresis.
+
+    The stop begins when even ``cfg.crawl_speed`` would violate S_p; it ends once the separation
+    exceeds S_p at the crawl speed by ``cfg.resume_margin`` [m].
+
+    Args:
+        cfg: the scenario's ``ssm`` section.
+        stopping: the arm's measured stop (T_s, S_s).
+    """
+
+    def __init__(self, cfg: SSMConfig, stopping: StoppingModel = RAMP_STOP) -> None:
+        self.cfg = cfg
+        self.stopping = stopping
+        self.c = intrusion_distance(cfg.detection_capability)
+        self.stopped = False
+        self.stops = 0
+
+    def sp_at(self, v: float, v_h: float, z_d: float) -> float:
+        """S_p [m] with the robot at TCP speed ``v`` [m/s] toward the person."""
+        cfg = self.cfg
+        return protective_separation(v_h, v, v, cfg.reaction_time, self.stopping, self.c, z_d,
+                                     cfg.robot_uncertainty).total
+
+    def update(self, query: SeparationQuery, keypoints: Keypoints, robot_point_velocity: np.ndarray,
+               tcp_speed: float, *, in_charge: bool = True) -> MonitorState:
+        """One tick: ``query`` the separation, ``keypoints`` the person's tracks,
+        ``robot_point_velocity`` (3,) [m/s] of the robot's closest point, ``tcp_speed`` [m/s].
+
+        ``in_charge``: the speed law limits the robot this tick (the automated motion of a monitored
+        system); otherwise S_p and the violation are evaluated and any stop is released uncounted.
+        """
+        cfg = self.cfg
+        v_h = human_approach_speed(keypoints, query.robot_point, cfg.human_speed)
+        z_d = position_uncertainty(keypoints, cfg.sigma_k)
+        toward = query.human_point - query.robot_point
+        dist = float(np.linalg.norm(toward))
+        v_r = max(0.0, float(robot_point_velocity @ toward) / dist) if dist > 1e-9 and np.isfinite(dist) else 0.0
+        sp = protective_separation(v_h, v_r, tcp_speed, cfg.reaction_time, self.stopping, self.c, z_d,
+                                   cfg.robot_uncertainty).total
+        sep = query.distance
+        violation = sep < sp and v_r > TOWARD_SPEED
+        v = allowed_speed(sep, v_h, cfg.reaction_time, self.stopping, self.c, z_d, cfg.robot_uncertainty,
+                          cfg.max_tcp_speed)
+        if not in_charge:
+            self.stopped = False
+        elif self.stopped:
+            if sep >= self.sp_at(cfg.crawl_speed, v_h, z_d) + cfg.resume_margin:
+                self.stopped = False
+        elif v < cfg.crawl_speed:
+            self.stopped = True
+            self.stops += 1
+        allowed = 0.0 if self.stopped else max(v, cfg.crawl_speed)
+        return MonitorState(sep, sp, allowed, self.stopped, violation, tcp_speed)
+
+
+def speed_share(allowed_mps: float) -> float:
+    """The controller's speed scale (share of the UR5e's 1 m/s) for a TCP limit [m/s], rounded down to
+    ``SPEED_STEP`` (at least one step)."""
+    steps = max(1, math.floor(allowed_mps / SPEED_STEP + 1e-9))
+    return min(1.0, steps * SPEED_STEP / C.UR5E_MAX_TCP_SPEED)
+
+
+# --------------------------------------------------------------------------------------------
+# The stopping measurement
+# --------------------------------------------------------------------------------------------
+class StopMeasurement(NamedTuple):
+    """One stop from a steady speed: how long and how far."""
+
+    speed: float  # initial speed: TCP [m/s] or joint [rad/s]
+    time: float  # [s] until the speed fell below the rest threshold
+    tcp_distance: float  # [m] TCP path during the stop
+    joint_distance: np.ndarray  # (6,) [rad] per joint
+
+
+# The arm counts as stopped below these (chosen: a tenth of a percent of the maxima).
+REST_TCP_SPEED = 1e-3  # [m/s]
+REST_JOINT_SPEED = 3e-3  # [rad/s]
+# UR's published stop data (UR5 CB3 user manual, Appendix A, stop category 0, full extension,
+# full speed and payload): joint -> (angle [rad], time [s]).
+UR5_CB3_CAT0 = {"base": (0.31, 0.244), "shoulder": (0.70, 0.530), "elbow": (0.22, 0.164)}
+# Full extension, as UR's measurement: the arm straight out horizontally (chosen pose).
+FULL_EXTENSION_Q = np.array([0.0, 0.0, 0.0, -math.pi / 2, 0.0, 0.0])
+
+
+def _robot() -> tuple[mujoco.MjModel, mujoco.MjData, ArmIndices]:
+    """The UR5e + Hand-E alone (gravity on, compensated by the actuators), at the trial's 2 ms step."""
+    model = mujoco.MjModel.from_xml_path(str(C.ROBOT_XML))
+    model.opt.timestep = C.PHYSICS_DT
+    return model, mujoco.MjData(model), ArmIndices.from_model(model)
+
+
+def measure_stop(q0: np.ndarray, qdot0: np.ndarray, *, kind: str = "ramp", max_time: float = 5.0) -> StopMeasurement:
+    """Run the simulated arm (``ur5e_handE.xml``) from joints ``q0`` (6,) [rad] moving steadily at
+    ``qdot0`` (6,) [rad/s] into a stop, and measure it.
+
+    ``kind`` ``ramp``: the set points ramp to zero as the cell ramps them every 30 Hz tick
+    (:func:`hit_sim.robot.controller.ramp_rates`, URScript's 1.4 rad/s^2 and 1.2 m/s^2);
+    ``step``: the set points zeroed at once (the protective stop), the servos brake within their
+    torque limits.
+    """
+    if kind not in ("ramp", "step"):
+        raise ConfigError(f"kind must be ramp or step, got {kind!r}")
+    model, data, arm = _robot()
+    data.qpos[arm.qpos] = q0
+    data.qvel[arm.qvel] = qdot0
+    data.act[arm.act] = qdot0
+    mujoco.mj_forward(model, data)
+    tcp_site = model.site(C.TCP_SITE).id
+    jac = np.zeros((3, model.nv))
+    tick_steps = round(1.0 / (C.TRACKING_HZ * C.PHYSICS_DT))
+    tcp_prev = data.site_xpos[tcp_site].copy()
+    q_start = data.qpos[arm.qpos].copy()
+    path = 0.0
+    speed0 = float(np.linalg.norm(qdot0))
+    n = int(max_time / C.PHYSICS_DT)
+    if kind == "step":
+        apply_joint_velocities(data, arm, np.zeros(6))
+    for k in range(n):
+        if kind == "ramp" and k % tick_steps == 0:
+            mujoco.mj_jacSite(model, data, jac, None, tcp_site)
+            data.ctrl[arm.actuators] = ramp_rates(np.zeros(6), data.act[arm.act], jac[:, arm.qvel],
+                                                  tick_steps * C.PHYSICS_DT)
+        mujoco.mj_step(model, data)
+        tcp = data.site_xpos[tcp_site].copy()
+        path += float(np.linalg.norm(tcp - tcp_prev))
+        tcp_prev = tcp
+        mujoco.mj_jacSite(model, data, jac, None, tcp_site)
+        v_tcp = float(np.linalg.norm(jac @ data.qvel))
+        if v_tcp < REST_TCP_SPEED and np.max(np.abs(data.qvel[arm.qvel])) < REST_JOINT_SPEED:
+            break
+    return StopMeasurement(speed0, float(data.time), path, np.abs(data.qpos[arm.qpos] - q_start))
+
+
+def tcp_stop(speed: float, *, kind: str = "ramp", direction: np.ndarray | None = None) -> StopMeasurement:
+    """A stop from TCP ``speed`` [m/s] at the home pose, moving along ``direction`` (3,) (default +y,
+    toward the person's side of the table); ``speed`` in the result is the TCP speed."""
+    model, data, arm = _robot()
+    mujoco.mj_resetDataKeyframe(model, data, model.key(C.HOME_KEY).id)
+    mujoco.mj_forward(model, data)
+    jac = np.zeros((3, model.nv))
+    mujoco.mj_jacSite(model, data, jac, None, model.site(C.TCP_SITE).id)
+    u = np.array([0.0, 1.0, 0.0]) if direction is None else np.asarray(direction, float)
+    u = u / np.linalg.norm(u)
+    qdot = np.linalg.pinv(jac[:, arm.qvel]) @ (u * speed)  # the least-norm joint rates for it
+    m = measure_stop(data.qpos[arm.qpos].copy(), qdot, kind=kind)
+    return m._replace(speed=float(speed))
+
+
+def joint_stop(joint: int, speed: float = C.UR5E_MAX_JOINT_SPEED, *, kind: str = "ramp") -> StopMeasurement:
+    """A stop of joint ``joint`` (0 base, 1 shoulder, 2 elbow ...) alone from ``speed`` [rad/s], the arm at
+    full extension (UR's stopping-data pose)."""
+    qdot = np.zeros(6)
+    qdot[joint] = speed
+    m = measure_stop(FULL_EXTENSION_Q, qdot, kind=kind)
+    return m._replace(speed=float(speed))
+
+
+# Directions of the TCP stops: the six axes (the worst of them per speed enters the fit).
+STOP_DIRECTIONS = ((1.0, 0.0, 0.0), (-1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, -1.0, 0.0), (0.0, 0.0, 1.0),
+                   (0.0, 0.0, -1.0))
+
+
+def stopping_table(speeds: tuple[float, ...] = STOP_SPEEDS, *, kind: str = "ramp",
+                   directions: tuple[tuple[float, float, float], ...] = STOP_DIRECTIONS) -> list[StopMeasurement]:
+    """Per TCP speed [m/s], the worst stop over ``directions`` from the home pose: the longest time and
+    the longest TCP path (possibly of two directions), the joints' largest travel."""
+    rows = []
+    for v in speeds:
+        ms = [tcp_stop(v, kind=kind, direction=np.array(d)) for d in directions]
+        rows.append(StopMeasurement(float(v), max(m.time for m in ms), max(m.tcp_distance for m in ms),
+                                    np.max([m.joint_distance for m in ms], axis=0)))
+    return rows
+
+
+def fit_stopping(measurements: list[StopMeasurement], source: str = "") -> StoppingModel:
+    """Least-squares fit of :class:`StoppingModel` to TCP stops: T_s linear in v (its slope 1 / decel),
+    then S_s - v^2 / (2 decel) proportional to v."""
+    v = np.array([m.speed for m in measurements])
+    t = np.array([m.time for m in measurements])
+    s = np.array([m.tcp_distance for m in measurements])
+    slope, t0 = np.polyfit(v, t, 1)
+    decel = 1.0 / slope
+    d0 = float(np.linalg.lstsq(v[:, None], s - v * v / (2 * decel), rcond=None)[0][0])
+    return StoppingModel(float(decel), float(t0), d0, source)
+
+
+__all__ = ["ISO_HUMAN_SPEED", "RAMP_STOP", "STOP_SPEEDS", "UR5_CB3_CAT0", "Keypoints", "MonitorState",
+           "SeparationBudget", "SeparationQuery", "SpeedSeparationMonitor", "StopMeasurement", "StoppingModel",
+           "allowed_speed", "closest_points", "fit_stopping", "human_approach_speed", "intrusion_distance",
+           "joint_stop", "keypoints_from_wrist", "measure_stop", "position_uncertainty", "protective_separation",
+           "speed_share", "tcp_stop"]

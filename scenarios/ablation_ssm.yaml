@@ -1,0 +1,9 @@
+# Does speed and separation monitoring let coexistence and HIT match cooperation (paper §V's
+# claim, issue 18)? 5 systems x 5 subjects x 10 seeds = 250 trials.
+#   python -m hit_sim.sweep scenarios/ablation_ssm.yaml --out runs/ablation_ssm
+name: ablation_ssm
+base: hit.yaml
+grid:
+  system: [coexistence, cooperation, hit, coexistence_ssm, hit_ssm]
+  human.subject: [s1, s2, s3, s4, s5]
+seeds: {start: 0, count: 10}
