@@ -283,9 +283,59 @@ def trajectory_force_figure(trace: Mapping[str, Any],
     return fig, rec.result()
 
 
+def separation_figure(trace: Mapping[str, Any],
+                      metrics: Mapping[str, Any] | None = None) -> tuple[Figure, PlotData]:
+    """Speed and separation monitoring over one trial: the separation and S_p, and the TCP speed.
+
+    Args:
+        trace: needs ``t`` (n,), ``separation`` (n,) [m], ``ssm_sp`` (n,) [m], ``tcp_speed`` (n,)
+            [m/s], ``mode`` (n,).
+        metrics: optional; what ran goes into the title.
+
+    Returns:
+        The figure and the plotted data: ``separation``, ``ssm_sp``, ``tcp_speed`` (n,) and
+        ``short`` (n,) bool, the ticks whose separation fell short of S_p.
+    """
+    _require(trace, ("t", "separation", "ssm_sp", "tcp_speed", "mode"), "separation")
+    t = np.asarray(trace["t"], dtype=float)
+    sep = np.asarray(trace["separation"], dtype=float)
+    sp = np.asarray(trace["ssm_sp"], dtype=float)
+    speed = np.asarray(trace["tcp_speed"], dtype=float)
+    mode = np.asarray(trace["mode"]).astype(np.int64)
+    short = sep < sp
+    rec = _Recorder()
+    fig = _new_figure(9.0, 5.0)
+    ax_d = fig.add_subplot(2, 1, 1)
+    ax_v = fig.add_subplot(2, 1, 2, sharex=ax_d)
+    edges = _tick_edges(t)
+    for start, stop, m in _mode_runs(mode):
+        if m == 1:
+            for ax in (ax_d, ax_v):
+                ax.axvspan(edges[start], edges[stop], color=MODE_COLORS[1], alpha=0.15, lw=0)
+    ax_d.plot(t, sep, color="black", lw=1.0, label="separation")
+    ax_d.plot(t, sp, color="tab:red", lw=1.0, label="S_p (ISO/TS 15066)")
+    ax_d.fill_between(t, 0.0, 1.0, where=short, transform=ax_d.get_xaxis_transform(), color="tab:red",
+                      alpha=0.12, lw=0, label="separation < S_p")
+    ax_d.set_ylim(0.0, max(0.1, float(np.nanmax(np.minimum(np.maximum(sep, sp), 1.5))) * 1.05) if t.size else 1.0)
+    ax_d.set_ylabel("distance (m)")
+    ax_d.grid(alpha=0.3)
+    ax_d.legend(loc="upper right", fontsize="small")
+    ax_v.plot(t, speed, color=MODE_COLORS[0], lw=1.0, label="TCP speed")
+    ax_v.set_xlabel("time (s)")
+    ax_v.set_ylabel("speed (m/s)")
+    ax_v.grid(alpha=0.3)
+    ax_v.legend(loc="upper right", fontsize="small")
+    for key, value in (("separation", sep), ("ssm_sp", sp), ("tcp_speed", speed), ("short", short)):
+        rec.add(key, value)
+    ax_d.set_title("speed and separation monitoring (shaded blue: cooperation)", fontsize="medium")
+    if metrics:
+        fig.suptitle(_title(metrics), fontsize="medium")
+    return fig, rec.result()
+
+
 def write_trial_figures(trace: Mapping[str, np.ndarray], metrics: Mapping[str, Any],
                         out_dir: str | Path) -> list[Path]:
-    """Write ``tracking.png`` and ``trajectory_force.png`` for one trial.
+    """Write ``tracking.png``, ``trajectory_force.png`` and ``separation.png`` for one trial.
 
     Args:
         trace: the ``trace.npz`` contents (DESIGN.md).
@@ -298,8 +348,10 @@ def write_trial_figures(trace: Mapping[str, np.ndarray], metrics: Mapping[str, A
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
-    for name, make in (("tracking.png", tracking_figure),
-                       ("trajectory_force.png", trajectory_force_figure)):
+    makers = [("tracking.png", tracking_figure), ("trajectory_force.png", trajectory_force_figure)]
+    if all(k in trace for k in ("separation", "ssm_sp", "tcp_speed")):  # (traces written before issue 18 lack them)
+        makers.append(("separation.png", separation_figure))
+    for name, make in makers:
         fig, _ = make(trace, metrics)
         path = out / name
         fig.savefig(path, dpi=_DPI)

@@ -42,6 +42,7 @@ __all__ = [
     "PAIR_KEYS",
     "STUDY_METRICS",
     "SUMMARY_METRICS",
+    "EXTRA_SYSTEM_LABELS",
     "SYSTEM_LABELS",
     "MetricStats",
     "PairedDifference",
@@ -61,6 +62,7 @@ __all__ = [
     "summarize",
     "summary_latex",
     "summary_markdown",
+    "system_label",
     "t_quantile",
     "to_jsonable",
     "write_csv",
@@ -74,7 +76,8 @@ METRIC_ORDER: tuple[str, ...] = (
     "push_attempts", "failed_pushes", "adjustments", "tracking_accuracy_low",
     "tracking_accuracy_high", "majority_share_low", "majority_share_high", "tracking_delay_low",
     "tracking_missed_low", "tracking_delay_high", "tracking_missed_high", "min_separation",
-    "unintended_contacts", "max_part_force", "max_human_contact_force", "termination",
+    "unintended_contacts", "max_part_force", "max_human_contact_force", "ssm_violation_time", "ssm_stops",
+    "automated_tcp_speed", "termination",
 )
 
 # (metric key, column title, decimals) in the layout of the paper's Table I.
@@ -92,6 +95,16 @@ SYSTEM_LABELS: dict[str, str] = {
     "cooperation": "Cooperation Mode",
     "hit": "HIT System",
 }
+# Systems beyond the paper's three (issue 18): listed after them, under these labels.
+EXTRA_SYSTEM_LABELS: dict[str, str] = {
+    "coexistence_ssm": "Coexistence + SSM",
+    "hit_ssm": "HIT + SSM",
+}
+
+
+def system_label(system: str) -> str:
+    """A system's label in the summaries (its name where it has none)."""
+    return SYSTEM_LABELS.get(system) or EXTRA_SYSTEM_LABELS.get(system, system)
 
 
 # --------------------------------------------------------------------------
@@ -451,10 +464,17 @@ STUDY_METRICS: tuple[tuple[str, str, int], ...] = (
     ("tracking_gain_high", "Accuracy − baseline high", 3),
     ("tracking_delay_high", "Delay high (s)", 2),
     ("tracking_missed_high", "Missed changes high", 1),
+    ("min_separation", "Min separation (m)", 3),
+    ("ssm_violation_time", "S_p violation (s)", 2),
+    ("ssm_stops", "SSM stops", 1),
+    ("automated_tcp_speed", "Automated TCP speed (m/s)", 3),
 )
 
 # The paired comparisons of the study: (system, baseline); each difference is system − baseline.
-PAIRED_COMPARISONS: tuple[tuple[str, str], ...] = (("hit", "coexistence"), ("hit", "cooperation"))
+PAIRED_COMPARISONS: tuple[tuple[str, str], ...] = (("hit", "coexistence"), ("hit", "cooperation"),
+                                                   # issue 18: does monitoring reach cooperation's time?
+                                                   ("coexistence_ssm", "coexistence"), ("hit_ssm", "hit"),
+                                                   ("coexistence_ssm", "cooperation"), ("hit_ssm", "cooperation"))
 # What pairs two trials of different systems: the same person, task order and draws (DESIGN.md).
 PAIR_KEYS: tuple[str, ...] = ("subject", "seed")
 # The metrics whose paired differences the summary gives.
@@ -517,7 +537,7 @@ def summarize(rows: Sequence[Mapping[str, Any]]) -> list[SystemSummary]:
         for r in clean:
             end = str(r.get("termination") or "unknown")
             ends[end] = ends.get(end, 0) + 1
-        out.append(SystemSummary(system, SYSTEM_LABELS.get(system, system), len(mine),
+        out.append(SystemSummary(system, system_label(system), len(mine),
                                  len(mine) - len(clean), stats, ends))
     return out
 
@@ -679,7 +699,7 @@ def _block_lines(rows: Sequence[Mapping[str, Any]], level: str, *, table_one: bo
     if differences:
         lines += [f"{level} Paired differences (pairs share subject and seed)", ""]
         head = ["Comparison", "Pairs", *(t for _, t, _ in DIFFERENCE_METRICS)]
-        body = [[f"{SYSTEM_LABELS.get(d.system, d.system)} − {SYSTEM_LABELS.get(d.baseline, d.baseline)}",
+        body = [[f"{system_label(d.system)} − {system_label(d.baseline)}",
                  str(d.pairs), *(_interval_cell(d.stats[k], dec) for k, _, dec in DIFFERENCE_METRICS)]
                 for d in differences]
         lines += [*_table(head, body), "",

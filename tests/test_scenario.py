@@ -24,7 +24,7 @@ from hit_sim.scenario import (
 
 REPO = Path(__file__).resolve().parents[1]
 SCENARIOS = REPO / "scenarios"
-SWEEP_FILES = {"ablation.yaml", "sensitivity.yaml"}
+SWEEP_FILES = {"ablation.yaml", "ablation_ssm.yaml", "sensitivity.yaml"}
 
 
 @pytest.mark.parametrize(
