@@ -48,7 +48,13 @@ from hit_sim.human.agent import RobotView
 from hit_sim.metrics import MetricsAccumulator
 from hit_sim.monitors import human_robot_contact, separation
 from hit_sim.robot.controller import apply_joint_velocities, ramp_rates
-from hit_sim.ssm import MonitorState, SpeedSeparationMonitor, closest_points, keypoints_from_wrist, speed_share
+from hit_sim.ssm import (
+    MonitorState,
+    SpeedSeparationMonitor,
+    closest_points,
+    keypoints_from_wrist,
+    speed_share,
+)
 from hit_sim.trace import TraceRecorder
 from hit_sim.vec import norm
 from hit_sim.world import World, build_world

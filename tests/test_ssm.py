@@ -1,0 +1,170 @@
+"""Tests for hit_sim.ssm: S_p, the speed law, the protective stop, the arm's measured stop, the metrics."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hit_sim import constants as C
+from hit_sim.config import SSMConfig
+from hit_sim.errors import ConfigError
+from hit_sim.scenario import load_scenario, scenario_from_dict
+from hit_sim.ssm import (
+    ISO_HUMAN_SPEED,
+    RAMP_STOP,
+    STOP_SPEEDS,
+    SeparationQuery,
+    SpeedSeparationMonitor,
+    StoppingModel,
+    allowed_speed,
+    fit_stopping,
+    intrusion_distance,
+    joint_stop,
+    keypoints_from_wrist,
+    protective_separation,
+    speed_share,
+    stopping_table,
+    tcp_stop,
+)
+from hit_sim.trial import run_trial
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+STOP = StoppingModel(decel=1.0, time_offset=0.01, distance_offset_s=0.02)
+
+
+def test_protective_separation_by_hand() -> None:
+    # T_s = 0.01 + 0.5 / 1 = 0.51 s; S_h = 1.6 (0.1 + 0.51) = 0.976; S_r = 0.5 * 0.1 = 0.05;
+    # S_s = 0.02 * 0.5 + 0.25 / 2 = 0.135; C = 8 (0.020 - 0.014) = 0.048; Z_d = 0.03; Z_r = 3e-5.
+    b = protective_separation(1.6, 0.5, 0.5, 0.1, STOP, intrusion_distance(0.020), 0.03, 3e-5)
+    assert b.s_h == pytest.approx(0.976) and b.s_r == pytest.approx(0.05) and b.s_s == pytest.approx(0.135)
+    assert b.c == pytest.approx(0.048)
+    assert b.total == pytest.approx(1.23903)
+
+
+def test_z_d_is_k_sigma_of_the_largest_std() -> None:
+    from hit_sim.ssm import position_uncertainty
+
+    kp = keypoints_from_wrist(np.zeros(3), np.zeros(3), np.diag([1e-4, 4e-4, 1e-4]), True)
+    assert position_uncertainty(kp, 3.0) == pytest.approx(0.06)
+    assert position_uncertainty(kp._replace(valid=np.array([False])), 3.0) == 0.0
+
+
+@pytest.mark.parametrize("separation", [0.25, 0.4, 0.8, 1.5])
+def test_allowed_speed_keeps_sp_and_just_above_violates(separation: float) -> None:
+    c, z_d, z_r, t_r, v_h = 0.048, 0.03, 3e-5, 2 / 30, ISO_HUMAN_SPEED
+    v = allowed_speed(separation, v_h, t_r, RAMP_STOP, c, z_d, z_r, v_max=10.0)
+    assert v > 0.0
+
+    def sp(u: float) -> float:
+        return protective_separation(v_h, u, u, t_r, RAMP_STOP, c, z_d, z_r).total
+
+    assert sp(v) <= separation + 1e-12
+    assert sp(v + 1e-4) > separation
+    assert allowed_speed(separation, v_h, t_r, RAMP_STOP, c, z_d, z_r, v_max=0.05) == min(v, 0.05)
+    assert allowed_speed(0.1, v_h, t_r, RAMP_STOP, c, z_d, z_r, v_max=1.0) == -1.0  # even v = 0 violates
+
+
+def _query(distance: float) -> SeparationQuery:
+    return SeparationQuery(distance, np.array([0.0, distance, 0.0]), np.zeros(3), 0)
+
+
+def test_stop_and_resume_with_hysteresis() -> None:
+    cfg = SSMConfig(human_speed="iso13855", crawl_speed=0.01, resume_margin=0.05)
+    mon = SpeedSeparationMonitor(cfg)
+    kp = keypoints_from_wrist(np.zeros(3), np.zeros(3), np.eye(3) * 1e-6, True)
+    still = np.zeros(3)
+    threshold = mon.sp_at(cfg.crawl_speed, ISO_HUMAN_SPEED, 3.0 * 1e-3)  # S_p at the crawl
+    states = [mon.update(_query(d), kp, still, 0.0) for d in (0.6, threshold - 1e-3, threshold + 0.02,
+                                                                threshold + 0.04, threshold + 0.051)]
+    assert [s.stopped for s in states] == [False, True, True, True, False]
+    assert states[0].allowed > cfg.crawl_speed and states[1].allowed == 0.0
+    assert mon.stops == 1
+    mon.update(_query(0.01), kp, still, 0.0, in_charge=False)  # not in charge: no stop counted
+    assert mon.stops == 1 and not mon.stopped
+
+
+def test_violation_needs_motion_toward_the_person() -> None:
+    mon = SpeedSeparationMonitor(SSMConfig())
+    kp = keypoints_from_wrist(np.zeros(3), np.zeros(3), np.eye(3) * 1e-6, True)
+    toward, away = np.array([0.0, 0.2, 0.0]), np.array([0.0, -0.2, 0.0])
+    assert mon.update(_query(0.15), kp, toward, 0.2, in_charge=False).violation
+    assert not mon.update(_query(0.15), kp, away, 0.2, in_charge=False).violation
+    assert not mon.update(_query(2.0), kp, toward, 0.2, in_charge=False).violation
+
+
+def test_speed_share_rounds_down_to_the_step() -> None:
+    assert speed_share(0.237) == pytest.approx(0.23)
+    assert speed_share(0.0) == pytest.approx(0.01) and speed_share(5.0) == 1.0
+
+
+def test_ramp_stop_of_one_joint_matches_the_analytic_ramp() -> None:
+    # wrist_3 spins the tool about its axis: the TCP barely moves, so URScript's 1.4 rad/s^2 binds.
+    w = C.UR5E_MAX_JOINT_SPEED
+    m = joint_stop(5, w, kind="ramp")
+    a = C.URSCRIPT_JOINT_ACCEL
+    assert m.time == pytest.approx(w / a, abs=2 / C.TRACKING_HZ)
+    assert m.joint_distance[5] == pytest.approx(w * w / (2 * a), rel=0.05)
+
+
+def test_tcp_stops_no_faster_than_the_tool_accel_and_the_fit_holds() -> None:
+    table = stopping_table()
+    for m in table:
+        assert m.time >= m.speed / C.URSCRIPT_TOOL_ACCEL - 1e-9  # the ramp bounds the deceleration
+    fit = fit_stopping(table)
+    assert fit.decel == pytest.approx(RAMP_STOP.decel, rel=0.02)
+    for m in table:  # the constants in hit_sim.ssm describe the measurement within a band
+        assert RAMP_STOP.time(m.speed) == pytest.approx(m.time, rel=0.05, abs=0.01)
+        # S_s errs on the long side, short of the measurement by at most 5 % (at 1 m/s), long by < 25 mm.
+        assert 0.95 * m.tcp_distance <= RAMP_STOP.distance(m.speed) <= m.tcp_distance + 0.025
+    assert [m.speed for m in table] == list(STOP_SPEEDS)
+
+
+def test_step_stop_is_faster_than_the_ramp() -> None:
+    ramp, step = tcp_stop(0.5, kind="ramp"), tcp_stop(0.5, kind="step")
+    assert step.time < 0.2 * ramp.time and step.tcp_distance < 0.1 * ramp.tcp_distance
+    with pytest.raises(ConfigError, match="kind must be ramp or step"):
+        tcp_stop(0.5, kind="brake")
+
+
+def test_ssm_keys_and_violations_off_and_on() -> None:
+    """The same person (seed 0, s1) beside the coexistence baseline and beside it with monitoring."""
+    results = {}
+    for system in ("coexistence", "coexistence_ssm"):
+        sc = load_scenario(SCENARIOS / f"{system}.yaml", {"seed": 0, "human.subject": "s1", "time_limit": 30.0})
+        results[system] = run_trial(sc)
+    for r in results.values():
+        for key in ("ssm_violation_time", "ssm_stops", "automated_tcp_speed", "min_separation"):
+            assert key in r.metrics
+        n = len(r.trace["t"])
+        assert {k: r.trace[k].shape for k in ("separation", "ssm_sp", "tcp_speed")} == dict.fromkeys(
+            ("separation", "ssm_sp", "tcp_speed"), (n,))
+    off, on = results["coexistence"].metrics, results["coexistence_ssm"].metrics
+    assert off["ssm_violation_time"] > 1.0 and off["ssm_stops"] == 0
+    # On: short of zero only by the ramp's lag and the servo (docs/ssm.md), a tick or two.
+    assert on["ssm_violation_time"] <= 0.1
+
+
+@pytest.mark.parametrize(("key", "value", "message"), [
+    ("human_speed", "fast", "ssm.human_speed: not an allowed value"),
+    ("reaktion_time", 0.1, "ssm.reaktion_time: unknown key; did you mean 'reaction_time'?"),
+    ("reaction_time", -1.0, "ssm.reaction_time: out of range"),
+])
+def test_bad_ssm_keys_are_one_line_errors(key: str, value: object, message: str) -> None:
+    with pytest.raises(ConfigError) as exc:
+        scenario_from_dict({"ssm": {key: value}}, "s.yaml")
+    text = str(exc.value)
+    assert "\n" not in text and text.startswith("s.yaml: ") and message in text
+
+
+def test_enabled_key_puts_the_law_in_charge_of_any_system() -> None:
+    from hit_sim.env.cell import CellEnv
+
+    for system, enabled, active in (("coexistence", False, False), ("coexistence", True, True),
+                                    ("coexistence_ssm", False, True)):
+        env = CellEnv(scenario_from_dict({"system": system, "ssm": {"enabled": enabled}}))
+        env.reset()
+        assert env.ssm_active is active
+    assert math.isclose(intrusion_distance(0.014), 0.0)
