@@ -375,6 +375,32 @@ def bench_sweep(trials: int = 18, time_limit: float = 20.0, repeats: int = 2) ->
     return result
 
 
+def bench_ssm(repeats: int = 3, time_limit: float = 60.0, seed: int = 0) -> dict[str, Any]:
+    """The cost of speed and separation monitoring (issue 18): ``hit`` against ``hit_ssm`` on the same seed.
+
+    The monitor runs in every trial (its S_p and violation metrics are every system's); its own
+    time is the timer's ``ssm`` part (the separation query, the Jacobians, S_p). Reported: that
+    share of each trial's wall time, and the wall time of ``hit_ssm`` over ``hit`` (which also
+    holds the behaviour's change: the monitored robot moves at other speeds). Medians of
+    ``repeats`` alternating pairs.
+    """
+    from hit_sim.config import Scenario
+    from hit_sim.trial import run_trial
+
+    run_trial(Scenario(system="hit", seed=0, time_limit=1.0))  # the process's one-time costs first
+    walls: dict[str, list[float]] = {"hit": [], "hit_ssm": []}
+    shares: dict[str, list[float]] = {"hit": [], "hit_ssm": []}
+    for _ in range(repeats):
+        for system in walls:
+            r = run_trial(Scenario(system=system, seed=seed, time_limit=time_limit))
+            walls[system].append(r.timings["wall"])
+            shares[system].append(r.timings.get("ssm", 0.0) / r.timings["wall"])
+    ratio = [b / a for a, b in zip(walls["hit"], walls["hit_ssm"], strict=True)]
+    return {"wall_s": {k: _stats(v) for k, v in walls.items()},
+            "ssm_share": {k: _stats(v) for k, v in shares.items()},
+            "wall_ratio_hit_ssm_over_hit": _stats(ratio)}
+
+
 def run_all(quick: bool = False, progress: Callable[[str], None] | None = None) -> dict[str, Any]:
     say = progress or (lambda _msg: None)
     report: dict[str, Any] = {"machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0]}}
@@ -387,6 +413,8 @@ def run_all(quick: bool = False, progress: Callable[[str], None] | None = None) 
     report["physics"] = bench_physics(repeats=3 if quick else 5)
     say("trials")
     report["trials"] = bench_trials(repeats=1 if quick else 3, time_limit=20.0 if quick else 60.0)
+    say("ssm")
+    report["ssm"] = bench_ssm(repeats=1 if quick else 3, time_limit=20.0 if quick else 60.0)
     say("environment")
     report["env"] = bench_env(repeats=1 if quick else 3, time_limit=10.0 if quick else 30.0)
     say("fidelity")
@@ -422,6 +450,9 @@ def _targets(report: dict[str, Any]) -> dict[str, Any]:
         est_trial_s = 85.0  # [s] mean simulated length of an ablation trial (82.6 s in the README's run)
         est = 150 * est_trial_s / mean_rtf / max(speedup, 1e-9)
         t["ablation_under_5_min_estimate"] = {"value_s": est, "met": est < 300.0}
+    if "ssm" in report:
+        share = report["ssm"]["ssm_share"]["hit_ssm"]["median"]
+        t["ssm_monitoring_le_15pct"] = {"value": share, "met": share <= 0.15}
     if "speedup" in report.get("sweep", {}):
         sp = report["sweep"]["speedup"]
         t["sweep_speedup_1_to_2"] = {"value": sp, "met": sp >= 1.8}
@@ -442,6 +473,12 @@ def format_report(r: dict[str, Any]) -> str:
         lines.append(f"trial {system}: {rt['median']:.1f}x real time ({rt['min']:.1f}..{rt['max']:.1f}); "
                      f"wall/bare physics {ra['median']:.2f} ({ra['min']:.2f}..{ra['max']:.2f}), "
                      f"wall/own physics {ro['median']:.2f}; time: {share}")
+    ss = r.get("ssm")
+    if ss:
+        lines.append(f"speed and separation monitoring (issue 18): {100 * ss['ssm_share']['hit_ssm']['median']:.1f}% "
+                     f"of a hit_ssm trial's wall time ({100 * ss['ssm_share']['hit']['median']:.1f}% of hit's, "
+                     f"which evaluates S_p too); wall hit_ssm / hit "
+                     f"{ss['wall_ratio_hit_ssm_over_hit']['median']:.2f} on the same seed")
     ev = r["env"]
     lines.append(f"environment: {ev['random_policy_steps_per_s']['median']:.0f} steps/s under a random policy, "
                  f"{ev['hit_policy_steps_per_s']['median']:.0f} under the HIT system (Gymnasium face); "
