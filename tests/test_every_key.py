@@ -34,6 +34,7 @@ VALUES: dict[str, Any] = {
     "control.guided_speed_scale": 0.05, "tracking.high.min_speed": 1.0,
     "insertion.insertion_force": 40.0, "insertion.capture_tolerance": 0.0002, "insertion.yaw_tolerance_deg": 0.05,
     "insertion.seat_height_tolerance": 0.0, "insertion.jam_offset": 0.0005, "insertion.knock_distance": 0.02,
+    "ssm.max_tcp_speed": 0.02, "ssm.crawl_speed": 0.2, "ssm.resume_margin": 0.5, "ssm.human_speed": "tracked",
 }
 # (system, time limit [s]) where a key acts; the rest: hit, 20 s.
 CONTEXTS: dict[str, tuple[str, float]] = {
@@ -50,6 +51,8 @@ CONTEXTS: dict[str, tuple[str, float]] = {
     **{k: ("coexistence", 90.0) for k in (
         "insertion.insertion_force", "insertion.capture_tolerance", "insertion.yaw_tolerance_deg",
         "insertion.seat_height_tolerance", "insertion.jam_offset", "insertion.knock_distance")},
+    # The speed law's own keys act only where it is in charge (S_p's terms change every system's trace).
+    **{k: ("coexistence_ssm", 20.0) for k in ("ssm.max_tcp_speed", "ssm.crawl_speed", "ssm.resume_margin")},
 }
 EXEMPT = ("(output only", "(rarely matters")
 
