@@ -46,6 +46,7 @@ ROBOT_COLLISION_BODIES: tuple[str, ...] = (*ARM_LINK_BODIES, GRIPPER_BODY, *FING
 
 # --- Scene names --------------------------------------------------------------
 TABLE_BODY = "table"
+TABLE_TOP_GEOM = "table_top"
 TOP_CAMERA = "top"
 SIDE_CAMERA = "side"
 CAMERAS: tuple[str, ...] = (TOP_CAMERA, SIDE_CAMERA)
@@ -55,11 +56,43 @@ HUMAN_ARM_JOINT = "human_arm_free"
 HUMAN_HOLD_WELD = "human_hold"  # weld: mocap target -> dynamic arm, solved inside mj_step
 HUMAN_WRIST_SITE = "human_wrist_site"
 HUMAN_GRIP_SITE = "human_grip"  # the front of the fingers, where the hand holds a part or the gripper
-HUMAN_GEOMS: tuple[str, ...] = ("human_hand", "human_forearm")
+# The rest of the person (hit_sim.human.anthropometry; issue 18): a standing upper body whose parts
+# are dynamic bodies, each held by a soft weld to a mocap target the script poses every tick.
+HUMAN_TORSO_BODY = "human_torso"  # trunk, head and the resting left arm; origin at the right hip
+HUMAN_TORSO_TARGET = "human_torso_target"  # its mocap target (the trunk's lean)
+HUMAN_TORSO_WELD = "human_torso_hold"
+HUMAN_UPPER_ARM_BODY = "human_upper_arm"  # right upper arm; origin at the right shoulder, +x to the elbow
+HUMAN_UPPER_ARM_TARGET = "human_upper_arm_target"
+HUMAN_UPPER_ARM_WELD = "human_upper_arm_hold"
+# (dynamic body, mocap target, weld) of every part of the person; the right forearm and hand first.
+HUMAN_SEGMENTS: tuple[tuple[str, str, str], ...] = (
+    (HUMAN_ARM_BODY, HUMAN_WRIST_BODY, HUMAN_HOLD_WELD),
+    (HUMAN_UPPER_ARM_BODY, HUMAN_UPPER_ARM_TARGET, HUMAN_UPPER_ARM_WELD),
+    (HUMAN_TORSO_BODY, HUMAN_TORSO_TARGET, HUMAN_TORSO_WELD),
+)
+HUMAN_BODIES: tuple[str, ...] = tuple(s[0] for s in HUMAN_SEGMENTS)
+# Every geom of the person, one body region of ISO/TS 15066 each (HUMAN_CONTACT_LIMITS below); the
+# first two are the right hand and forearm (the order of old).
+HUMAN_GEOMS: tuple[str, ...] = (
+    "human_hand", "human_forearm", "human_upper_arm",
+    "human_skull", "human_face", "human_neck", "human_shoulders", "human_chest", "human_abdomen",
+    "human_left_upper_arm", "human_left_forearm", "human_left_hand",
+)
 # Contact sensors (MuJoCo ``contact`` sensors, net force of every contact between the robot's
-# subtree and the named body or geom, evaluated inside mj_step).
+# subtree and the named geom, evaluated inside mj_step), in HUMAN_GEOMS order.
 PART_CONTACT_SENSORS: tuple[str, ...] = tuple(f"robot_male_{i}_contact" for i in range(1, 5))
-HUMAN_CONTACT_SENSORS: tuple[str, ...] = ("robot_hand_contact", "robot_forearm_contact")  # HUMAN_GEOMS order
+HUMAN_CONTACT_SENSORS: tuple[str, ...] = (
+    "robot_hand_contact", "robot_forearm_contact",
+    *(f"robot_{g.removeprefix('human_')}_contact" for g in HUMAN_GEOMS[2:]),
+)
+# Keypoints of an upper-body skeleton detector (OpenPose's BODY_25 / COCO-18 order: nose, neck, right
+# shoulder, elbow, wrist, left shoulder, elbow, wrist), sites on the person's bodies. The right
+# wrist is the body ``human_arm``'s origin (the site HUMAN_WRIST_SITE), as the trackers know it.
+HUMAN_KEYPOINTS: tuple[str, ...] = ("nose", "neck", "right_shoulder", "right_elbow", "right_wrist",
+                                    "left_shoulder", "left_elbow", "left_wrist")
+HUMAN_KEYPOINT_SITES: tuple[str, ...] = tuple(
+    HUMAN_WRIST_SITE if k == "right_wrist" else f"human_kp_{k}" for k in HUMAN_KEYPOINTS)
+RIGHT_WRIST_KEYPOINT = HUMAN_KEYPOINTS.index("right_wrist")  # 4
 NUM_PARTS = 4
 REGION_SITES: tuple[str, ...] = tuple(f"region_{i}" for i in range(1, NUM_PARTS + 1))
 PREP_SITE = "prep_area"
@@ -92,7 +125,7 @@ COOPERATION_MODE = HIGH_LABELS.index("cooperation")  # 1: the cooperation module
 WORLD_BITS = 1  # table, floor
 ROBOT_BITS = 2
 MALE_BITS = 4
-HUMAN_BITS = 8  # hand, forearm (collide with table, male parts and robot)
+HUMAN_BITS = 8  # every geom of the person (collides with table, floor, male parts and robot)
 SEAL_BITS = 16  # seal, seat and socket walls (fixed at compile time; the seal opens by sliding away)
 FEMALE_BITS = 32  # female housings
 
@@ -153,10 +186,22 @@ HANDE_MASS = 1.0  # [kg] about 1 kg
 HANDE_GRIP_FORCE = (20.0, 185.0)  # [N]
 
 # --- Contact force limits ------------------------------------------------------
-# ISO/TS 15066:2016, Annex A, Table A.2: permissible quasi-static contact force per body region.
+# ISO/TS 15066:2016, Annex A, Table A.2: permissible quasi-static contact force per body region [N].
+ISO_TS_15066_SKULL_FORCE = 130.0  # skull and forehead
+ISO_TS_15066_FACE_FORCE = 65.0  # face
+ISO_TS_15066_NECK_FORCE = 150.0  # neck
+ISO_TS_15066_BACK_FORCE = 210.0  # back and shoulders
+ISO_TS_15066_CHEST_FORCE = 140.0  # chest
+ISO_TS_15066_ABDOMEN_FORCE = 110.0  # abdomen
+ISO_TS_15066_UPPER_ARM_FORCE = 150.0  # upper arm and elbow joint
 ISO_TS_15066_HAND_FORCE = 140.0  # [N] hand and fingers (palm and back of the hand)
 ISO_TS_15066_FOREARM_FORCE = 160.0  # [N] lower arm and wrist joint
-HUMAN_CONTACT_LIMITS = (ISO_TS_15066_HAND_FORCE, ISO_TS_15066_FOREARM_FORCE)  # HUMAN_GEOMS order
+HUMAN_CONTACT_LIMITS: tuple[float, ...] = (  # HUMAN_GEOMS order
+    ISO_TS_15066_HAND_FORCE, ISO_TS_15066_FOREARM_FORCE, ISO_TS_15066_UPPER_ARM_FORCE,
+    ISO_TS_15066_SKULL_FORCE, ISO_TS_15066_FACE_FORCE, ISO_TS_15066_NECK_FORCE, ISO_TS_15066_BACK_FORCE,
+    ISO_TS_15066_CHEST_FORCE, ISO_TS_15066_ABDOMEN_FORCE,
+    ISO_TS_15066_UPPER_ARM_FORCE, ISO_TS_15066_FOREARM_FORCE, ISO_TS_15066_HAND_FORCE,
+)
 # A push presses a part with what the insertion needs: at most this (issue 15; the Hand-E's 185 N
 # grip, Robotiq Hand-E manual, is the part's order of magnitude).
 MAX_PART_FORCE = 150.0  # [N]

@@ -64,16 +64,32 @@ def robot_contact_possible(model: mujoco.MjModel, data: mujoco.MjData, index: Ce
                             index.robot_rbound, horizon) < horizon)
 
 
+def human_contact_forces(data: mujoco.MjData, index: CellIndex) -> np.ndarray:
+    """Robot-human contact forces [N] (h,) of the last physics step, one per body region
+    (``hit_sim.constants.HUMAN_GEOMS`` order; ISO/TS 15066 limits in ``HUMAN_CONTACT_LIMITS``).
+
+    Each is the magnitude of the net force of every contact between the robot and one of the
+    person's geoms, as MuJoCo's contact sensors measured it inside ``mj_step``.
+    """
+    return np.linalg.norm(data.sensordata[index.human_force_adr], axis=1)
+
+
 def contact_forces(data: mujoco.MjData, index: CellIndex) -> tuple[float, float, float]:
     """(robot-part, robot-hand, robot-forearm) contact forces [N] of the last physics step.
 
     Each is the magnitude of the net force of every contact between the robot and one body (the
-    largest over the four parts), as MuJoCo's contact sensors measured it inside ``mj_step``.
+    largest over the four parts), as MuJoCo's contact sensors measured it inside ``mj_step``. The
+    right hand and forearm only; :func:`human_contact_forces` has every region of the person.
     """
     sd = data.sensordata
     part = float(np.max(np.linalg.norm(sd[index.part_force_adr], axis=1)))
-    hand, forearm = np.linalg.norm(sd[index.human_force_adr], axis=1).tolist()
+    hand, forearm = np.linalg.norm(sd[index.human_force_adr[:2]], axis=1).tolist()
     return part, hand, forearm
 
 
-__all__ = ["contact_forces", "human_robot_contact", "min_distance", "robot_contact_possible", "separation"]
+def part_contact_force(data: mujoco.MjData, index: CellIndex) -> float:
+    """The largest robot-part contact force [N] of the last physics step (over the four parts)."""
+    return float(np.max(np.linalg.norm(data.sensordata[index.part_force_adr], axis=1)))
+
+
+__all__ = ["contact_forces", "human_contact_forces", "human_robot_contact", "part_contact_force", "min_distance", "robot_contact_possible", "separation"]

@@ -18,7 +18,7 @@ bit   what                 collides with
 1     table, floor         robot, male parts, human
 2     robot                table, male parts, human, female housings
 4     male parts           table, robot, other males, seal/seat, human
-8     human hand/forearm   robot, table, floor, male parts
+8     the person           robot, table, floor, male parts
 16    seal, seat, walls    male parts (the insertion model, see insertion.py)
 32    female housings      robot
 ====  ===================  ==================================================
@@ -46,6 +46,8 @@ from hit_sim.constants import (
     WORLD_BITS,
 )
 from hit_sim.errors import ModelError
+from hit_sim.human import anthropometry as A
+from hit_sim.human.posture import Skeleton, left_arm_in_trunk, mat_to_quat
 
 # Contacts that carry the push through a few-gram part must be stiff (chosen): impedance close to 1.
 STIFF_SOLIMP = [0.99, 0.9999, 0.0005, 0.5, 2]
@@ -62,16 +64,14 @@ SEAL_DAMPING = 0.5  # [N s/m]
 GUIDE_SOLREF = (0.02, 1.0)
 TABLE_HALF = (0.6, 0.6, 0.02)  # [m] table top half sizes (chosen)
 TABLE_CENTER_Y = 0.35  # [m] table spans y in [-0.25, 0.95]
-# Human hand and forearm in the wrist frame (+x points from elbow to fingers).
-HAND_HALF = (0.045, 0.04, 0.012)  # [m] palm + fingers, adult hand (chosen)
-HAND_OFFSET = (0.05, 0.0, -0.012)  # [m]
-FOREARM = ((0.0, 0.0, 0.0), (-0.26, 0.0, 0.0), 0.03)  # from, to [m], radius [m]
-# Segment masses of a 75 kg adult: hand 0.006 M, forearm 0.016 M (Winter, "Biomechanics and Motor
-# Control of Human Movement", Table 4.1, Dempster's data).
-HAND_MASS = 0.45  # [kg]
-FOREARM_MASS = 1.2  # [kg]
-# The weld holding the dynamic arm to the script's mocap target (chosen): a 15 ms time constant,
-# critically damped, smooths the target's 30 Hz steps (a 37 mm step moves the arm at most
+# The person's dimensions and masses: hit_sim.human.anthropometry (sources there).
+HAND_HALF = A.HAND_HALF
+HAND_OFFSET = A.HAND_OFFSET
+FOREARM = ((0.0, 0.0, 0.0), (-A.FOREARM_LENGTH, 0.0, 0.0), A.FOREARM_RADIUS)  # from, to [m], radius [m]
+HAND_MASS = A.HAND_MASS
+FOREARM_MASS = A.FOREARM_MASS
+# The weld holding each of the person's dynamic bodies to its mocap target (chosen): a 15 ms time
+# constant, critically damped, smooths the target's 30 Hz steps (a 37 mm step moves the arm at most
 # 37 mm / (e * 15 ms) = 0.9 m/s, under 2 mm per 2 ms step) and follows a 1.5 m/s reach within
 # about 2 * 15 ms * 1.5 m/s = 45 mm at its fastest, with no lag at the reach's end (at rest).
 ARM_WELD_SOLREF = (0.015, 1.0)
@@ -133,6 +133,113 @@ def _add_box_geoms(body: mujoco.MjsBody, boxes: list[connectors.Box], prefix: st
         g.rgba = rgba
 
 
+def person_skeleton(cfg: SceneConfig) -> Skeleton:
+    """The person's fixed frame in the cell of ``cfg`` (the trunk's pivot beneath the shoulder)."""
+    return Skeleton(np.asarray(cfg.human_shoulder, float))
+
+
+def _add_segment(spec: mujoco.MjSpec, body: str, target: str, weld: str, pos: np.ndarray,
+                 rot: np.ndarray) -> mujoco.MjsBody:
+    """A mocap target and a dynamic body at the pose (``pos`` (3,), ``rot`` (3, 3)), held to it by a
+    soft weld solved inside mj_step; the body's geoms are the caller's."""
+    quat = mat_to_quat(rot)
+    world = spec.worldbody
+    world.add_body(name=target, pos=pos, quat=quat, mocap=True)
+    seg = world.add_body(name=body, pos=pos, quat=quat)
+    seg.add_freejoint(name=f"{body}_free")
+    # The legs and shoulders carry the person's weight: gravity compensated, so the weld only moves it.
+    seg.gravcomp = 1.0
+    # It is posed by the script every tick: it never sleeps (a sleeping body would ignore its weld).
+    seg.sleep = mujoco.mjtSleepPolicy.mjSLEEP_NEVER
+    hold = spec.add_equality(name=weld, type=mujoco.mjtEq.mjEQ_WELD, name1=target, name2=body,
+                             objtype=mujoco.mjtObj.mjOBJ_BODY, active=True, solref=list(ARM_WELD_SOLREF),
+                             solimp=list(ARM_WELD_SOLIMP))
+    # data: anchor (3), the body's pose in the target's frame (3 + 4: the same frame), torque scale.
+    hold.data[:11] = [0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 1]
+    return seg
+
+
+def _add_person(spec: mujoco.MjSpec, lay: Layout, cfg: SceneConfig) -> None:
+    """The person (issue 18): trunk with head, both arms; every geom collides with the robot, the
+    table, the floor and the male parts (bit HUMAN_BITS), none with another of the person's.
+
+    The script moves the mocap target ``human_wrist``; the right hand and forearm are the dynamic
+    body ``human_arm`` held to it by the weld ``human_hold``. The trunk, the right upper arm and the
+    left arm are dynamic bodies held likewise to targets that :class:`hit_sim.human.body.HumanBody`
+    poses from the wrist (:mod:`hit_sim.human.posture`), so everything moves smoothly between the
+    script's 30 Hz poses and is stopped by what it touches.
+    """
+    start = lay.prep_center + np.array([0.0, 0.12, 0.25])
+    pose = person_skeleton(cfg).pose(start)
+    skin, shirt = [0.86, 0.68, 0.56, 1], [0.3, 0.4, 0.6, 1]
+    affinity = ROBOT_BITS | WORLD_BITS | MALE_BITS  # robot, table and floor, male parts
+    names = iter(C.HUMAN_SEGMENTS)
+    G = {g.removeprefix("human_"): g for g in C.HUMAN_GEOMS}
+    KP = dict(zip(C.HUMAN_KEYPOINTS, C.HUMAN_KEYPOINT_SITES, strict=True))
+
+    def geom(body: mujoco.MjsBody, name: str, kind: mujoco.mjtGeom, mass: float, rgba: list[float],
+             **kw: object) -> None:
+        body.add_geom(name=name, type=kind, mass=mass, rgba=rgba, contype=HUMAN_BITS, conaffinity=affinity,
+                      solref=list(SKIN_SOLREF), **kw)
+
+    box, capsule, sphere = mujoco.mjtGeom.mjGEOM_BOX, mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_SPHERE
+    l1, w, lt = A.UPPER_ARM_LENGTH, A.SHOULDER_WIDTH, A.TRUNK_LENGTH
+    (r_wrist, r_fore), (r_shoulder, r_upper), (hip, trunk) = pose.segments
+
+    arm = _add_segment(spec, *next(names), r_wrist, r_fore)  # human_arm
+    spec.body(C.HUMAN_WRIST_BODY).add_site(name="human_wrist_target", size=[0.004, 0, 0], rgba=[1, 0.6, 0.2, 0.5],
+                                           group=5)
+    arm.add_site(name=C.HUMAN_WRIST_SITE, size=[0.008, 0, 0], rgba=[1, 0.2, 0.2, 1], group=4)
+    # Where the hand holds things (a part, the gripper): the middle of the fingers' front.
+    arm.add_site(name=C.HUMAN_GRIP_SITE, pos=[HAND_OFFSET[0] + HAND_HALF[0], 0.0, HAND_OFFSET[2]],
+                 size=[0.006, 0, 0], group=4)
+    geom(arm, G["hand"], box, HAND_MASS, skin, size=HAND_HALF, pos=HAND_OFFSET)
+    geom(arm, G["forearm"], capsule, FOREARM_MASS, shirt, fromto=list(FOREARM[0]) + list(FOREARM[1]),
+         size=[FOREARM[2], 0, 0])
+
+    upper = _add_segment(spec, *next(names), r_shoulder, r_upper)  # human_upper_arm
+    geom(upper, G["upper_arm"], capsule, A.UPPER_ARM_MASS, shirt, fromto=[0, 0, 0, l1, 0, 0],
+         size=[A.UPPER_ARM_RADIUS, 0, 0])
+    upper.add_site(name=KP["right_elbow"], pos=[l1, 0, 0], size=[0.008, 0, 0], group=4)
+
+    torso = _add_segment(spec, *next(names), hip, trunk)  # human_torso, origin at the right hip
+    mid = w / 2
+    head_z = lt + A.NECK_LENGTH + A.HEAD_LENGTH / 2
+    face_y = -(A.SKULL_RADIUS - A.FACE_HALF[1] + 0.01)  # the plate stands 1 cm out of the skull
+    head_neck = A.HEAD_NECK_MASS
+    geom(torso, G["skull"], sphere, 0.75 * head_neck, skin, size=[A.SKULL_RADIUS, 0, 0], pos=[mid, 0, head_z])
+    geom(torso, G["face"], box, 0.1 * head_neck, skin, size=A.FACE_HALF, pos=[mid, face_y, head_z - 0.01])
+    geom(torso, G["neck"], capsule, 0.15 * head_neck, skin, size=[A.NECK_RADIUS, 0, 0],
+         fromto=[mid, 0, lt, mid, 0, lt + A.NECK_LENGTH])
+    geom(torso, G["shoulders"], capsule, 0.15 * A.THORAX_MASS, shirt, size=[A.SHOULDERS_RADIUS, 0, 0],
+         fromto=[0, 0, lt, w, 0, lt])
+    geom(torso, G["chest"], box, 0.85 * A.THORAX_MASS, shirt,
+         size=[A.CHEST_WIDTH_HALF, A.TRUNK_DEPTH_HALF, (A.CHEST_TOP - A.ABDOMEN_TOP) / 2],
+         pos=[mid, 0, (A.CHEST_TOP + A.ABDOMEN_TOP) / 2])
+    geom(torso, G["abdomen"], box, A.ABDOMEN_MASS, shirt,
+         size=[A.ABDOMEN_WIDTH_HALF, A.TRUNK_DEPTH_HALF, A.ABDOMEN_TOP / 2], pos=[mid, 0, A.ABDOMEN_TOP / 2])
+    torso.add_site(name=KP["nose"], pos=[mid + A.NOSE_IN_SKULL[0], A.NOSE_IN_SKULL[1], head_z + A.NOSE_IN_SKULL[2]],
+                   size=[0.008, 0, 0], group=4)
+    torso.add_site(name=KP["neck"], pos=[mid, 0, lt], size=[0.008, 0, 0], group=4)
+    torso.add_site(name=KP["right_shoulder"], pos=[0, 0, lt], size=[0.008, 0, 0], group=4)
+    torso.add_site(name=KP["left_shoulder"], pos=[w, 0, lt], size=[0.008, 0, 0], group=4)
+
+    # The left arm, at rest on the trunk (anthropometry.LEFT_ARM_*): upper arm, forearm, hand.
+    l_shoulder, l_elbow, l_wrist = left_arm_in_trunk()
+    geom(torso, G["left_upper_arm"], capsule, A.UPPER_ARM_MASS, shirt, fromto=[*l_shoulder, *l_elbow],
+         size=[A.UPPER_ARM_RADIUS, 0, 0])
+    geom(torso, G["left_forearm"], capsule, FOREARM_MASS, shirt, fromto=[*l_elbow, *l_wrist],
+         size=[A.FOREARM_RADIUS, 0, 0])
+    x = (l_wrist - l_elbow) / A.FOREARM_LENGTH  # the hand continues the forearm, its back outward (+x)
+    z = np.array([1.0, 0.0, 0.0]) - x[0] * x
+    z /= np.linalg.norm(z)
+    R_hand = np.column_stack([x, np.cross(z, x), z])
+    geom(torso, G["left_hand"], box, HAND_MASS, skin, size=HAND_HALF, pos=l_wrist + R_hand @ np.asarray(HAND_OFFSET),
+         quat=mat_to_quat(R_hand))
+    torso.add_site(name=KP["left_elbow"], pos=l_elbow, size=[0.008, 0, 0], group=4)
+    torso.add_site(name=KP["left_wrist"], pos=l_wrist, size=[0.008, 0, 0], group=4)
+
+
 def build_spec(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
     """The work cell as an editable :class:`mujoco.MjSpec`."""
     cfg = cfg or SceneConfig()
@@ -170,7 +277,7 @@ def build_spec(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
                     castshadow=False)
 
     table = world.add_body(name=C.TABLE_BODY, pos=[0.0, TABLE_CENTER_Y, lay.table_z - TABLE_HALF[2]])
-    table.add_geom(name="table_top", type=mujoco.mjtGeom.mjGEOM_BOX, size=TABLE_HALF, rgba=[0.55, 0.45, 0.35, 1],
+    table.add_geom(name=C.TABLE_TOP_GEOM, type=mujoco.mjtGeom.mjGEOM_BOX, size=TABLE_HALF, rgba=[0.55, 0.45, 0.35, 1],
                    contype=WORLD_BITS, conaffinity=ROBOT_BITS | MALE_BITS, friction=[0.6, 0.005, 0.0001])
     for sx in (-1, 1):
         for sy in (-1, 1):
@@ -257,35 +364,7 @@ def build_spec(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
             if g.name.endswith(("_housing", "_plug", "_key_rib")):
                 g.density = geo.male_mass / total_volume
 
-    # The human's right wrist: the script moves a mocap target (``human_wrist``); the hand and
-    # forearm are a dynamic body (``human_arm``) held to it by a soft weld solved inside mj_step, so
-    # the arm moves smoothly between the script's 30 Hz poses and is stopped by what it touches.
-    start = lay.prep_center + np.array([0.0, 0.12, 0.25])
-    target = world.add_body(name=C.HUMAN_WRIST_BODY, pos=start, mocap=True)
-    target.add_site(name="human_wrist_target", size=[0.004, 0, 0], rgba=[1, 0.6, 0.2, 0.5], group=5)
-    arm = world.add_body(name=C.HUMAN_ARM_BODY, pos=start)
-    arm.add_freejoint(name=C.HUMAN_ARM_JOINT)
-    # The shoulder carries the arm's weight: gravity compensated, so the weld only moves it.
-    arm.gravcomp = 1.0
-    # It is moved by the script every tick: it never sleeps (a sleeping body would ignore its weld).
-    arm.sleep = mujoco.mjtSleepPolicy.mjSLEEP_NEVER
-    arm.add_site(name=C.HUMAN_WRIST_SITE, size=[0.008, 0, 0], rgba=[1, 0.2, 0.2, 1], group=4)
-    # Where the hand holds things (a part, the gripper): the middle of the fingers' front.
-    arm.add_site(name=C.HUMAN_GRIP_SITE, pos=[HAND_OFFSET[0] + HAND_HALF[0], 0.0, HAND_OFFSET[2]],
-                 size=[0.006, 0, 0], group=4)
-    skin = [0.86, 0.68, 0.56, 1]
-    human_affinity = ROBOT_BITS | WORLD_BITS | MALE_BITS  # robot, table and floor, male parts
-    arm.add_geom(name=C.HUMAN_GEOMS[0], type=mujoco.mjtGeom.mjGEOM_BOX, size=HAND_HALF, pos=HAND_OFFSET,
-                 rgba=skin, contype=HUMAN_BITS, conaffinity=human_affinity, solref=list(SKIN_SOLREF),
-                 mass=HAND_MASS)
-    arm.add_geom(name=C.HUMAN_GEOMS[1], type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                 fromto=list(FOREARM[0]) + list(FOREARM[1]), size=[FOREARM[2], 0, 0], rgba=[0.3, 0.4, 0.6, 1],
-                 contype=HUMAN_BITS, conaffinity=human_affinity, solref=list(SKIN_SOLREF), mass=FOREARM_MASS)
-    hold = spec.add_equality(name=C.HUMAN_HOLD_WELD, type=mujoco.mjtEq.mjEQ_WELD, name1=C.HUMAN_WRIST_BODY,
-                             name2=C.HUMAN_ARM_BODY, objtype=mujoco.mjtObj.mjOBJ_BODY, active=True,
-                             solref=list(ARM_WELD_SOLREF), solimp=list(ARM_WELD_SOLIMP))
-    # data: anchor (3), the arm's pose in the target's frame (3 + 4: the same frame), torque scale.
-    hold.data[:11] = [0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 1]
+    _add_person(spec, lay, cfg)
 
     for i in range(C.NUM_PARTS):
         spec.add_equality(name=C.CARRY_WELDS[i], type=mujoco.mjtEq.mjEQ_WELD, name1=C.HUMAN_ARM_BODY,
@@ -299,7 +378,7 @@ def build_spec(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
                           solref=list(GUIDE_SOLREF))
 
     # Contact forces a part or the person would feel, measured inside mj_step on every physics step:
-    # the net force of the robot's contacts with each male part and with the hand and forearm.
+    # the net force of the robot's contacts with each male part and with each of the person's geoms.
     for i, name in enumerate(C.PART_CONTACT_SENSORS):
         spec.add_sensor(name=name, type=mujoco.mjtSensor.mjSENS_CONTACT, objtype=mujoco.mjtObj.mjOBJ_XBODY,
                         objname=C.ROBOT_BASE_BODY, reftype=mujoco.mjtObj.mjOBJ_BODY, refname=C.MALE_BODIES[i],

@@ -50,7 +50,8 @@ GOAL_HALF_HEIGHT = 0.05  # [m] vertical half size of every goal box (chosen)
 
 @dataclass(frozen=True)
 class CellIndex:
-    """Model ids by role. Robot geoms are the colliding geoms of the arm's links and the gripper."""
+    """Model ids by role. Robot geoms are the colliding geoms of the arm's links and the gripper; human
+    geoms are every geom of the person (``hit_sim.constants.HUMAN_GEOMS``, its order)."""
 
     tcp_site: int
     grasp_site: int
@@ -66,7 +67,8 @@ class CellIndex:
     part_geoms: np.ndarray  # (p,) the male parts' colliding geoms
     part_rbound: np.ndarray  # (p,)
     part_force_adr: np.ndarray  # (4, 3) sensordata addresses of the robot-part contact sensors
-    human_force_adr: np.ndarray  # (2, 3) ... of the robot-hand and robot-forearm contact sensors
+    human_force_adr: np.ndarray  # (h, 3) ... of the robot-person contact sensors, HUMAN_GEOMS order
+    human_force_limits: np.ndarray  # (h,) [N] each region's ISO/TS 15066 quasi-static limit
 
     @classmethod
     def from_model(cls, model: mujoco.MjModel) -> CellIndex:
@@ -94,6 +96,7 @@ class CellIndex:
             human_rbound=model.geom_rbound[human], robot_rbound=model.geom_rbound[robot],
             is_human=is_human, is_robot=is_robot, part_geoms=parts, part_rbound=model.geom_rbound[parts],
             part_force_adr=adr(C.PART_CONTACT_SENSORS), human_force_adr=adr(C.HUMAN_CONTACT_SENSORS),
+            human_force_limits=np.asarray(C.HUMAN_CONTACT_LIMITS, float),
         )
 
 

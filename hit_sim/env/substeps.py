@@ -15,7 +15,7 @@ from hit_sim import constants as C
 from hit_sim.control.modules import PUSH_TIMEOUT, PushOutcome, TcpCommand, over_part
 from hit_sim.insertion import PartState
 from hit_sim.metrics import MetricsAccumulator
-from hit_sim.monitors import contact_forces, robot_contact_possible
+from hit_sim.monitors import human_contact_forces, part_contact_force, robot_contact_possible
 from hit_sim.robot.controller import apply_joint_velocities
 from hit_sim.vec import norm
 from hit_sim.world import World
@@ -220,13 +220,14 @@ class ContactForceHook(SubstepHook):
     A coarse advance steps many physics steps in one ``mj_step`` call and shows only the last,
     so the advance runs single steps whenever a robot geom is within ``CONTACT_HORIZON`` of a
     part or the human; the forces come from MuJoCo's contact sensors (evaluated inside
-    ``mj_step``). A robot-human force above ``PROTECTIVE_STOP_SHARE`` of the body region's
-    ISO/TS 15066 limit stops the arm (its velocity set points zeroed) for ``PROTECTIVE_STOP_HOLD``.
+    ``mj_step``), one per region of the person. A robot-human force above ``PROTECTIVE_STOP_SHARE``
+    of its body region's ISO/TS 15066 limit stops the arm (its velocity set points zeroed) for ``PROTECTIVE_STOP_HOLD``.
     """
 
     def __init__(self, world: World) -> None:
         self.world = world
-        self.stop_limits = tuple(PROTECTIVE_STOP_SHARE * f for f in C.HUMAN_CONTACT_LIMITS)
+        # Per body region (HUMAN_GEOMS order) [N].
+        self.stop_limits = PROTECTIVE_STOP_SHARE * np.asarray(C.HUMAN_CONTACT_LIMITS)
         self.part_force = 0.0  # [N] the tick's largest robot-part force
         self.human_force = 0.0  # [N] the tick's largest robot-human force
         self.stopped_until = -1.0  # [s] physics time the protective stop holds until
@@ -245,10 +246,10 @@ class ContactForceHook(SubstepHook):
 
     def after_substep(self) -> None:
         w = self.world
-        part, hand, forearm = contact_forces(w.data, w.index)
-        self.part_force = max(self.part_force, part)
-        self.human_force = max(self.human_force, hand, forearm)
-        if hand > self.stop_limits[0] or forearm > self.stop_limits[1]:
+        self.part_force = max(self.part_force, part_contact_force(w.data, w.index))
+        human = human_contact_forces(w.data, w.index)
+        self.human_force = max(self.human_force, float(human.max()))
+        if bool(np.any(human > self.stop_limits)):
             d = w.data
             if not self.stopped(d.time):
                 self.protective_stops += 1

@@ -1,17 +1,17 @@
-"""The human's right arm as the script moves it: the mocap wrist, the palm, the shoulder's yaw.
+"""The person as the script moves it: the mocap wrist, the palm, the posture that follows.
 
-The script moves the mocap target ``human_wrist``; the hand and forearm are the dynamic
-body ``human_arm``, held to the target by a soft weld inside ``mj_step`` (so it moves
-smoothly and is stopped by what it touches). The palm (site ``human_grip``, the front of
-the fingers) sits at a fixed offset in the arm's wrist frame, and the forearm points from
-the shoulder to the wrist (a yaw about the vertical). The script plans palm poses (where
-the hand must hold a part or the gripper); this module turns them into wrist poses and
-writes them into the mocap target.
+The script moves the mocap target ``human_wrist``; the right hand and forearm are the
+dynamic body ``human_arm``, held to the target by a soft weld inside ``mj_step`` (so it
+moves smoothly and is stopped by what it touches). The rest of the person (trunk with head,
+right upper arm, left arm) are dynamic bodies held likewise to their own mocap targets,
+which :meth:`HumanBody.set_wrist` poses from the wrist with every wrist pose: the trunk's
+lean and both elbows from :mod:`hit_sim.human.posture`. The forearm points from the elbow
+to the wrist; the palm (site ``human_grip``, the front of the fingers) sits at a fixed
+offset in the forearm's frame. The script plans palm poses (where the hand must hold a part
+or the gripper); this module turns them into wrist poses and writes them into the targets.
 """
 
 from __future__ import annotations
-
-import math
 
 import mujoco
 import numpy as np
@@ -19,9 +19,10 @@ import numpy as np
 from hit_sim import constants as C
 from hit_sim.config import SceneConfig
 from hit_sim.coupling import HandCoupling
+from hit_sim.human.posture import PersonPose, Skeleton
 from hit_sim.vec import norm
 
-WRIST_FOR_PALM_ITERATIONS = 3  # fixed-point iterations of the yaw, enough at arm's length (chosen)
+WRIST_FOR_PALM_ITERATIONS = 3  # fixed-point iterations of the forearm's frame, enough at arm's length (chosen)
 
 __all__ = ["HumanBody"]
 
@@ -47,21 +48,32 @@ class HumanBody:
         self.arm_dof = int(model.jnt_dofadr[joint])
         self.palm_site = model.site(C.HUMAN_GRIP_SITE).id
         self.palm_offset = model.site_pos[self.palm_site].copy()  # in the wrist's frame [m]
+        self.skeleton = Skeleton(self.shoulder)
+        # Every segment (HUMAN_SEGMENTS order): its target's mocap index, its body's qpos and dof addresses.
+        self._segments = []
+        for body, target, _ in C.HUMAN_SEGMENTS:
+            jnt = int(model.body_jntadr[model.body(body).id])
+            self._segments.append((int(model.body_mocapid[model.body(target).id]), int(model.jnt_qposadr[jnt]),
+                                   int(model.jnt_dofadr[jnt])))
+
+    def posture(self, wrist: np.ndarray) -> PersonPose:
+        """The person's posture with the right wrist at ``wrist`` (3,) [m] (trunk lean, elbows)."""
+        return self.skeleton.pose(np.asarray(wrist, float))
 
     def set_wrist(self, data: mujoco.MjData, pos: np.ndarray) -> None:
-        """Put the mocap target at ``pos`` (3,) [m], its forearm along the shoulder-wrist line."""
-        data.mocap_pos[self.mocap] = pos
-        x, y, _ = pos.tolist()
-        sx, sy = self._shoulder_xy
-        yaw = math.atan2(y - sy, x - sx)
-        data.mocap_quat[self.mocap] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
+        """Pose the mocap targets for the wrist at ``pos`` (3,) [m]: the forearm from the elbow to the
+        wrist, the upper arm and the trunk's lean (:mod:`hit_sim.human.posture`)."""
+        for (mocap, _, _), (p, q) in zip(self._segments, self.skeleton.targets(pos), strict=True):
+            data.mocap_pos[mocap] = p
+            data.mocap_quat[mocap] = q
 
     def place_arm(self, data: mujoco.MjData) -> None:
-        """Start the dynamic arm at rest at the mocap target's pose (a trial's initial condition)."""
-        qa = self.arm_qpos
-        data.qpos[qa:qa + 3] = data.mocap_pos[self.mocap]
-        data.qpos[qa + 3:qa + 7] = data.mocap_quat[self.mocap]
-        data.qvel[self.arm_dof:self.arm_dof + 6] = 0.0
+        """Start every dynamic body of the person at rest at its target's pose (a trial's initial
+        condition)."""
+        for mocap, qa, dof in self._segments:
+            data.qpos[qa:qa + 3] = data.mocap_pos[mocap]
+            data.qpos[qa + 3:qa + 7] = data.mocap_quat[mocap]
+            data.qvel[dof:dof + 6] = 0.0
 
     def held_back(self, data: mujoco.MjData, wrist: np.ndarray, coupling: HandCoupling) -> np.ndarray:
         """The wrist for a planned ``wrist`` (3,) [m] while the hand holds the gripper.
@@ -104,11 +116,16 @@ class HumanBody:
     def wrist_for_palm(self, palm_world: np.ndarray) -> np.ndarray:
         """The wrist (3,) [m] that puts the palm at ``palm_world``.
 
-        The yaw depends on the wrist position: a few fixed-point iterations.
+        The forearm's frame depends on the wrist position (the elbow comes from it): a few
+        fixed-point iterations of ``wrist = palm - R(wrist) palm_offset``.
         """
-        wrist = palm_world.copy()
+        palm = np.asarray(palm_world, float)
+        wrist = palm.copy()
+        offset, quat = np.empty(3), np.empty(4)
         for _ in range(WRIST_FOR_PALM_ITERATIONS):
-            wrist = self.palm_to_wrist(palm_world, self.yaw_at(wrist))
+            quat[:] = self.skeleton.targets(wrist)[0][1]  # the forearm's frame
+            mujoco.mju_rotVecQuat(offset, self.palm_offset, quat)
+            wrist = palm - offset
         return wrist
 
     def toward_human(self, point: np.ndarray) -> np.ndarray:
