@@ -93,6 +93,18 @@ HUMAN_KEYPOINTS: tuple[str, ...] = ("nose", "neck", "right_shoulder", "right_elb
 HUMAN_KEYPOINT_SITES: tuple[str, ...] = tuple(
     HUMAN_WRIST_SITE if k == "right_wrist" else f"human_kp_{k}" for k in HUMAN_KEYPOINTS)
 RIGHT_WRIST_KEYPOINT = HUMAN_KEYPOINTS.index("right_wrist")  # 4
+# Each keypoint's own segments: the geoms that never occlude it (it lies on or in them); every
+# other geom of the person does (self-occlusion), as the robot, the table and the parts do.
+HUMAN_KEYPOINT_OWN_GEOMS: tuple[tuple[str, ...], ...] = (
+    ("human_skull", "human_face"),  # nose
+    ("human_neck", "human_shoulders", "human_chest"),  # neck
+    ("human_shoulders", "human_chest", "human_upper_arm"),  # right shoulder
+    ("human_upper_arm", "human_forearm"),  # right elbow
+    ("human_forearm", "human_hand"),  # right wrist
+    ("human_shoulders", "human_chest", "human_left_upper_arm"),  # left shoulder
+    ("human_left_upper_arm", "human_left_forearm"),  # left elbow
+    ("human_left_forearm", "human_left_hand"),  # left wrist
+)
 NUM_PARTS = 4
 REGION_SITES: tuple[str, ...] = tuple(f"region_{i}" for i in range(1, NUM_PARTS + 1))
 PREP_SITE = "prep_area"

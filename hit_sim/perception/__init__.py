@@ -8,7 +8,12 @@
 
 from __future__ import annotations
 
-from hit_sim.perception.cameras import SkeletonDetector, ViewDetections, fuse_detections
+from hit_sim.perception.cameras import (
+    KeypointDetections,
+    SkeletonDetector,
+    ViewDetections,
+    fuse_detections,
+)
 from hit_sim.perception.ft import (
     FORCE_NOISE_STD,
     TORQUE_NOISE_STD,
@@ -17,7 +22,7 @@ from hit_sim.perception.ft import (
     FTSensor,
 )
 from hit_sim.perception.kalman import ConstantVelocityKF
-from hit_sim.perception.perception import Perception, WristEstimate
+from hit_sim.perception.perception import KeypointEstimate, Perception, WristEstimate
 
 __all__ = [
     "FORCE_NOISE_STD",
@@ -26,6 +31,8 @@ __all__ = [
     "FTNoiseModel",
     "FTReading",
     "FTSensor",
+    "KeypointDetections",
+    "KeypointEstimate",
     "Perception",
     "SkeletonDetector",
     "ViewDetections",

@@ -1,13 +1,15 @@
-"""Simulated skeleton detection of the right wrist from the ``top`` and ``side`` cameras.
+"""Simulated skeleton detection from the ``top`` and ``side`` cameras: the right wrist, and every
+upper-body keypoint (issue 18).
 
 The real system runs OpenPose on two RealSense RGB-D views (paper §IV-B). Here
 each view, at each frame:
 
 1. sees the wrist if it lies inside the camera's field of view and the ray
    from the camera to the wrist hits nothing closer than the wrist
-   (``mujoco.mj_ray``; the human's own geoms and the wrist body are ignored,
-   and a hit within ``occlusion_margin_m`` of the wrist, e.g. a part held in
-   the hand, does not count);
+   (``mujoco.mj_ray``; the wrist's own segment, the hand and forearm, is
+   ignored, every other geom of the person occludes, and a hit within
+   ``occlusion_margin_m`` of the wrist, e.g. a part held in the hand, does not
+   count);
 2. misses the frame anyway with the view's dropout probability;
 3. otherwise reports the true wrist plus Gaussian noise that is larger along
    the viewing ray (depth) than across it: lateral std ``noise_std``, depth
@@ -17,6 +19,13 @@ each view, at each frame:
 The same random numbers are drawn every frame whatever is visible, so one
 seed gives the same noise sequence whether or not the robot happens to block
 a view. Views are fused by inverse-covariance weighting.
+
+:meth:`SkeletonDetector.detect_keypoints` applies the same model to each
+keypoint of an upper-body skeleton (``hit_sim.constants.HUMAN_KEYPOINTS``: nose,
+neck, shoulders, elbows, wrists; sites on the person's bodies), each occluded by
+everything but its own segments (``HUMAN_KEYPOINT_OWN_GEOMS``). The right wrist's
+row is the wrist detection itself; the other keypoints draw their numbers after
+the wrist's, so the wrist sees the same noise as without them.
 """
 
 from __future__ import annotations
@@ -30,7 +39,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hit_sim.config import PerceptionConfig
-from hit_sim.constants import CAMERAS, HUMAN_ARM_BODY, HUMAN_GEOMS
+from hit_sim.constants import (
+    CAMERAS,
+    HUMAN_ARM_BODY,
+    HUMAN_KEYPOINT_OWN_GEOMS,
+    HUMAN_KEYPOINT_SITES,
+    HUMAN_KEYPOINTS,
+    RIGHT_WRIST_KEYPOINT,
+)
 from hit_sim.errors import ConfigError, ModelError
 from hit_sim.perception._kernels import fuse_into
 
@@ -71,6 +87,26 @@ class ViewDetections:
         return int(self.detected.sum())
 
 
+@dataclass(frozen=True)
+class KeypointDetections:
+    """One frame of keypoint detections: views x keypoints.
+
+    Attributes:
+        cameras: view names, in row order; keypoints: keypoint names, in column order.
+        positions: (n_views, k, 3) detected keypoints [m], NaN where not detected.
+        covariances: (n_views, k, 3, 3) measurement covariances [m^2].
+        visible: (n_views, k) in the field of view with a clear line of sight.
+        detected: (n_views, k) visible and not dropped.
+    """
+
+    cameras: tuple[str, ...]
+    keypoints: tuple[str, ...]
+    positions: FloatArray
+    covariances: FloatArray
+    visible: BoolArray
+    detected: BoolArray
+
+
 def fuse_detections(positions: FloatArray, covariances: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Inverse-covariance weighted fusion of (n, 3) positions with (n, 3, 3) covariances.
 
@@ -102,7 +138,12 @@ class SkeletonDetector:
         occlusion: if False, line of sight is not checked.
         check_fov: if True, a wrist outside the camera's field of view is not visible.
         wrist_body: the body whose origin is the wrist.
-        ignore_geoms: geoms that never occlude (the human's own); names missing from the model are skipped.
+        ignore_geoms: geoms that never occlude the wrist (its own segment); names missing from the
+            model are skipped.
+        keypoint_sites: the skeleton's keypoints, one site each (``HUMAN_KEYPOINT_SITES``; the
+            right wrist's, index ``RIGHT_WRIST_KEYPOINT``, is the wrist); sites missing from the
+            model are never visible.
+        keypoint_own_geoms: per keypoint, the geoms that never occlude it.
         occlusion_margin_m: hits this close to the wrist [m] do not occlude it.
         aspect: image width / height for the field-of-view test.
     """
@@ -115,7 +156,9 @@ class SkeletonDetector:
                  occlusion: bool = True,
                  check_fov: bool = True,
                  wrist_body: str = HUMAN_ARM_BODY,
-                 ignore_geoms: Sequence[str] = HUMAN_GEOMS,
+                 ignore_geoms: Sequence[str] = HUMAN_KEYPOINT_OWN_GEOMS[RIGHT_WRIST_KEYPOINT],
+                 keypoint_sites: Sequence[str] = HUMAN_KEYPOINT_SITES,
+                 keypoint_own_geoms: Sequence[Sequence[str]] = HUMAN_KEYPOINT_OWN_GEOMS,
                  occlusion_margin_m: float = DEFAULT_OCCLUSION_MARGIN,
                  aspect: float = DEFAULT_ASPECT) -> None:
         self.cameras = tuple(cameras)
@@ -142,10 +185,15 @@ class SkeletonDetector:
         self.rng = rng
         self.cam_ids = np.array([self._id(mujoco.mjtObj.mjOBJ_CAMERA, c, "camera") for c in self.cameras])
         self.wrist_id = self._id(mujoco.mjtObj.mjOBJ_BODY, wrist_body, "body")
-        self.ignore_geom_ids = frozenset(
-            gid for g in ignore_geoms
-            if (gid := mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, g)) >= 0
-        )
+        self.ignore_geom_ids = self._geom_ids(ignore_geoms)
+        if len(keypoint_own_geoms) != len(keypoint_sites):
+            raise ConfigError(f"keypoint_own_geoms needs one entry per keypoint ({len(keypoint_sites)}), "
+                              f"got {len(keypoint_own_geoms)}")
+        self.keypoint_names = tuple(HUMAN_KEYPOINTS) if tuple(keypoint_sites) == HUMAN_KEYPOINT_SITES \
+            else tuple(keypoint_sites)
+        self.keypoint_site_ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, s) for s in keypoint_sites]
+        self.keypoint_ignore = [self._geom_ids(g) for g in keypoint_own_geoms]
+        self.wrist_keypoint = RIGHT_WRIST_KEYPOINT if len(keypoint_sites) > RIGHT_WRIST_KEYPOINT else -1
         self.noise_std = np.array(noise_std, dtype=float)
         self.depth_std = depth_ratio * self.noise_std
         self.dropout = np.array(dropout, dtype=float)
@@ -170,6 +218,9 @@ class SkeletonDetector:
         # Rays test only collision geometry (group 0: table, floor, human; group 3: robot and
         # parts), not the visual meshes, which have the same outline and cost far more.
         self._geomgroup = np.array([1, 0, 0, 1, 0, 0], dtype=np.uint8)
+
+    def _geom_ids(self, names: Sequence[str]) -> frozenset[int]:
+        return frozenset(gid for g in names if (gid := mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, g)) >= 0)
 
     def _id(self, kind: mujoco.mjtObj, name: str, label: str) -> int:
         i = mujoco.mj_name2id(self.model, kind, name)
@@ -201,7 +252,15 @@ class SkeletonDetector:
         px, py, pz = (float(c) for c in point)
         return self._clear(data, self.cam_ids[k], px, py, pz)
 
-    def _clear(self, data: mujoco.MjData, cid: int, px: float, py: float, pz: float) -> bool:
+    def _clear(self, data: mujoco.MjData, cid: int, px: float, py: float, pz: float,
+               ignore: frozenset[int] | None = None, exclude_body: int | None = None) -> bool:
+        """Line of sight from camera ``cid`` to (px, py, pz) [m] through at most ``_MAX_RAY_HOPS``
+        geoms of ``ignore`` (default: the wrist's), the body ``exclude_body`` (default: the wrist's,
+        -1 none) not tested at all."""
+        if ignore is None:
+            ignore = self.ignore_geom_ids
+        if exclude_body is None:
+            exclude_body = self.wrist_id
         ox, oy, oz = data.cam_xpos[cid].tolist()
         vx, vy, vz = px - ox, py - oy, pz - oz
         dist = math.sqrt(vx * vx + vy * vy + vz * vz)
@@ -213,11 +272,11 @@ class SkeletonDetector:
         travelled = 0.0
         reach = dist - self.margin
         for _ in range(_MAX_RAY_HOPS):
-            hit = mujoco.mj_ray(self.model, data, origin, unit, self._geomgroup, 1, self.wrist_id,
+            hit = mujoco.mj_ray(self.model, data, origin, unit, self._geomgroup, 1, exclude_body,
                                self._geomid)
             if hit < 0.0 or travelled + hit >= reach:
                 return True
-            if int(self._geomid[0]) not in self.ignore_geom_ids:
+            if int(self._geomid[0]) not in ignore:
                 return False
             step = hit + 1e-4  # continue just past the ignored geom's surface
             origin += step * unit
@@ -267,6 +326,81 @@ class SkeletonDetector:
                 positions.append([nan, nan, nan])
         return ViewDetections(self.cameras, np.array(positions), np.array(covariances),
                               np.array(visible), np.array(detected))
+
+    def detect_keypoints(self, data: mujoco.MjData, wrist: ViewDetections) -> KeypointDetections:
+        """Every keypoint's detections for the current kinematics of ``data``, the right wrist's
+        column being ``wrist`` (this frame's :meth:`detect`, called just before).
+
+        Each keypoint as :meth:`detect` treats the wrist, its line of sight blocked by any geom
+        but its own segments'. Draws, every frame whatever is visible: dropouts (n, k - 1), then
+        normals (n, k - 1, 4), the wrist's column skipped.
+        """
+        n, k = len(self.cameras), len(self.keypoint_site_ids)
+        kw = self.wrist_keypoint
+        m = k - (1 if kw >= 0 else 0)
+        u_drop = self.rng.random((n, m)).tolist()
+        noise = self.rng.standard_normal((n, m, 4)).tolist()
+        cam_pos = data.cam_xpos[self.cam_ids].tolist()
+        cam_mat = data.cam_xmat[self.cam_ids].tolist()
+        site_xpos = data.site_xpos
+        nan = math.nan
+        missing = [nan, nan, nan]
+        pos: list[list[list[float]]] = []
+        cov: list[list[object]] = []
+        visible: list[list[bool]] = []
+        detected: list[list[bool]] = []
+        points = [site_xpos[sid].tolist() if sid >= 0 else None for sid in self.keypoint_site_ids]
+        for v in range(n):
+            cid = int(self.cam_ids[v])
+            cx, cy, cz = cam_pos[v]
+            lat, exc = self._lateral_var[v], self._depth_excess_var[v]
+            s_lat, s_dep_std, drop = self._noise_std[v], self._depth_std[v], self._dropout[v]
+            pos_v, cov_v, vis_v, det_v = [], [], [], []
+            pos.append(pos_v)
+            cov.append(cov_v)
+            visible.append(vis_v)
+            detected.append(det_v)
+            col = 0
+            for j in range(k):
+                if j == kw:
+                    pos_v.append(wrist.positions[v].tolist())
+                    cov_v.append(wrist.covariances[v].tolist())
+                    vis_v.append(bool(wrist.visible[v]))
+                    det_v.append(bool(wrist.detected[v]))
+                    continue
+                u, nz = u_drop[v][col], noise[v][col]
+                col += 1
+                p = points[j]
+                if p is None:
+                    pos_v.append(missing)
+                    cov_v.append([[lat, 0.0, 0.0], [0.0, lat, 0.0], [0.0, 0.0, lat]])
+                    vis_v.append(False)
+                    det_v.append(False)
+                    continue
+                px, py, pz = p
+                rx, ry, rz = px - cx, py - cy, pz - cz
+                norm = max(math.sqrt(rx * rx + ry * ry + rz * rz), 1e-9)
+                ax, ay, az = rx / norm, ry / norm, rz / norm
+                cov_v.append([[lat + exc * ax * ax, exc * ax * ay, exc * ax * az],
+                              [exc * ay * ax, lat + exc * ay * ay, exc * ay * az],
+                              [exc * az * ax, exc * az * ay, lat + exc * az * az]])
+                seen = self._sees(v, cam_mat[v], rx, ry, rz) if self.check_fov else True
+                if seen and self.occlusion:
+                    seen = self._clear(data, cid, px, py, pz, self.keypoint_ignore[j], -1)
+                hit = seen and u >= drop
+                vis_v.append(seen)
+                det_v.append(hit)
+                if hit:
+                    n0, n1, n2, n3 = nz
+                    along = (n0 * ax + n2 * az) + n1 * ay
+                    s_dep = s_dep_std * n3
+                    pos_v.append([px + s_lat * (n0 - along * ax) + s_dep * ax,
+                                  py + s_lat * (n1 - along * ay) + s_dep * ay,
+                                  pz + s_lat * (n2 - along * az) + s_dep * az])
+                else:
+                    pos_v.append(missing)
+        return KeypointDetections(self.cameras, self.keypoint_names, np.array(pos), np.array(cov), np.array(visible),
+                                  np.array(detected))
 
     def detect_reference(self, data: mujoco.MjData) -> ViewDetections:
         """:meth:`detect` written with numpy arrays (the readable form; draws the same numbers).

@@ -5,6 +5,12 @@ At 30 Hz, :meth:`Perception.observe` detects the wrist in the ``top`` and
 constant-velocity Kalman filter; at 500 Hz, :meth:`Perception.read_ft` samples
 the wrist F/T sensor with datasheet noise. The trackers only ever see
 :attr:`WristEstimate.position`.
+
+Every frame also detects, fuses and tracks each upper-body keypoint (nose, neck,
+shoulders, elbows, wrists; ``hit_sim.constants.HUMAN_KEYPOINTS``), each with a
+Kalman filter like the wrist's: :attr:`WristEstimate.keypoints` and
+:attr:`Perception.keypoints` (a :class:`KeypointEstimate`), what a speed-and-
+separation monitor reads. The right wrist's column is the wrist's own track.
 """
 
 from __future__ import annotations
@@ -19,7 +25,8 @@ from numpy.typing import NDArray
 from hit_sim.config import PerceptionConfig
 from hit_sim.constants import (
     HUMAN_ARM_BODY,
-    HUMAN_GEOMS,
+    HUMAN_KEYPOINT_OWN_GEOMS,
+    RIGHT_WRIST_KEYPOINT,
     SIDE_CAMERA,
     TOP_CAMERA,
     WRIST_FORCE_SENSOR,
@@ -27,13 +34,47 @@ from hit_sim.constants import (
 )
 from hit_sim.errors import ConfigError, ModelError
 from hit_sim.perception._kernels import fuse_into
-from hit_sim.perception.cameras import DEFAULT_DEPTH_RATIO, SkeletonDetector, ViewDetections
+from hit_sim.perception.cameras import (
+    DEFAULT_DEPTH_RATIO,
+    KeypointDetections,
+    SkeletonDetector,
+    ViewDetections,
+)
 from hit_sim.perception.ft import FTReading, FTSensor
 from hit_sim.perception.kalman import ConstantVelocityKF
 
-__all__ = ["Perception", "WristEstimate"]
+__all__ = ["KeypointEstimate", "Perception", "WristEstimate"]
 
 FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class KeypointEstimate:
+    """Every tracked keypoint at one perception frame, world frame (k keypoints, ``names`` order).
+
+    Attributes:
+        t: frame time [s].
+        names: keypoint names (``hit_sim.constants.HUMAN_KEYPOINTS``).
+        positions: (k, 3) filtered positions [m]; NaN for a keypoint not yet detected.
+        velocities: (k, 3) filtered velocities [m/s].
+        position_covs: (k, 3, 3) [m^2] position covariances of the filters (NaN likewise).
+        valid: (k,) the keypoint's filter has been initialised by a detection.
+        measurements: (k, 3) fused raw detections of this frame [m], NaN where none.
+        measurement_covs: (k, 3, 3) [m^2] their covariances, NaN where none.
+        n_views_detected: (k,) views that detected the keypoint this frame.
+        detections: the per-view detections.
+    """
+
+    t: float
+    names: tuple[str, ...]
+    positions: FloatArray
+    velocities: FloatArray
+    position_covs: FloatArray
+    valid: NDArray[np.bool_]
+    measurements: FloatArray
+    measurement_covs: FloatArray
+    n_views_detected: NDArray[np.int_]
+    detections: KeypointDetections
 
 
 @dataclass(frozen=True)
@@ -50,6 +91,7 @@ class WristEstimate:
         n_views_detected: views that produced a detection this frame.
         measurement: fused raw detection (3,) [m] of this frame, NaN if none.
         detections: the per-view detections.
+        keypoints: every keypoint's track this frame (None where the detector has none).
     """
 
     t: float
@@ -61,6 +103,7 @@ class WristEstimate:
     n_views_detected: int
     measurement: FloatArray
     detections: ViewDetections
+    keypoints: KeypointEstimate | None = None
 
 
 class Perception:
@@ -76,7 +119,8 @@ class Perception:
     """
 
     def __init__(self, model: mujoco.MjModel, cfg: PerceptionConfig, rng: np.random.Generator, *,
-                 wrist_body: str = HUMAN_ARM_BODY, ignore_geoms: tuple[str, ...] = HUMAN_GEOMS,
+                 wrist_body: str = HUMAN_ARM_BODY,
+                 ignore_geoms: tuple[str, ...] = HUMAN_KEYPOINT_OWN_GEOMS[RIGHT_WRIST_KEYPOINT],
                  depth_ratio: float = DEFAULT_DEPTH_RATIO, check_fov: bool = True) -> None:
         if not (math.isfinite(cfg.rate_hz) and cfg.rate_hz > 0.0):
             raise ConfigError(f"perception rate_hz must be positive, got {cfg.rate_hz}")
@@ -91,6 +135,13 @@ class Perception:
             wrist_body=wrist_body, ignore_geoms=ignore_geoms,
         )
         self.kf = ConstantVelocityKF(cfg.kf_accel_std)
+        # One filter per keypoint, the right wrist's being self.kf (the trackers' track).
+        n_kp = len(self.detector.keypoint_site_ids)
+        self.keypoint_filters = [self.kf if j == self.detector.wrist_keypoint else ConstantVelocityKF(cfg.kf_accel_std)
+                                 for j in range(n_kp)]
+        self._tracks_keypoints = any(sid >= 0 for j, sid in enumerate(self.detector.keypoint_site_ids)
+                                     if j != self.detector.wrist_keypoint)
+        self.keypoints: KeypointEstimate | None = None  # the last frame's
         has_ft = all(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, s) >= 0
                      for s in (WRIST_FORCE_SENSOR, WRIST_TORQUE_SENSOR))
         self.ft: FTSensor | None = (
@@ -105,7 +156,9 @@ class Perception:
 
     def reset(self) -> None:
         """Forget the track and the F/T filter state (random streams continue)."""
-        self.kf.reset()
+        for kf in self.keypoint_filters:
+            kf.reset()
+        self.keypoints = None
         if self.ft is not None:
             self.ft.reset()
         self._t_last = None
@@ -115,7 +168,9 @@ class Perception:
         if self._t_last is not None:
             if t < self._t_last:
                 raise ValueError(f"observe times must not decrease: got t={t} after t={self._t_last}")
-            self.kf.predict(t - self._t_last)
+            dt = t - self._t_last
+            for kf in self.keypoint_filters:
+                kf.predict(dt)
         self._t_last = t
         det = self.detector.detect(data)
         z, R = np.empty(3), np.empty((3, 3))
@@ -123,12 +178,37 @@ class Perception:
             self.kf.update(z, R)
         else:
             z[:] = np.nan
+        if self._tracks_keypoints:
+            self.keypoints = self._track_keypoints(t, self.detector.detect_keypoints(data, det))
         return WristEstimate(
             t=t, position=self.kf.position, velocity=self.kf.velocity,
             position_cov=self.kf.position_covariance, valid=self.kf.initialized,
             n_views_visible=det.n_visible, n_views_detected=det.n_detected,
-            measurement=z, detections=det,
+            measurement=z, detections=det, keypoints=self.keypoints,
         )
+
+    def _track_keypoints(self, t: float, det: KeypointDetections) -> KeypointEstimate:
+        """Fuse each keypoint's views and update its filter (the wrist's was updated already)."""
+        k = len(self.keypoint_filters)
+        z_all, R_all = np.full((k, 3), np.nan), np.full((k, 3, 3), np.nan)
+        wk = self.detector.wrist_keypoint
+        positions, covariances = det.positions.transpose(1, 0, 2).copy(), det.covariances.transpose(1, 0, 2, 3).copy()
+        detected = det.detected.T.copy()
+        for j, kf in enumerate(self.keypoint_filters):
+            z, R = z_all[j], R_all[j]
+            if fuse_into(positions[j], covariances[j], detected[j], z, R):
+                if j != wk:
+                    kf.update(z, R)
+            else:
+                z[:] = np.nan
+                R[:] = np.nan
+        pos = np.array([kf.position for kf in self.keypoint_filters])
+        vel = np.array([kf.velocity for kf in self.keypoint_filters])
+        cov = np.array([kf.position_covariance for kf in self.keypoint_filters])
+        valid = np.array([kf.initialized for kf in self.keypoint_filters])
+        return KeypointEstimate(t=t, names=self.detector.keypoint_names, positions=pos, velocities=vel,
+                                position_covs=cov, valid=valid, measurements=z_all, measurement_covs=R_all,
+                                n_views_detected=det.detected.sum(axis=0), detections=det)
 
     def read_ft(self, data: mujoco.MjData) -> FTReading:
         """One wrist F/T sample (call every physics step)."""
