@@ -7,7 +7,10 @@ as free bodies; the ``top`` and ``side`` cameras of the paper; and the human's
 right wrist as a mocap target (``human_wrist``) holding, by a soft weld
 (``human_hold``), a dynamic hand and forearm (``human_arm``) that collide with
 the table, the parts and the robot, carry a part (weld ``carry_i``) and pull the
-gripper through a force-limited spring-damper (``hit_sim.coupling.HandCoupling``).
+gripper through a force-limited spring-damper (``hit_sim.coupling.HandCoupling``);
+and the rest of the person (issue 18): the trunk with head and resting left arm
+(``human_torso``) and the right upper arm (``human_upper_arm``), dynamic bodies
+welded likewise to mocap targets posed from the wrist (``hit_sim.human.posture``).
 
 Collision groups (the bit masks of ``hit_sim.constants``; a pair collides when
 ``contype`` of one meets ``conaffinity`` of the other):
