@@ -183,19 +183,21 @@ def _step_cost(strip: Callable[[Any], None], n: int = 3000) -> float:
 
 
 def _without_dynamic_hand(spec: Any) -> None:
-    """The cell without the dynamic arm (its drive, carry welds and contact sensors removed too)."""
+    """The cell without the dynamic person (its drives, carry welds and contact sensors removed too)."""
     from hit_sim import constants as C
 
     for eq in list(spec.equalities):
         if eq.name in C.CARRY_WELDS:
             spec.delete(eq)
+    prefixes = tuple(prefix for _, _, prefix in C.HUMAN_SEGMENTS)
     for actuator in list(spec.actuators):
-        if actuator.name.startswith(C.HUMAN_DRIVE_PREFIX):
+        if actuator.name.startswith(prefixes):
             spec.delete(actuator)
     for sensor in list(spec.sensors):
         if sensor.name in C.HUMAN_CONTACT_SENSORS:
             spec.delete(sensor)
-    spec.delete(spec.body(C.HUMAN_ARM_BODY))
+    for body in C.HUMAN_BODIES:
+        spec.delete(spec.body(body))
 
 
 def _without_part_mechanisms(spec: Any) -> None:

@@ -231,6 +231,20 @@ class InsertionModel:
         self._release_guide(data, i)
         self.state[i] = PartState.CARRIED
 
+    def hold_square(self, data: mujoco.MjData, i: int, hand_body: int, part_pos: np.ndarray) -> None:
+        """Move the carry weld's hold of male ``i`` to ``part_pos`` (3,) [m] (where the hand means to
+        hold it, e.g. beneath the palm), square to its female (upright, its yaw the female's), whatever
+        the hand's orientation: a person turns the wrist to carry a part square to where it goes. The
+        weld then moves the part smoothly (its own time constant)."""
+        eq = self.carry_eq[i]
+        R1 = data.xmat[hand_body].reshape(3, 3)
+        self.model.eq_data[eq, 3:6] = R1.T @ (np.asarray(part_pos, float) - data.xpos[hand_body])
+        q1_inv = np.empty(4)
+        mujoco.mju_negQuat(q1_inv, data.xquat[hand_body])
+        rel_quat = np.empty(4)
+        mujoco.mju_mulQuat(rel_quat, q1_inv, data.xquat[self.female_body[i]])
+        self.model.eq_data[eq, 6:10] = rel_quat
+
     # -- the push ----------------------------------------------------------------
     def push_force(self, data: mujoco.MjData, i: int) -> float:
         """Total normal force [N] the gripper's contacts exert on male ``i`` along the vertical."""

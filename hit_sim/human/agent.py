@@ -218,6 +218,10 @@ class HumanAgent:
                 next(self._script)
             except StopIteration:
                 self.state.done = True
+        for i, state in enumerate(self.insertion.state):
+            if state == PartState.CARRIED:  # the wrist holds the part square to its female, beneath the palm
+                below = PALM_ABOVE_PART + self.insertion.geometry.male_height
+                self.insertion.hold_square(data, i, self.body.hand_body, self.body.palm(data) - [0.0, 0.0, below])
         if self.traj is not None:
             self.traj.prune(t - PLAN_HORIZON)
 
