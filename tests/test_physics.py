@@ -12,6 +12,7 @@ from hit_sim.config import PerceptionConfig, Scenario
 from hit_sim.control.modules import RobotAction, TcpCommand
 from hit_sim.env.cell import CellEnv
 from hit_sim.perception.ft import DEFAULT_CUTOFF_HZ
+from hit_sim.systems import SystemPolicy
 
 FT_STEP = 20.0  # [N] step added to the true wrist force (inside the 50 N range)
 
@@ -135,6 +136,77 @@ def test_joint_velocity_commands_ramp_at_the_urscript_acceleration() -> None:
     assert peak_acc == pytest.approx(C.URSCRIPT_JOINT_ACCEL, rel=0.02)  # ramps at the limit, not beyond
     np.testing.assert_allclose(d.act[w.arm.act], target, atol=1e-9)  # and arrives (0.3 / 1.4 = 0.21 s)
     assert sat == 0
+
+
+class _RampRecorder:
+    """A substep hook, last in the cell's order, that asks for every physics step singly and records
+    the arm's saturated steps (a joint torque at its forcerange) and, over the steps the guided
+    admittance drives the set points, their largest joint and TCP accelerations."""
+
+    def __init__(self, env: CellEnv) -> None:
+        self.env = env
+        self.saturated = 0
+        self.guided_steps = 0
+        self.joint_acc = 0.0  # [rad/s^2]
+        self.tool_acc = 0.0  # [m/s^2]
+        self._jac = np.zeros((3, env.world.model.nv))
+        self._act = np.zeros(6)
+        self._driven = False
+
+    def wants_fine_steps(self, tcp: np.ndarray) -> bool:
+        return True
+
+    def begin_advance(self, t0: float, t1: float) -> None:
+        pass
+
+    def before_substep(self) -> None:
+        import mujoco
+
+        env, w = self.env, self.env.world
+        d = w.data
+        adm = env.admittance
+        self._driven = adm.active and not (env.press.stopped or env.contact.stopped(d.time))
+        if self._driven:
+            self._act = d.act[w.arm.act].copy()
+            mujoco.mj_jacSite(w.model, d, self._jac, None, w.index.tcp_site)
+
+    def after_substep(self) -> None:
+        w = self.env.world
+        m, d = w.model, w.data
+        a = w.arm.actuators
+        self.saturated += int(np.any(np.abs(d.actuator_force[a]) >= m.actuator_forcerange[a, 1] - 1e-9))
+        if self._driven and not self.env.contact.stopped(d.time):
+            rate = (d.act[w.arm.act] - self._act) / m.opt.timestep
+            self.guided_steps += 1
+            self.joint_acc = max(self.joint_acc, float(np.max(np.abs(rate))))
+            self.tool_acc = max(self.tool_acc, float(np.linalg.norm(self._jac[:, w.arm.qvel] @ rate)))
+
+    def after_coarse_advance(self) -> None:
+        pass
+
+
+def test_guided_set_points_ramp_and_no_joint_saturates_in_a_cooperation_trial() -> None:
+    """Cooperation's first guided reach and press (20 s): the admittance, run every physics step,
+    ramps the set points at most at the guided ramp's accelerations (2.5 m/s^2 at the TCP, 4 rad/s^2
+    on a joint), and no joint's torque reaches its limit on any step (issue 15, item 5)."""
+    from hit_sim import constants as C
+
+    env = CellEnv(Scenario(system="cooperation", seed=0, time_limit=20.0))
+    obs = env.reset()
+    rec = _RampRecorder(env)
+    env.hooks = (*env.hooks, rec)
+    policy = SystemPolicy(env.world.make_system(), env.dt_tick)
+    while True:
+        step = env.step(policy(obs))
+        obs = step.observation
+        if step.terminated or step.truncated:
+            break
+    assert env.world.insertion.events  # the hand pressed a part through the robot
+    assert rec.guided_steps > 2000  # guided for seconds
+    assert rec.joint_acc <= C.GUIDED_JOINT_ACCEL * (1 + 1e-9)
+    assert rec.tool_acc <= C.GUIDED_TOOL_ACCEL * 1.02  # (the Jacobian of the step's start)
+    assert rec.tool_acc > 0.5 * C.GUIDED_TOOL_ACCEL  # the cap is reached: the ramp shapes the motion
+    assert rec.saturated == 0
 
 
 # -- the hand: a dynamic body held to the script's mocap target (issue 15, item 3) -------------------

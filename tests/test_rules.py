@@ -221,10 +221,12 @@ def test_push_loop_gives_up_after_the_timeout() -> None:
 
 def test_the_admittance_waits_while_a_protective_stop_holds_the_arm() -> None:
     """While the controller holds the arm, the guided admittance does not integrate the force it
-    cannot follow: its reference stays at the TCP and its velocity at zero, so the stop's end is no
-    jump (on the weld-held hand, a held 32 N push became a 180 N bump when the stop ended)."""
-    from hit_sim.config import ControlConfig
-    from hit_sim.control.modules import CooperationModule, CoopState, Observation
+    cannot follow: the module stops asking for it, and the controller's admittance (run every physics
+    step) keeps its velocity at zero and its reference at the TCP, so the stop's end is no jump (on
+    the weld-held hand, a held 32 N push became a 180 N bump when the stop ended)."""
+    from hit_sim.config import ControlConfig, Scenario
+    from hit_sim.control.modules import CooperationModule, CoopState, Observation, TcpCommand
+    from hit_sim.env.cell import CellEnv
 
     module = CooperationModule(ControlConfig(), approach=False)
     module.reset()
@@ -234,14 +236,24 @@ def test_the_admittance_waits_while_a_protective_stop_holds_the_arm() -> None:
     def obs(t: float, stopped: bool) -> Observation:
         return Observation(t, tcp, np.full(3, np.nan), np.full(5, 0.2), 0.0, push, arm_stopped=stopped)
 
-    module.command(obs(0.0, False), 1 / 30)  # takes hold
+    assert module.command(obs(0.0, False), 1 / 30).guided  # takes hold
     assert module.state == CoopState.GUIDED
     for k in range(30):  # a second of protective stop
         cmd = module.command(obs((k + 1) / 30, True), 1 / 30)
-        np.testing.assert_array_equal(cmd.target, tcp)
-    moving = module.command(obs(31 / 30, False), 1 / 30)
-    free = CooperationModule(ControlConfig(), approach=False)
-    free.reset()
-    first = free.command(obs(0.0, False), 1 / 30)  # the touch: the admittance's first tick from rest
-    # After the stop the admittance starts from rest, exactly as at the first touch.
-    np.testing.assert_allclose(moving.target, first.target)
+        assert not cmd.guided
+        np.testing.assert_array_equal(cmd.velocity, np.zeros(3))
+    assert module.command(obs(31 / 30, False), 1 / 30).guided  # and again after it
+
+    env = CellEnv(Scenario(system="cooperation", seed=0, time_limit=1.0))
+    env.reset()
+    w = env.world
+    adm = env.admittance
+    adm.begin_tick(TcpCommand(guided=True))
+    adm.v = np.array([0.1, 0.0, 0.0])  # moving when the stop comes
+    env.contact.stopped_until = w.data.time + 0.5
+    ctrl = w.data.ctrl[w.arm.actuators].copy()
+    for _ in range(5):
+        adm.before_substep()
+        np.testing.assert_array_equal(adm.v, np.zeros(3))
+        np.testing.assert_array_equal(adm.x_ref, w.data.site_xpos[w.index.tcp_site])
+        np.testing.assert_array_equal(w.data.ctrl[w.arm.actuators], ctrl)  # the stop's set points stand

@@ -34,8 +34,6 @@ ATTRACTION_GAIN = 2.0  # [1/s] the APF's attraction: TCP velocity per metre to t
 # The cooperation module's approach to the hand (HIT; chosen):
 APPROACH_STANDOFF = 0.12  # [m] the TCP stops this far from the tracked wrist and lets the hand take hold
 APPROACH_GAIN = 1.0  # [1/s] approach velocity per metre beyond the standoff
-REF_LEASH = 0.02  # [m] how far the admittance reference may lead the TCP (chosen)
-PRESS_LATERAL_GAIN = 0.1  # sideways admittance share while the hand presses down (chosen)
 RELEASE_FILTER_TAU = 0.1  # [s] low-pass of the force the release detection looks at (chosen)
 # Guided, the arm comes down onto a part no faster than the coexistence push (control.push_speed)
 # once the TCP is within this horizontal distance of a part's axis ...
@@ -71,10 +69,18 @@ class Observation:
 
 @dataclass(frozen=True)
 class TcpCommand:
-    """A TCP command: move toward ``target`` or at ``velocity`` (exactly one is set)."""
+    """A TCP command: move toward ``target``, at ``velocity``, or ``guided`` by the wrist force
+    (exactly one is set).
+
+    ``guided`` hands the arm to the controller's admittance (:mod:`hit_sim.control.admittance`,
+    the scenario's ``control.admittance_*``), run every physics step
+    (:class:`hit_sim.env.substeps.AdmittanceHook`), for the tick.
+    """
 
     target: np.ndarray | None = None  # (3,) [m]
     velocity: np.ndarray | None = None  # (3,) [m/s]
+    guided: bool = False
+    guided_max_descent: float | None = None  # [m/s] guided, the TCP comes down no faster than this
     pushing: bool = False  # run the force loop at 500 Hz
     speed_scale: float | None = None  # override the module's speed
     push_floor_z: float | None = None  # [m] a push that sinks the TCP below this ends (overrun)
@@ -278,21 +284,17 @@ class CooperationModule:
     approach: bool = True
     part_tops: np.ndarray | None = None  # (4, 3) TCP with the fingertips on each aligned part [m]
     state: CoopState = CoopState.WAIT
-    _v: np.ndarray = field(default_factory=lambda: np.zeros(3))
     _quiet_since: float | None = None
     touched: bool = False
     release_pos: np.ndarray | None = None  # TCP [m] where the human let go (start of the quiet force)
     _f_slow: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    _x_ref: np.ndarray | None = None
 
     def reset(self) -> None:
         self.state = CoopState.APPROACH if self.approach else CoopState.WAIT
-        self._v = np.zeros(3)
         self._quiet_since = None
         self.touched = False
         self.release_pos = None
         self._f_slow = np.zeros(3)
-        self._x_ref = None
 
     def command(self, obs: Observation, dt: float) -> TcpCommand:
         cfg = self.cfg
@@ -302,7 +304,6 @@ class CooperationModule:
             if fmag > cfg.contact_force:
                 self.state = CoopState.GUIDED
                 self.touched = True
-                self._x_ref = obs.tcp.copy()
             elif self.state == CoopState.APPROACH and np.all(np.isfinite(obs.wrist)):
                 d = obs.wrist - obs.tcp
                 dist = norm(d)
@@ -312,25 +313,12 @@ class CooperationModule:
             else:
                 return TcpCommand(velocity=np.zeros(3))
         if obs.arm_stopped:
-            # The controller holds the arm: the admittance waits too, instead of integrating a force
-            # the arm cannot follow into a jump when the stop ends.
-            self._v = np.zeros(3)
-            self._x_ref = obs.tcp.copy()
-            return TcpCommand(target=self._x_ref.copy(), speed_scale=cfg.guided_speed_scale)
-        # Admittance M dv/dt + D v = F_ext, with a soft dead band: the force's magnitude is
-        # reduced by admittance_deadband, so the sensor's noise never moves the arm and the
-        # response stays continuous above it.
-        m, b = cfg.admittance_mass, cfg.admittance_damping
-        f_eff = f * max(0.0, 1.0 - cfg.admittance_deadband / max(fmag, 1e-9))
-        if f_eff[2] < -cfg.contact_force and abs(f_eff[2]) > np.hypot(f_eff[0], f_eff[1]):
-            # Press mode (chosen): while the hand presses mostly downward the robot keeps the
-            # push axis, i.e. it is PRESS_LATERAL_GAIN times as compliant sideways.
-            f_eff = f_eff * np.array([PRESS_LATERAL_GAIN, PRESS_LATERAL_GAIN, 1.0])
-        self._v = self._v + dt * (f_eff - b * self._v) / m
-        over_part = self._over_part(obs.tcp)
-        if over_part:
-            # Onto a part, no faster than the push (an impact would set the force, not the hand).
-            self._v[2] = max(self._v[2], -cfg.push_speed)
+            # The controller holds the arm; the admittance waits too (it starts from rest after).
+            return TcpCommand(velocity=np.zeros(3), speed_scale=cfg.guided_speed_scale)
+        # The admittance itself runs in the controller, every physics step (TcpCommand.guided);
+        # here the module decides, once a tick, whether it goes on and how fast it may come down.
+        # Onto a part, no faster than the push (an impact would set the force, not the hand).
+        descent = cfg.push_speed if self._over_part(obs.tcp) else None
         # The intervention ends when the force, low-passed further (guidance lives below a few
         # hertz, the sensor noise does not), stays below release_force for release_time.
         self._f_slow = self._f_slow + dt / (RELEASE_FILTER_TAU + dt) * (f - self._f_slow)
@@ -340,25 +328,11 @@ class CooperationModule:
                 self.release_pos = obs.tcp.copy()
             elif obs.t - self._quiet_since >= cfg.release_time:
                 self.state = CoopState.RELEASED
-                self._v = np.zeros(3)
+                return TcpCommand(velocity=np.zeros(3), speed_scale=cfg.guided_speed_scale)
         else:
             self._quiet_since = None
             self.release_pos = None
-        # The admittance velocity moves a reference pose that the arm tracks (rather than being
-        # commanded as a velocity), so the servo's tracking errors do not accumulate as drift; the
-        # reference stays within REF_LEASH of the TCP when the arm is blocked (a part below).
-        if self._x_ref is None:
-            self._x_ref = obs.tcp.copy()
-        self._x_ref = self._x_ref + self._v * dt
-        lead = self._x_ref - obs.tcp
-        dist = norm(lead)
-        if dist > REF_LEASH:
-            self._x_ref = obs.tcp + lead * (REF_LEASH / dist)
-        if over_part:
-            # Nor does the reference lead a blocked TCP downward by more than a tick at that speed, so
-            # the servo's stiffness behind the leash cannot press the part.
-            self._x_ref[2] = max(self._x_ref[2], obs.tcp[2] - cfg.push_speed * dt)
-        return TcpCommand(target=self._x_ref.copy(), speed_scale=cfg.guided_speed_scale)
+        return TcpCommand(guided=True, guided_max_descent=descent, speed_scale=cfg.guided_speed_scale)
 
     def _over_part(self, tcp: np.ndarray) -> bool:
         return self.part_tops is not None and over_part(self.part_tops, tcp)

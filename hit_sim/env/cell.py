@@ -36,6 +36,7 @@ from hit_sim import constants as C
 from hit_sim.config import Scenario
 from hit_sim.control.modules import Observation, PushOutcome, RobotAction, TcpCommand
 from hit_sim.env.substeps import (
+    AdmittanceHook,
     ContactForceHook,
     GuidanceHook,
     InsertionHook,
@@ -120,11 +121,14 @@ class CellEnv:
         self.insertion_rules = InsertionHook(w)
         self.contact = ContactForceHook(w)
         self.press = PressHook(w, self.push)
-        # Order matters after each substep: the guidance's work, then the insertion rules (which may
-        # latch a part), then the push's force test, the guided press's bound, then the contact forces (whose protective stop
-        # overrides any set point).
-        self.hooks: tuple[SubstepHook, ...] = (self.guidance, self.insertion_rules, self.push, self.press,
-                                               self.contact)
+        self.admittance = AdmittanceHook(w, self.scenario.control, self.push, self.press, self.contact)
+        # Order matters. Before each substep: the hand's force, then the guided admittance's set
+        # points (which wait while the press's bound or the protective stop holds the arm). After
+        # it: the guidance's work, then the insertion rules (which may latch a part), then the
+        # push's force test, the guided press's bound, then the contact forces (whose protective
+        # stop overrides any set point).
+        self.hooks: tuple[SubstepHook, ...] = (self.guidance, self.admittance, self.insertion_rules, self.push,
+                                               self.press, self.contact)
         self.tick = 0
         self.termination = None
         self._busy = False
@@ -226,7 +230,9 @@ class CellEnv:
         scale = cmd.speed_scale or w.coexistence_share
         if scale != w.controller.speed_scale:
             w.controller.set_speed_scale(scale)
-        if cmd.target is not None:
+        if cmd.guided:
+            qdot = d.act[w.arm.act].copy()  # the admittance drives the set points (AdmittanceHook)
+        elif cmd.target is not None:
             qdot = w.controller.velocities_to_pose(q, cmd.target)
         else:
             qdot = w.controller.velocities_for_tcp_velocity(q, cmd.velocity)
@@ -243,10 +249,8 @@ class CellEnv:
             qdot = np.mean(self._qdot_hist, axis=0)
         if self.contact.stopped(d.time):
             apply_joint_velocities(d, w.arm, np.zeros(6))
-        elif action.mode == C.COOPERATION_MODE:
-            # Guided: the admittance's set points at once (its loop is not stable behind the ramp's
-            # lag yet; an open item of issue 15).
-            apply_joint_velocities(d, w.arm, qdot)
+        elif cmd.guided:
+            d.ctrl[w.arm.actuators] = 0.0  # until the admittance's first step sets the rates
         else:
             # The set points ramp toward qdot over the tick inside mj_step (the actuators integrate
             # their rates), at URScript's default accelerations.
@@ -255,6 +259,7 @@ class CellEnv:
                                                  self.dt_tick)
         self.push.begin_tick(cmd, self.tick * self.dt_tick)
         self.press.begin_tick(action.mode, self._tcp)
+        self.admittance.begin_tick(cmd)
         self.timer.lap("control")
 
     # -- record ----------------------------------------------------------------------

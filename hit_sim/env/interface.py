@@ -21,14 +21,19 @@ Action (one 30 Hz tick):
                              exceeds ``control.push_force``
 ``push_floor_z``    (1,)     a push that sinks the TCP below this height ends [m]
                              (0: no floor); a push also ends after ``PUSH_TIMEOUT`` s
+``guided``          {0, 1}   1: the arm follows the wrist force through the controller's
+                             admittance (``control.admittance_*``, every 2 ms; target
+                             and velocity are ignored)
+``guided_descent``  (1,)     guided, the TCP comes down no faster than this [m/s]
+                             (0: no bound)
 ``mode``            {0, 1}   the active module (0 coexistence, 1 cooperation): logged,
                              and a change smooths the joint velocities (paper §IV-E)
 ``busy``            {0, 1}   the robot works on a part on its own (the simulated human
                              waits for it; the episode does not end as "gave up")
 ==================  =======  ==========================================================
 
-Every command goes through the same mink IK, joint limits and speed limits as the
-built-in systems' commands.
+Every target or velocity command goes through the same mink IK, joint limits and speed
+limits as the built-in systems' commands, a guided one through the same admittance.
 
 Observation (what the robot perceives at the tick):
 
@@ -87,6 +92,8 @@ ACTION_FIELDS: tuple[Field, ...] = (
     Field("speed", (1,), 0.0, 1.0, doc="TCP speed limit, share of 1 m/s (0: coexistence speed)"),
     Field("push", (), 0, 1, True, "run the force-controlled push"),
     Field("push_floor_z", (1,), 0.0, 2.0, doc="a push ends below this TCP height [m]"),
+    Field("guided", (), 0, 1, True, "1: the admittance on the wrist force moves the arm"),
+    Field("guided_descent", (1,), 0.0, C.UR5E_MAX_TCP_SPEED, doc="guided, the TCP's fastest descent [m/s] (0: none)"),
     Field("mode", (), 0, 1, True, "0 coexistence, 1 cooperation"),
     Field("busy", (), 0, 1, True, "the robot works on a part on its own"),
 )
@@ -118,13 +125,16 @@ def action_to_dict(action: RobotAction) -> dict[str, Any]:
     cmd = action.command
     use_target = cmd.target is not None
     zeros = np.zeros(3)
+    velocity = zeros.copy() if use_target or cmd.velocity is None else np.array(cmd.velocity, dtype=np.float64)
     return {
         "use_target": int(use_target),
         "target": np.array(cmd.target, dtype=np.float64) if use_target else zeros,
-        "velocity": zeros.copy() if use_target else np.array(cmd.velocity, dtype=np.float64),
+        "velocity": velocity,
         "speed": np.array([cmd.speed_scale or 0.0]),
         "push": int(cmd.pushing),
         "push_floor_z": np.array([0.0 if cmd.push_floor_z is None else cmd.push_floor_z]),
+        "guided": int(cmd.guided),
+        "guided_descent": np.array([0.0 if cmd.guided_max_descent is None else cmd.guided_max_descent]),
         "mode": int(action.mode),
         "busy": int(action.busy),
     }
@@ -144,6 +154,8 @@ def action_from_dict(action: Any) -> RobotAction:
         speed = float(np.asarray(action["speed"], dtype=np.float64).reshape(1)[0])
         push = bool(int(np.asarray(action["push"]).reshape(())))
         floor = float(np.asarray(action["push_floor_z"], dtype=np.float64).reshape(1)[0])
+        guided = bool(int(np.asarray(action["guided"]).reshape(())))
+        descent = float(np.asarray(action["guided_descent"], dtype=np.float64).reshape(1)[0])
         mode = int(np.asarray(action["mode"]).reshape(()))
         busy = bool(int(np.asarray(action["busy"]).reshape(())))
     except (KeyError, TypeError, ValueError) as exc:
@@ -151,12 +163,18 @@ def action_from_dict(action: Any) -> RobotAction:
         raise ValueError(f"action must map {names} to arrays of their shapes ({exc})") from None
     if mode not in (C.COEXISTENCE_MODE, C.COOPERATION_MODE):
         raise ValueError(f"action mode must be 0 or 1, got {mode}")
+    if not (np.isfinite(descent) and descent >= 0.0):
+        raise ValueError(f"action guided_descent must be finite and at least 0, got {descent}")
     if not (np.all(np.isfinite(target)) and np.all(np.isfinite(velocity)) and 0.0 <= speed <= 1.0):
         raise ValueError(f"action target and velocity must be finite and speed in [0, 1], got target={target}, "
                          f"velocity={velocity}, speed={speed}")
-    cmd = TcpCommand(target=target if use_target else None, velocity=None if use_target else velocity,
-                     pushing=push, speed_scale=speed if speed > 0.0 else None,
-                     push_floor_z=floor if floor > 0.0 else None)
+    if guided:
+        cmd = TcpCommand(guided=True, guided_max_descent=descent if descent > 0.0 else None, pushing=push,
+                         speed_scale=speed if speed > 0.0 else None, push_floor_z=floor if floor > 0.0 else None)
+    else:
+        cmd = TcpCommand(target=target if use_target else None, velocity=None if use_target else velocity,
+                         pushing=push, speed_scale=speed if speed > 0.0 else None,
+                         push_floor_z=floor if floor > 0.0 else None)
     return RobotAction(cmd, mode, busy)
 
 

@@ -3,7 +3,7 @@
 Between ticks the cell steps the physics in one ``mj_step`` call unless a hook
 asks for single 2 ms steps (:meth:`SubstepHook.wants_fine_steps`); then each
 step runs every hook's ``before_substep``, ``mj_step`` and every hook's
-``after_substep``, in the cell's order (guidance, insertion, push).
+``after_substep``, in the cell's order (guidance, admittance, insertion, push, press, contact).
 """
 
 from __future__ import annotations
@@ -12,11 +12,13 @@ import mujoco
 import numpy as np
 
 from hit_sim import constants as C
+from hit_sim.config import ControlConfig
+from hit_sim.control.admittance import GUIDED_JOINT_ACCEL, GUIDED_TOOL_ACCEL, REF_LEASH, Admittance
 from hit_sim.control.modules import PUSH_TIMEOUT, PushOutcome, TcpCommand, over_part
 from hit_sim.insertion import PartState
 from hit_sim.metrics import MetricsAccumulator
 from hit_sim.monitors import contact_forces, robot_contact_possible
-from hit_sim.robot.controller import apply_joint_velocities
+from hit_sim.robot.controller import TOOL_DOWN_QUAT, apply_joint_velocities, ramp_rates
 from hit_sim.vec import norm
 from hit_sim.world import World
 
@@ -43,6 +45,14 @@ PROTECTIVE_RELEASE_CLEAR = 0.2  # [s]
 # more than the hand pushes down (chosen: the 8 N insertion force and a subject's 25 N push fit
 # beneath it with room, and 150 N, the part's bound, lies far above).
 PRESS_REACTION = 20.0  # [N]
+# The guided admittance's joint mapping (all chosen): the TCP follows a reference pose integrated
+# from the admittance's velocity with this gain (a third of a tick's time constant would be
+# deadbeat-like; 10 /s corrects the servo's drift in 0.1 s without a loop of its own) ...
+GUIDED_POSE_GAIN = 10.0  # [1/s]
+# ... holds the tool pointing down with this gain ...
+GUIDED_ROT_GAIN = 10.0  # [1/s]
+# ... and maps the TCP twist to joint velocities by damped least squares with this damping.
+GUIDED_DLS_DAMPING = 0.01  # [m] (or [rad])
 
 
 class SubstepHook:
@@ -180,13 +190,102 @@ class PushHook(SubstepHook):
         return idx.gripper_mass * float(self._acc[5]) - (float(R[6]) * f0 + float(R[7]) * f1 + float(R[8]) * f2)
 
 
+class AdmittanceHook(SubstepHook):
+    """The guided admittance (:class:`hit_sim.control.admittance.Admittance`) every physics step.
+
+    While the tick's command is ``guided``, before each step the hook reads the wrist F/T, steps
+    the admittance's velocity ``v``, integrates a reference position from it (held within
+    ``REF_LEASH`` of the TCP, and over a part no more than a tick at ``guided_max_descent`` below
+    it), and commands the TCP twist ``v + GUIDED_POSE_GAIN (x_ref - x)`` with the tool held
+    pointing down; damped least squares on the arm's Jacobian gives the joint velocities, and
+    the set points ramp toward them at ``GUIDED_TOOL_ACCEL`` / ``GUIDED_JOINT_ACCEL``
+    (:func:`hit_sim.robot.controller.ramp_rates` over one step). While the press's bound or the
+    protective stop holds the arm, the admittance waits (``v`` zero, the reference at the TCP).
+    """
+
+    def __init__(self, world: World, cfg: ControlConfig, push: PushHook, press: PressHook,
+                 contact: ContactForceHook) -> None:
+        self.world = world
+        self.admittance = Admittance(cfg)
+        self.push, self.press, self.contact = push, press, contact
+        self.active = False
+        self.v = np.zeros(3)  # [m/s] the admittance's TCP velocity
+        self.x_ref = np.zeros(3)  # [m] the reference it moves
+        self._min_vz = -np.inf
+        self._speed_scale = 1.0
+        nv = world.model.nv
+        self._jacp = np.zeros((3, nv))
+        self._jacr = np.zeros((3, nv))
+        self._acc = np.zeros(6)
+        R_down = np.zeros(9)
+        mujoco.mju_quat2Mat(R_down, TOOL_DOWN_QUAT)
+        self._R_down = R_down.reshape(3, 3)
+
+    def begin_tick(self, cmd: TcpCommand) -> None:
+        """The tick's command: start (from rest, the reference at the TCP), go on or end."""
+        w = self.world
+        if cmd.guided and not self.active:
+            self.v = np.zeros(3)
+            self.x_ref = w.data.site_xpos[w.index.tcp_site].copy()
+        self.active = cmd.guided
+        self._min_vz = -cmd.guided_max_descent if cmd.guided_max_descent is not None else -np.inf
+        self._speed_scale = cmd.speed_scale or 1.0
+
+    def wants_fine_steps(self, tcp: np.ndarray) -> bool:
+        return self.active
+
+    def before_substep(self) -> None:
+        if not self.active:
+            return
+        w = self.world
+        m, d, idx = w.model, w.data, w.index
+        tcp = d.site_xpos[idx.tcp_site]
+        if self.press.stopped or self.contact.stopped(d.time) or self.push.active:
+            self.v = np.zeros(3)
+            self.x_ref = tcp.copy()
+            return
+        dt = m.opt.timestep
+        self.v = v = self.admittance.step(self.v, self.external_force(w.perception.read_ft(d).force_filtered), dt,
+                                          self._min_vz)
+        x_ref = self.x_ref + v * dt
+        lead = x_ref - tcp
+        dist = float(np.sqrt(lead @ lead))
+        if dist > REF_LEASH:
+            lead = lead * (REF_LEASH / dist)
+        if self._min_vz > -np.inf:
+            lead[2] = max(lead[2], self._min_vz / C.TRACKING_HZ)
+        self.x_ref = tcp + lead
+        R = d.site_xmat[idx.tcp_site].reshape(3, 3)
+        rot_err = 0.5 * np.cross(R.T, self._R_down.T).sum(axis=0)  # world frame [rad], small-angle
+        twist = np.concatenate([v + GUIDED_POSE_GAIN * lead, GUIDED_ROT_GAIN * rot_err])
+        mujoco.mj_jacSite(m, d, self._jacp, self._jacr, idx.tcp_site)
+        qv = w.arm.qvel
+        J = np.vstack([self._jacp[:, qv], self._jacr[:, qv]])
+        qdot = J.T @ np.linalg.solve(J @ J.T + GUIDED_DLS_DAMPING**2 * np.eye(6), twist)
+        vmax = C.UR5E_MAX_JOINT_SPEED * self._speed_scale
+        peak = float(np.max(np.abs(qdot)))
+        if peak > vmax:
+            qdot = qdot * (vmax / peak)
+        d.ctrl[w.arm.actuators] = ramp_rates(qdot, d.act[w.arm.act], J[:3], dt, GUIDED_JOINT_ACCEL,
+                                             GUIDED_TOOL_ACCEL)
+
+    def external_force(self, force_flange: np.ndarray) -> np.ndarray:
+        """:meth:`CellEnv.external_force` (3,) [N], world frame, for the F/T's force (3,) [N]."""
+        w = self.world
+        m, d, idx = w.model, w.data, w.index
+        R = d.site_xmat[idx.flange_site].reshape(3, 3)
+        mujoco.mj_objectAcceleration(m, d, mujoco.mjtObj.mjOBJ_BODY, idx.gripper_body, self._acc, 0)
+        return idx.gripper_mass * self._acc[3:] - R @ force_flange
+
+
 class PressHook(SubstepHook):
     """The guided press's force bound: while the cooperation module drives the arm with the TCP close
     above a part (:func:`hit_sim.control.modules.over_part`, at the tick), the wrist F/T is read
     every physics step, and once the part pushes back (the vertical external force, net of the
-    hand's own push, above ``PRESS_REACTION``) the arm's velocity set points are zeroed for the
-    rest of the tick. The admittance then sees the balance at its next tick: what the robot puts on
-    the part follows what the hand applies, not the servo's stiffness behind a leashed reference.
+    hand's own push, above ``PRESS_REACTION``) the arm's velocity set points ramp to zero for the
+    rest of the tick (:meth:`_brake`), and the admittance (:class:`AdmittanceHook`) waits until the
+    next tick. Between, the admittance itself balances the part's force against the hand's every
+    step; the bound catches what its 2 kg and the ramp let through.
     """
 
     def __init__(self, world: World, push: PushHook) -> None:
@@ -196,6 +295,7 @@ class PressHook(SubstepHook):
         self.stopped = False
         self.stops = 0  # ticks in which the bound stopped the arm
         self.reads = 0  # F/T reads it made (for the benchmark)
+        self._jac = np.zeros((3, world.model.nv))
 
     def begin_tick(self, mode: int, tcp: np.ndarray) -> None:
         """The tick's module (``mode``) and the TCP (3,) [m] as sensed."""
@@ -220,10 +320,13 @@ class PressHook(SubstepHook):
             self.stops += 1
 
     def _brake(self) -> None:
-        """Bring the set points to zero within the actuators' rate limit (URScript's deceleration)."""
+        """Ramp the set points to zero at the guided ramp's accelerations (``GUIDED_JOINT_ACCEL``,
+        ``GUIDED_TOOL_ACCEL``), as URScript's ``stopl(a)``."""
         w = self.world
-        d = w.data
-        d.ctrl[w.arm.actuators] = -d.act[w.arm.act] / w.model.opt.timestep  # clipped to the ctrlrange
+        m, d = w.model, w.data
+        mujoco.mj_jacSite(m, d, self._jac, None, w.index.tcp_site)
+        d.ctrl[w.arm.actuators] = ramp_rates(np.zeros(6), d.act[w.arm.act], self._jac[:, w.arm.qvel],
+                                             m.opt.timestep, GUIDED_JOINT_ACCEL, GUIDED_TOOL_ACCEL)
 
 
 class ContactForceHook(SubstepHook):
@@ -280,4 +383,4 @@ class ContactForceHook(SubstepHook):
         self.after_substep()
 
 
-__all__ = ["ContactForceHook", "GuidanceHook", "InsertionHook", "PressHook", "PushHook", "SubstepHook"]
+__all__ = ["AdmittanceHook", "ContactForceHook", "GuidanceHook", "InsertionHook", "PressHook", "PushHook", "SubstepHook"]
