@@ -230,8 +230,8 @@ class SSMConfig:
     max_tcp_speed: float = _f(1.0, "ceiling of the speed law [m/s] (UR5e datasheet TCP speed)", 0.01, 1.0)
     crawl_speed: float = _f(0.01, "below this allowed TCP speed [m/s] the monitor issues a protective stop "
                                   "(chosen)", 0.0, 0.5)
-    resume_margin: float = _f(0.05, "hysteresis: a stop ends once the separation exceeds S_p at the crawl speed "
-                                    "by this [m] (chosen)", 0.0, 1.0)
+    resume_speed: float = _f(0.05, "hysteresis: a stop ends once the speed law allows this TCP speed [m/s] again "
+                                    "(chosen: five times the crawl speed)", 0.0, 1.0)
 
 
 @dataclass(frozen=True)

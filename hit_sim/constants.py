@@ -108,6 +108,20 @@ HUMAN_KEYPOINT_OWN_GEOMS: tuple[tuple[str, ...], ...] = (
     ("human_left_upper_arm", "human_left_forearm"),  # left elbow
     ("human_left_forearm", "human_left_hand"),  # left wrist
 )
+# The person as the robot's perception knows it (speed and separation monitoring, hit_sim.ssm):
+# capsules between tracked keypoints (HUMAN_KEYPOINTS names), each a non-colliding geom on its own
+# mocap body that the monitor poses every tick. (name, from keypoint, to keypoint).
+TRACKED_SEGMENTS: tuple[tuple[str, str, str], ...] = (
+    ("tracked_head", "neck", "nose"),
+    ("tracked_shoulders", "right_shoulder", "left_shoulder"),
+    ("tracked_trunk", "neck", "neck"),  # from the neck straight down (no hip keypoint)
+    ("tracked_right_upper_arm", "right_shoulder", "right_elbow"),
+    ("tracked_right_forearm", "right_elbow", "right_wrist"),
+    ("tracked_right_hand", "right_wrist", "right_wrist"),  # the forearm's line continued
+    ("tracked_left_upper_arm", "left_shoulder", "left_elbow"),
+    ("tracked_left_forearm", "left_elbow", "left_wrist"),
+    ("tracked_left_hand", "left_wrist", "left_wrist"),
+)
 NUM_PARTS = 4
 REGION_SITES: tuple[str, ...] = tuple(f"region_{i}" for i in range(1, NUM_PARTS + 1))
 PREP_SITE = "prep_area"
@@ -186,6 +200,16 @@ UR5E_MAX_TCP_SPEED = 1.0  # [m/s] UR5e datasheet
 # Language", movej/speedj a = 1.4 rad/s^2, movel/speedl a = 1.2 m/s^2).
 URSCRIPT_JOINT_ACCEL = 1.4  # [rad/s^2]
 URSCRIPT_TOOL_ACCEL = 1.2  # [m/s^2]
+# The guided ramp (chosen): while guided the set points ramp at most at this TCP acceleration and
+# this joint acceleration, the ``a`` argument a program gives URScript's speedl / speedj for a
+# hand-guided motion (URScript's defaults, 1.2 m/s^2 and 1.4 rad/s^2, are for programmed moves).
+# The subjects' guiding reaches peak near 2 m/s^2 (a minimum-jerk 0.3 m in 1 s: 5.8 x 0.3);
+# 2.5 m/s^2 follows them and stays well below what the admittance alone would ask for
+# (a 25 N hand on 2 kg: 12.5 m/s^2).
+GUIDED_TOOL_ACCEL = 2.5  # [m/s^2]
+# A TCP acceleration of 2.5 m/s^2 needs up to about 4 rad/s^2 on the base joints at the cell's
+# reach (0.6 m lever); the joint bound keeps the ramp inside that (chosen).
+GUIDED_JOINT_ACCEL = 4.0  # [rad/s^2]
 # Rated joint torques [N m] (UR5e datasheet: size 3 joints 150, size 1 joints 28).
 UR5E_JOINT_TORQUE = (150.0, 150.0, 150.0, 28.0, 28.0, 28.0)
 # Wrist F/T sensor (UR5e datasheet): range and precision.

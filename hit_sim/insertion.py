@@ -110,6 +110,7 @@ class InsertionModel:
         self.latch_eq = np.array([model.equality(name).id for name in C.LATCH_WELDS])
         self.guide_eq = np.array([model.equality(name).id for name in C.GUIDE_WELDS])
         self.seal_lock = np.array([model.equality(name).id for name in C.SEAL_LOCKS])
+        self.seal_body = np.array([model.body(name).id for name in C.SEAL_BODIES])
         self.seal_qpos = np.array([model.jnt_qposadr[model.joint(name).id] for name in C.SEAL_JOINTS])
         self.carry_eq = np.array([model.equality(name).id for name in C.CARRY_WELDS])
         gripper_bodies = {model.body(b).id for b in (C.GRIPPER_BODY, *C.FINGER_BODIES)}
@@ -196,8 +197,14 @@ class InsertionModel:
         self.model.eq_data[eq, 6:10] = (np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2))
         self.model.eq_data[eq, 10] = 1.0
         data.eq_active[eq] = 1
+        self._wake(data, self.male_body[i])
         self.guide[i] = phase
         self._guide_since[i] = float(data.time)
+
+    def _wake(self, data: mujoco.MjData, body: int) -> None:
+        """Wake ``body``'s kinematic tree (MuJoCo's island sleeping): a part that came to rest under one
+        guide sleeps, and a weld switched on or re-aimed does not wake it by itself."""
+        data.tree_awake[self.model.body_treeid[body]] = 1
 
     def _release_guide(self, data: mujoco.MjData, i: int) -> None:
         data.eq_active[self.guide_eq[i]] = 0
@@ -317,6 +324,7 @@ class InsertionModel:
         """The seal gives way (its lock off); the chamfer centres the plug on the socket axis (the guide
         weld, at the mouth), then the walls guide it down."""
         data.eq_active[self.seal_lock[i]] = 0
+        self._wake(data, self.seal_body[i])
         self._guide_to(data, i, self.aligned_offset, 0.0, GuidePhase.CENTRE)
         self.state[i] = PartState.INSERTING
 

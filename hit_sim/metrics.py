@@ -116,6 +116,7 @@ class MetricsAccumulator:
         self._in_contact = False
         self.max_part_force = 0.0  # [N]
         self.max_human_contact_force = 0.0  # [N]
+        self.max_human_contact_share = 0.0  # of the region's ISO/TS 15066 quasi-static limit
         self.t_last_assembly: float | None = None
         self.n_assembled = 0
         self.ssm_violation_time = 0.0  # [s]
@@ -142,10 +143,12 @@ class MetricsAccumulator:
             self.unintended_contacts += 1
         self._in_contact = touching
 
-    def add_contact_forces(self, part_force: float, human_contact_force: float) -> None:
-        """A tick's largest robot-part and robot-human contact forces [N] (over its physics steps)."""
+    def add_contact_forces(self, part_force: float, human_contact_force: float, human_contact_share: float = 0.0) -> None:
+        """A tick's largest robot-part and robot-human contact forces [N] (over its physics steps), and
+        the largest robot-human force as a share of its body region's ISO/TS 15066 limit."""
         self.max_part_force = max(self.max_part_force, part_force)
         self.max_human_contact_force = max(self.max_human_contact_force, human_contact_force)
+        self.max_human_contact_share = max(self.max_human_contact_share, human_contact_share)
 
     def add_ssm(self, violation: bool, tcp_speed: float, dt_tick: float, *, automated: bool) -> None:
         """A tick of the separation monitor: whether the separation fell short of S_p while the robot
@@ -215,6 +218,7 @@ class MetricsAccumulator:
             "unintended_contacts": int(self.unintended_contacts),
             "max_part_force": float(self.max_part_force),
             "max_human_contact_force": float(self.max_human_contact_force),
+            "max_human_contact_share": float(self.max_human_contact_share),
             "protective_stops": int(protective_stops),
             "ssm_violation_time": float(self.ssm_violation_time),
             "ssm_stops": int(ssm_stops),

@@ -76,7 +76,7 @@ METRIC_ORDER: tuple[str, ...] = (
     "push_attempts", "failed_pushes", "adjustments", "tracking_accuracy_low",
     "tracking_accuracy_high", "majority_share_low", "majority_share_high", "tracking_delay_low",
     "tracking_missed_low", "tracking_delay_high", "tracking_missed_high", "min_separation",
-    "unintended_contacts", "max_part_force", "max_human_contact_force", "ssm_violation_time", "ssm_stops",
+    "unintended_contacts", "max_part_force", "max_human_contact_force", "max_human_contact_share", "ssm_violation_time", "ssm_stops",
     "automated_tcp_speed", "termination",
 )
 

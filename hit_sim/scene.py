@@ -284,6 +284,32 @@ def _add_person(spec: mujoco.MjSpec, lay: Layout, cfg: SceneConfig) -> None:
                TORSO_DRIVE_TORQUE)
 
 
+# The tracked body's capsules (the monitor's view of the person, hit_sim.ssm.TrackedBody): radius and
+# length [m] per TRACKED_SEGMENTS entry, from the person's dimensions (anthropometry).
+TRACKED_SHAPES: dict[str, tuple[float, float]] = {
+    "tracked_head": (A.SKULL_RADIUS, A.NECK_LENGTH + A.HEAD_LENGTH / 2),
+    "tracked_shoulders": (A.TRUNK_DEPTH_HALF, A.SHOULDER_WIDTH),
+    "tracked_trunk": (A.CHEST_WIDTH_HALF, A.TRUNK_LENGTH),
+    "tracked_right_upper_arm": (A.UPPER_ARM_RADIUS, A.UPPER_ARM_LENGTH),
+    "tracked_right_forearm": (A.FOREARM_RADIUS, A.FOREARM_LENGTH),
+    "tracked_right_hand": (A.HAND_HALF[1], A.HAND_OFFSET[0] + 2 * A.HAND_HALF[0]),
+    "tracked_left_upper_arm": (A.UPPER_ARM_RADIUS, A.UPPER_ARM_LENGTH),
+    "tracked_left_forearm": (A.FOREARM_RADIUS, A.FOREARM_LENGTH),
+    "tracked_left_hand": (A.HAND_HALF[1], A.HAND_OFFSET[0] + 2 * A.HAND_HALF[0]),
+}
+
+
+def _add_tracked_body(spec: mujoco.MjSpec) -> None:
+    """The person as perception knows it: one capsule per TRACKED_SEGMENTS entry, each on its own mocap
+    body, colliding with nothing and weighing nothing (the separation monitor poses them from the
+    tracked keypoints and measures the robot against them; the physics never sees them)."""
+    for name, _, _ in C.TRACKED_SEGMENTS:
+        radius, length = TRACKED_SHAPES[name]
+        body = spec.worldbody.add_body(name=name, pos=[0.0, 0.0, -10.0], mocap=True)
+        body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[radius, length / 2, 0.0],
+                      contype=0, conaffinity=0, group=5, rgba=[0.9, 0.3, 0.9, 0.25])
+
+
 def build_spec(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
     """The work cell as an editable :class:`mujoco.MjSpec`."""
     cfg = cfg or SceneConfig()
@@ -409,6 +435,7 @@ def build_spec(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
                 g.density = geo.male_mass / total_volume
 
     _add_person(spec, lay, cfg)
+    _add_tracked_body(spec)
 
     for i in range(C.NUM_PARTS):
         spec.add_equality(name=C.CARRY_WELDS[i], type=mujoco.mjtEq.mjEQ_WELD, name1=C.HUMAN_ARM_BODY,

@@ -33,6 +33,7 @@ from hit_sim import constants as C
 from hit_sim._kernels import min_sphere_gap
 from hit_sim.config import SSMConfig
 from hit_sim.errors import ConfigError
+from hit_sim.human import anthropometry as A
 from hit_sim.robot.controller import ArmIndices, apply_joint_velocities, ramp_rates
 
 # ISO/TS 15066:2016 §5.5.4.2.3 (after ISO 13855:2010 §6.2.3, K = 1600 mm/s): the speed of a person
@@ -44,6 +45,9 @@ ISO13855_C_SLOPE = 8.0  # [-]
 ISO13855_C_D0 = 0.014  # [m]
 # The separation query looks this far (the work cell is about 1.5 m across); farther is reported as it.
 SEPARATION_HORIZON = 3.0  # [m]
+# A keypoint whose filter's position std exceeds this is lost (chosen: five times the detector's
+# 1 cm noise; a keypoint hidden for about a second, self-occluded or out of view, passes it).
+STALE_STD = 0.05  # [m]
 # A robot point moves "toward the person" faster than this (chosen: above the servo's creep at rest).
 TOWARD_SPEED = 0.005  # [m/s]
 # The speed law's limit is rounded down to this step, so the controller caches a bounded set of
@@ -81,6 +85,13 @@ class StoppingModel:
 RAMP_STOP = StoppingModel(decel=0.745, time_offset=0.009, distance_offset_s=0.042,
                           source="measure_stopping, ramp to zero at URScript accelerations (docs/ssm.md)")
 STOP_SPEEDS = (0.075, 0.25, 0.5, 0.75, 1.0)  # [m/s] TCP speeds of the measurement
+# The simulated arm's protective stop, the stop the monitor issues when the separation falls below
+# S_p: the set points zeroed at once, the servos braking within their torque limits. Fitted to
+# stopping_table(kind="step") (docs/ssm.md; tests/test_ssm.py re-measures it): 14 ms / 0.15 mm from
+# 0.075 m/s, 46 ms / 12.7 mm from 1 m/s; the fit's distance offset (-4 ms, within the noise) is
+# taken as 0, which errs long. S_p rests on this stop.
+PROTECTIVE_STOP = StoppingModel(decel=28.0, time_offset=0.0116, distance_offset_s=0.0,
+                                source="measure_stopping, set points zeroed at once (docs/ssm.md)")
 
 
 class Keypoints(NamedTuple):
@@ -97,6 +108,83 @@ def keypoints_from_wrist(position: np.ndarray, velocity: np.ndarray, covariance:
     """The tracked right wrist (the perception's Kalman estimate) as a one-keypoint set."""
     return Keypoints(np.asarray(position, float).reshape(1, 3), np.asarray(velocity, float).reshape(1, 3),
                      np.asarray(covariance, float).reshape(1, 3, 3), np.array([bool(valid)]))
+
+
+def keypoints_from_estimate(estimate: object) -> Keypoints:
+    """The perception's tracked keypoints (:class:`hit_sim.perception.perception.KeypointEstimate`)."""
+    return Keypoints(estimate.positions, estimate.velocities, estimate.position_covs,  # type: ignore[attr-defined]
+                     np.asarray(estimate.valid, bool))  # type: ignore[attr-defined]
+
+
+class TrackedBody:
+    """The person as perception knows it: capsules between tracked keypoints (``TRACKED_SEGMENTS``),
+    non-colliding geoms on mocap bodies of their own, posed by :meth:`pose` from the tracked keypoints.
+
+    The monitor measures the robot against these, not against the simulated person: the robot
+    knows only what its cameras track (the keypoints, with their errors and lags), and the body's
+    shape around them (the anthropometric radii, ``scene.TRACKED_SHAPES``). A segment whose
+    keypoints are not yet tracked lies out of the cell.
+    """
+
+    def __init__(self, model: mujoco.MjModel) -> None:
+        kp = self._kp = {name: k for k, name in enumerate(C.HUMAN_KEYPOINTS)}
+        self.geoms = np.array([model.geom(name).id for name, _, _ in C.TRACKED_SEGMENTS])
+        self.mocap = np.array([model.body_mocapid[model.body(name).id] for name, _, _ in C.TRACKED_SEGMENTS])
+        self.ends = [(kp[a], kp[b]) for _, a, b in C.TRACKED_SEGMENTS]
+        self.kinds = [name.removeprefix("tracked_") for name, _, _ in C.TRACKED_SEGMENTS]
+        self.half_length = model.geom_size[self.geoms, 1].copy()
+        self.rbound = model.geom_rbound[self.geoms].copy()
+        self._elbow = {"right_hand": kp["right_elbow"], "left_hand": kp["left_elbow"]}
+
+    def resolve(self, keypoints: Keypoints) -> tuple[np.ndarray, np.ndarray]:
+        """Positions (k, 3) [m] and a known-mask (k,) of the keypoints the body is built from: the
+        ones in view as tracked; a lost one (:func:`seen_keypoints`) placed from its neighbours by
+        the person's build (the nose above the neck, a shoulder a shoulder width from the other
+        across the person, who faces world -y; an elbow or wrist hanging below its parent joint)."""
+        p = np.where(np.isfinite(keypoints.positions), keypoints.positions, 0.0).copy()
+        ok = seen_keypoints(keypoints).copy()
+        k = self._kp
+        rules = ((k["neck"], k["nose"], np.array([0.0, -A.SKULL_RADIUS, A.NECK_LENGTH + A.HEAD_LENGTH / 2])),
+                 (k["right_shoulder"], k["left_shoulder"], np.array([A.SHOULDER_WIDTH, 0.0, 0.0])),
+                 (k["left_shoulder"], k["right_shoulder"], np.array([-A.SHOULDER_WIDTH, 0.0, 0.0])),
+                 (k["right_shoulder"], k["right_elbow"], np.array([0.0, 0.0, -A.UPPER_ARM_LENGTH])),
+                 (k["left_shoulder"], k["left_elbow"], np.array([0.0, 0.0, -A.UPPER_ARM_LENGTH])),
+                 (k["right_elbow"], k["right_wrist"], np.array([0.0, 0.0, -A.FOREARM_LENGTH])),
+                 (k["left_elbow"], k["left_wrist"], np.array([0.0, 0.0, -A.FOREARM_LENGTH])))
+        if not ok[k["neck"]] and ok[k["right_shoulder"]] and ok[k["left_shoulder"]]:
+            p[k["neck"]] = 0.5 * (p[k["right_shoulder"]] + p[k["left_shoulder"]])
+            ok[k["neck"]] = True
+        for parent, child, offset in rules:
+            if ok[parent] and not ok[child]:
+                p[child] = p[parent] + offset
+                ok[child] = True
+        return p, ok
+
+    def pose(self, data: mujoco.MjData, keypoints: Keypoints) -> None:
+        """Place every capsule from ``keypoints`` (:meth:`resolve`; its mocap body and, for the
+        queries that follow at once, its geom's world pose)."""
+        p, ok = self.resolve(keypoints)
+        down = np.array([0.0, 0.0, -1.0])
+        for j, ((a, b), kind) in enumerate(zip(self.ends, self.kinds, strict=True)):
+            centre, axis = np.array([0.0, 0.0, -10.0]), down  # not tracked yet: out of the cell
+            if kind == "trunk" and ok[a]:  # from the neck straight down
+                centre = p[a] + down * self.half_length[j]
+            elif kind.endswith("hand") and ok[a] and ok[self._elbow[kind]]:  # the forearm's line on
+                axis = p[a] - p[self._elbow[kind]]
+                axis = axis / max(float(np.linalg.norm(axis)), 1e-9)
+                centre = p[a] + axis * self.half_length[j]
+            elif kind not in ("trunk", "right_hand", "left_hand") and ok[a] and ok[b]:
+                centre = 0.5 * (p[a] + p[b])
+                axis = p[b] - p[a]
+                axis = axis / max(float(np.linalg.norm(axis)), 1e-9)
+            quat = np.empty(4)
+            mujoco.mju_quatZ2Vec(quat, axis)
+            mat = np.empty(9)
+            mujoco.mju_quat2Mat(mat, quat)
+            data.mocap_pos[self.mocap[j]] = centre
+            data.mocap_quat[self.mocap[j]] = quat
+            data.geom_xpos[self.geoms[j]] = centre
+            data.geom_xmat[self.geoms[j]] = mat
 
 
 class SeparationQuery(NamedTuple):
@@ -150,13 +238,28 @@ def intrusion_distance(detection_capability: float) -> float:
     return ISO13855_C_SLOPE * (detection_capability - ISO13855_C_D0)
 
 
+def keypoint_std(keypoints: Keypoints) -> np.ndarray:
+    """(k,) [m] each keypoint's largest position std (its covariance's largest eigenvalue's root);
+    inf where it is not tracked."""
+    std = np.full(len(keypoints.valid), np.inf)
+    ok = keypoints.valid
+    if ok.any():
+        std[ok] = np.sqrt(np.maximum(np.linalg.eigvalsh(keypoints.covariances[ok])[:, -1], 0.0))
+    return std
+
+
+def seen_keypoints(keypoints: Keypoints) -> np.ndarray:
+    """(k,) bool: tracked and not lost (position std at most ``STALE_STD``)."""
+    return keypoint_std(keypoints) <= STALE_STD
+
+
 def position_uncertainty(keypoints: Keypoints, sigma_k: float) -> float:
-    """Z_d [m]: ``sigma_k`` times the largest position std (the covariance's largest eigenvalue's
-    root) over the tracked keypoints; 0 where none is tracked."""
-    cov = keypoints.covariances[keypoints.valid]
-    if not len(cov):
-        return 0.0
-    return sigma_k * math.sqrt(max(0.0, float(np.max(np.linalg.eigvalsh(cov)))))
+    """Z_d [m]: ``sigma_k`` times the largest position std over the keypoints in view (tracked, not
+    lost: a lost keypoint's filter only extrapolates, and the tracked body places it from its
+    neighbours instead, :meth:`TrackedBody.pose`); 0 where none is."""
+    std = keypoint_std(keypoints)
+    seen = std <= STALE_STD
+    return sigma_k * float(np.max(std[seen])) if seen.any() else 0.0
 
 
 def human_approach_speed(keypoints: Keypoints, robot_point: np.ndarray, mode: str) -> float:
@@ -166,7 +269,7 @@ def human_approach_speed(keypoints: Keypoints, robot_point: np.ndarray, mode: st
         return ISO_HUMAN_SPEED
     if mode != "tracked":
         raise ConfigError(f"human_speed must be iso13855 or tracked, got {mode!r}")
-    ok = keypoints.valid
+    ok = seen_keypoints(keypoints)
     if not ok.any() or not np.all(np.isfinite(robot_point)):
         return ISO_HUMAN_SPEED
     d = robot_point - keypoints.positions[ok]
@@ -228,15 +331,17 @@ class MonitorState(NamedTuple):
 class SpeedSeparationMonitor:
     """S_p each tick, the speed law and the protective stop with hysteresis.
 
-    The stop begins when even ``cfg.crawl_speed`` would violate S_p; it ends once the separation
-    exceeds S_p at the crawl speed by ``cfg.resume_margin`` [m].
+    The stop begins when the separation is below S_p at the robot's present speed and approach,
+    or when even ``cfg.crawl_speed`` would violate S_p; it ends once the speed law allows
+    ``cfg.resume_speed`` [m/s] again. S_p's stopping time and distance are those of the
+    stop the monitor issues (``PROTECTIVE_STOP``, measured on the simulated arm).
 
     Args:
         cfg: the scenario's ``ssm`` section.
         stopping: the arm's measured stop (T_s, S_s).
     """
 
-    def __init__(self, cfg: SSMConfig, stopping: StoppingModel = RAMP_STOP) -> None:
+    def __init__(self, cfg: SSMConfig, stopping: StoppingModel = PROTECTIVE_STOP) -> None:
         self.cfg = cfg
         self.stopping = stopping
         self.c = intrusion_distance(cfg.detection_capability)
@@ -249,14 +354,10 @@ class SpeedSeparationMonitor:
         return protective_separation(v_h, v, v, cfg.reaction_time, self.stopping, self.c, z_d,
                                      cfg.robot_uncertainty).total
 
-    def update(self, query: SeparationQuery, keypoints: Keypoints, robot_point_velocity: np.ndarray,
-               tcp_speed: float, *, in_charge: bool = True) -> MonitorState:
-        """One tick: ``query`` the separation, ``keypoints`` the person's tracks,
-        ``robot_point_velocity`` (3,) [m/s] of the robot's closest point, ``tcp_speed`` [m/s].
-
-        ``in_charge``: the speed law limits the robot this tick (the automated motion of a monitored
-        system); otherwise S_p and the violation are evaluated and any stop is released uncounted.
-        """
+    def budget(self, query: SeparationQuery, keypoints: Keypoints, robot_point_velocity: np.ndarray,
+               tcp_speed: float) -> tuple[float, float, float, float]:
+        """(S_p [m], v_r [m/s], v_h [m/s], Z_d [m]) for the closest pair ``query``, the robot's closest
+        point moving at ``robot_point_velocity`` (3,) [m/s] and its TCP at ``tcp_speed`` [m/s]."""
         cfg = self.cfg
         v_h = human_approach_speed(keypoints, query.robot_point, cfg.human_speed)
         z_d = position_uncertainty(keypoints, cfg.sigma_k)
@@ -265,6 +366,25 @@ class SpeedSeparationMonitor:
         v_r = max(0.0, float(robot_point_velocity @ toward) / dist) if dist > 1e-9 and np.isfinite(dist) else 0.0
         sp = protective_separation(v_h, v_r, tcp_speed, cfg.reaction_time, self.stopping, self.c, z_d,
                                    cfg.robot_uncertainty).total
+        return sp, v_r, v_h, z_d
+
+    def violated(self, query: SeparationQuery, keypoints: Keypoints, robot_point_velocity: np.ndarray,
+                 tcp_speed: float) -> tuple[bool, float]:
+        """Whether the separation of ``query`` is below S_p while the robot moves toward the person,
+        and that S_p [m] (for the simulated person's true separation: the metrics' ground truth)."""
+        sp, v_r, _, _ = self.budget(query, keypoints, robot_point_velocity, tcp_speed)
+        return bool(query.distance < sp and v_r > TOWARD_SPEED), sp
+
+    def update(self, query: SeparationQuery, keypoints: Keypoints, robot_point_velocity: np.ndarray,
+               tcp_speed: float, *, in_charge: bool = True) -> MonitorState:
+        """One tick: ``query`` the separation (from the tracked body), ``keypoints`` the person's
+        tracks, ``robot_point_velocity`` (3,) [m/s] of the robot's closest point, ``tcp_speed`` [m/s].
+
+        ``in_charge``: the speed law limits the robot this tick (the automated motion of a monitored
+        system); otherwise S_p and the violation are evaluated and any stop is released uncounted.
+        """
+        cfg = self.cfg
+        sp, v_r, v_h, z_d = self.budget(query, keypoints, robot_point_velocity, tcp_speed)
         sep = query.distance
         violation = sep < sp and v_r > TOWARD_SPEED
         v = allowed_speed(sep, v_h, cfg.reaction_time, self.stopping, self.c, z_d, cfg.robot_uncertainty,
@@ -272,9 +392,9 @@ class SpeedSeparationMonitor:
         if not in_charge:
             self.stopped = False
         elif self.stopped:
-            if sep >= self.sp_at(cfg.crawl_speed, v_h, z_d) + cfg.resume_margin:
+            if v >= max(cfg.resume_speed, cfg.crawl_speed):
                 self.stopped = False
-        elif v < cfg.crawl_speed:
+        elif v < cfg.crawl_speed or violation:
             self.stopped = True
             self.stops += 1
         allowed = 0.0 if self.stopped else max(v, cfg.crawl_speed)
@@ -412,7 +532,7 @@ def fit_stopping(measurements: list[StopMeasurement], source: str = "") -> Stopp
     return StoppingModel(float(decel), float(t0), d0, source)
 
 
-__all__ = ["ISO_HUMAN_SPEED", "RAMP_STOP", "STOP_SPEEDS", "UR5_CB3_CAT0", "Keypoints", "MonitorState",
+__all__ = ["ISO_HUMAN_SPEED", "PROTECTIVE_STOP", "RAMP_STOP", "TrackedBody", "keypoints_from_estimate", "STOP_SPEEDS", "UR5_CB3_CAT0", "Keypoints", "MonitorState",
            "SeparationBudget", "SeparationQuery", "SpeedSeparationMonitor", "StopMeasurement", "StoppingModel",
            "allowed_speed", "closest_points", "fit_stopping", "human_approach_speed", "intrusion_distance",
            "joint_stop", "keypoints_from_wrist", "measure_stop", "position_uncertainty", "protective_separation",

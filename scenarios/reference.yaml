@@ -196,5 +196,5 @@ ssm:
   max_tcp_speed: 1.0
   # below this allowed TCP speed [m/s] the monitor issues a protective stop (chosen) [float; 0.0 <= value <= 0.5]
   crawl_speed: 0.01
-  # hysteresis: a stop ends once the separation exceeds S_p at the crawl speed by this [m] (chosen) [float; 0.0 <= value <= 1.0]
-  resume_margin: 0.05
+  # hysteresis: a stop ends once the speed law allows this TCP speed [m/s] again (chosen: five times the crawl speed) [float; 0.0 <= value <= 1.0]
+  resume_speed: 0.05

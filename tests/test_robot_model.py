@@ -206,10 +206,12 @@ def test_joint_ranges_and_velocity_limits() -> None:
         assert act.trntype[0] == mujoco.mjtTrn.mjTRN_JOINT
         assert model.joint(act.trnid[0]).name == a + "_joint"
         # The velocity set point is the activation (limited to 180 deg/s); the control is its rate,
-        # limited to URScript's default joint acceleration.
+        # limited to the faster of the two ramps (the guided one; the modules ramp at URScript's
+        # default 1.4 rad/s^2 through ramp_rates).
         assert act.dyntype[0] == mujoco.mjtDyn.mjDYN_INTEGRATOR
         np.testing.assert_allclose(act.actrange, [-vmax, vmax], atol=1e-6)
-        np.testing.assert_allclose(act.ctrlrange, [-1.4, 1.4], atol=1e-6)
+        amax = max(C.GUIDED_JOINT_ACCEL, C.URSCRIPT_JOINT_ACCEL)
+        np.testing.assert_allclose(act.ctrlrange, [-amax, amax], atol=1e-6)
         assert act.ctrllimited[0] and act.actlimited[0]
     torques = [model.actuator(a).forcerange[1] for a in C.ARM_ACTUATORS]
     np.testing.assert_allclose(torques, [150, 150, 150, 28, 28, 28])

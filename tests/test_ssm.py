@@ -72,18 +72,34 @@ def _query(distance: float) -> SeparationQuery:
 
 
 def test_stop_and_resume_with_hysteresis() -> None:
-    cfg = SSMConfig(human_speed="iso13855", crawl_speed=0.01, resume_margin=0.05)
+    """The monitor stops once even the crawl speed would violate S_p, and resumes only once the
+    speed law allows the resume speed again (not at the crawl's boundary: no chatter)."""
+    cfg = SSMConfig(human_speed="iso13855", crawl_speed=0.01, resume_speed=0.05)
     mon = SpeedSeparationMonitor(cfg)
     kp = keypoints_from_wrist(np.zeros(3), np.zeros(3), np.eye(3) * 1e-6, True)
     still = np.zeros(3)
-    threshold = mon.sp_at(cfg.crawl_speed, ISO_HUMAN_SPEED, 3.0 * 1e-3)  # S_p at the crawl
-    states = [mon.update(_query(d), kp, still, 0.0) for d in (0.6, threshold - 1e-3, threshold + 0.02,
-                                                                threshold + 0.04, threshold + 0.051)]
+    z_d = 3.0 * 1e-3
+    stop_at = mon.sp_at(cfg.crawl_speed, ISO_HUMAN_SPEED, z_d)  # S_p at the crawl
+    resume_at = mon.sp_at(cfg.resume_speed, ISO_HUMAN_SPEED, z_d)  # ... at the resume speed
+    distances = (0.6, stop_at - 1e-3, stop_at + 1e-3, resume_at - 1e-3, resume_at + 1e-3)
+    states = [mon.update(_query(d), kp, still, 0.0) for d in distances]
     assert [s.stopped for s in states] == [False, True, True, True, False]
     assert states[0].allowed > cfg.crawl_speed and states[1].allowed == 0.0
+    assert cfg.resume_speed <= states[-1].allowed < cfg.resume_speed + 0.01
     assert mon.stops == 1
     mon.update(_query(0.01), kp, still, 0.0, in_charge=False)  # not in charge: no stop counted
     assert mon.stops == 1 and not mon.stopped
+
+
+def test_a_violation_at_the_present_speed_stops_the_arm() -> None:
+    """Below S_p at the robot's present speed and approach, the monitor stops the arm at once, even
+    where a slower speed would be allowed (the speed law slows the arm through the ramp; the
+    protective stop is what S_p's stopping time assumes)."""
+    mon = SpeedSeparationMonitor(SSMConfig(human_speed="iso13855"))
+    kp = keypoints_from_wrist(np.zeros(3), np.zeros(3), np.eye(3) * 1e-6, True)
+    sep = mon.sp_at(0.3, ISO_HUMAN_SPEED, 3e-3) - 0.01  # fine at rest, violated at 0.3 m/s toward
+    st = mon.update(_query(sep), kp, np.array([0.0, 0.3, 0.0]), 0.3)
+    assert st.violation and st.stopped and mon.stops == 1
 
 
 def test_violation_needs_motion_toward_the_person() -> None:

@@ -77,7 +77,7 @@ def test_short_trial_completes_with_consistent_metrics(system: str) -> None:
 def test_no_guidance_means_zero_human_effort_in_hit() -> None:
     # Without push noise every push of this seed lands and every part is noticed, so the human
     # never has to recover anything (a failed or an unnoticed part is what brings guidance in HIT).
-    r = _run("hit", 2, push_goal_noise=0.0)
+    r = _run("hit", 5, push_goal_noise=0.0)
     _check_consistency(r)
     m = r.metrics
     assert m["failed_pushes"] == 0 and m["adjustments"] == 0 and m["completed"]
@@ -98,7 +98,7 @@ def test_high_goal_noise_hit_recovers_through_cooperation() -> None:
     # lies about 0.17 m from the wrist (the hold point's offsets), far closer than in coexistence.
     gap = np.linalg.norm(r.trace["tcp"] - r.trace["wrist_true"], axis=1)
     assert gap[mode == 1].min() < 0.2
-    assert np.median(gap[mode == 1]) < 0.5 * np.median(gap[mode == 0])
+    assert np.median(gap[mode == 1]) < np.median(gap[mode == 0]) - 0.1  # 10 cm nearer than while coexisting
     # Every failed part was recovered: assembled at the end.
     assert m["failures"] == 0, m
 

@@ -36,6 +36,7 @@ from hit_sim import constants as C
 from hit_sim.config import Scenario
 from hit_sim.control.modules import Observation, PushOutcome, RobotAction, TcpCommand
 from hit_sim.env.substeps import (
+    AdmittanceHook,
     ContactForceHook,
     GuidanceHook,
     InsertionHook,
@@ -50,9 +51,11 @@ from hit_sim.monitors import human_robot_contact, separation
 from hit_sim.robot.controller import apply_joint_velocities, ramp_rates
 from hit_sim.ssm import (
     MonitorState,
+    SeparationQuery,
     SpeedSeparationMonitor,
+    TrackedBody,
     closest_points,
-    keypoints_from_wrist,
+    keypoints_from_estimate,
     speed_share,
 )
 from hit_sim.trace import TraceRecorder
@@ -130,14 +133,18 @@ class CellEnv:
         # Speed and separation monitoring: evaluated every tick for every system (its metrics), in
         # charge of the automated motion's speed where the system or the scenario asks for it.
         self.ssm = SpeedSeparationMonitor(self.scenario.ssm)
+        self.tracked_body = TrackedBody(w.model)
         self.ssm_active = bool(self.scenario.ssm.enabled or getattr(cls, "speed_monitoring", False))
         self._jac_point = np.zeros((3, w.model.nv))
         self._jac_tcp = np.zeros((3, w.model.nv))
-        # Order matters after each substep: the guidance's work, then the insertion rules (which may
-        # latch a part), then the push's force test, the guided press's bound, then the contact forces (whose protective stop
-        # overrides any set point).
-        self.hooks: tuple[SubstepHook, ...] = (self.guidance, self.insertion_rules, self.push, self.press,
-                                               self.contact)
+        self.admittance = AdmittanceHook(w, self.scenario.control, self.push, self.press, self.contact)
+        # Order matters. Before each substep: the hand's force, then the guided admittance's set
+        # points (which wait while the press's bound or the protective stop holds the arm). After
+        # it: the guidance's work, then the insertion rules (which may latch a part), then the
+        # push's force test, the guided press's bound, then the contact forces (whose protective
+        # stop overrides any set point).
+        self.hooks: tuple[SubstepHook, ...] = (self.guidance, self.admittance, self.insertion_rules, self.push,
+                                               self.press, self.contact)
         self.tick = 0
         self.termination = None
         self._busy = False
@@ -245,7 +252,9 @@ class CellEnv:
             scale = speed_share(st.allowed)  # the speed law instead of the fixed 30 % slider
         if scale != w.controller.speed_scale:
             w.controller.set_speed_scale(scale)
-        if cmd.target is not None:
+        if cmd.guided:
+            qdot = d.act[w.arm.act].copy()  # the admittance drives the set points (AdmittanceHook)
+        elif cmd.target is not None:
             qdot = w.controller.velocities_to_pose(q, cmd.target)
         else:
             qdot = w.controller.velocities_for_tcp_velocity(q, cmd.velocity)
@@ -263,10 +272,8 @@ class CellEnv:
         if self.contact.stopped(d.time) or (law and st.stopped):
             # A protective stop (a contact force, or the separation monitor): the set points zeroed.
             apply_joint_velocities(d, w.arm, np.zeros(6))
-        elif action.mode == C.COOPERATION_MODE:
-            # Guided: the admittance's set points at once (its loop is not stable behind the ramp's
-            # lag yet; an open item of issue 15).
-            apply_joint_velocities(d, w.arm, qdot)
+        elif cmd.guided:
+            d.ctrl[w.arm.actuators] = 0.0  # until the admittance's first step sets the rates
         else:
             # The set points ramp toward qdot over the tick inside mj_step (the actuators integrate
             # their rates), at URScript's default accelerations.
@@ -275,26 +282,38 @@ class CellEnv:
                                                  self.dt_tick)
         self.push.begin_tick(cmd, self.tick * self.dt_tick)
         self.press.begin_tick(action.mode, self._tcp)
+        self.admittance.begin_tick(cmd)
         self.timer.lap("control")
         self.timer.move(ssm_elapsed, "control", "ssm")
 
     def _monitor(self, in_charge: bool) -> MonitorState:
-        """The separation monitor at the tick's state: the closest human-robot pair (every human
-        geom, every robot geom), the velocity of the robot's closest point and of the TCP, the
-        person's tracked keypoints (the wrist's Kalman estimate)."""
+        """The separation monitor at the tick's state: the closest pair of the robot's geoms and the
+        person as perception tracks it (:class:`hit_sim.ssm.TrackedBody`, posed from the tracked
+        keypoints), the velocity of the robot's closest point and of the TCP. Beside it, the ground
+        truth for the metrics: the simulated person's own separation and whether it is below S_p."""
         w = self.world
         m, d, idx = w.model, w.data, w.index
-        query = closest_points(m, d, idx.human_geoms, idx.robot_geoms, idx.human_rbound, idx.robot_rbound)
-        if query.robot_geom >= 0:
-            mujoco.mj_jac(m, d, self._jac_point, None, query.robot_point, int(m.geom_bodyid[query.robot_geom]))
-            v_point = self._jac_point @ d.qvel
-        else:
-            v_point = np.zeros(3)
         mujoco.mj_jacSite(m, d, self._jac_tcp, None, idx.tcp_site)
         tcp_speed = norm(self._jac_tcp @ d.qvel)
         est = self._est
-        keypoints = keypoints_from_wrist(est.position, est.velocity, est.position_cov, est.valid)
-        return self.ssm.update(query, keypoints, v_point, tcp_speed, in_charge=in_charge)
+        keypoints = keypoints_from_estimate(est.keypoints)
+        self.tracked_body.pose(d, keypoints)
+        tb = self.tracked_body
+        seen = closest_points(m, d, tb.geoms, idx.robot_geoms, tb.rbound, idx.robot_rbound)
+        state = self.ssm.update(seen, keypoints, self._point_velocity(seen), tcp_speed, in_charge=in_charge)
+        true = closest_points(m, d, idx.human_geoms, idx.robot_geoms, idx.human_rbound, idx.robot_rbound)
+        violated, sp = self.ssm.violated(true, keypoints, self._point_velocity(true), tcp_speed)
+        self._true_separation, self._true_sp, self._true_violation = true.distance, sp, violated
+        return state
+
+    def _point_velocity(self, query: SeparationQuery) -> np.ndarray:
+        """(3,) [m/s] the velocity of the robot's point of ``query`` (zero where none was close)."""
+        w = self.world
+        m, d = w.model, w.data
+        if query.robot_geom < 0:
+            return np.zeros(3)
+        mujoco.mj_jac(m, d, self._jac_point, None, query.robot_point, int(m.geom_bodyid[query.robot_geom]))
+        return self._jac_point @ d.qvel
 
     # -- record ----------------------------------------------------------------------
     def _record_tick(self, action: RobotAction) -> None:
@@ -305,8 +324,9 @@ class CellEnv:
             t=self.tick * self.dt_tick, wrist_true=d.xpos[w.human.hand_body].copy(), wrist_tracked=self._wrist,
             tcp=self._tcp, gt_low=w.human.gt_low, gt_high=w.human.gt_high, p_low=w.tracker.low_posterior,
             p_high=self._p_high, mode=action.mode, ft_force=self._f_ext, qpos=d.qpos.copy(),
-            mocap_pos=d.mocap_pos.copy(), mocap_quat=d.mocap_quat.copy(), separation=self._ssm_state.separation,
-            ssm_sp=self._ssm_state.sp, tcp_speed=self._ssm_state.tcp_speed)
+            mocap_pos=d.mocap_pos.copy(), mocap_quat=d.mocap_quat.copy(), separation=self._true_separation,
+            ssm_sp=self._true_sp, separation_tracked=self._ssm_state.separation,
+            ssm_sp_tracked=self._ssm_state.sp, tcp_speed=self._ssm_state.tcp_speed)
         # Separation and unintended contacts count while the human means to coexist: reaching
         # for and holding the gripper is contact by design.
         acc = self.metrics_acc
@@ -314,7 +334,7 @@ class CellEnv:
         if coexisting:
             acc.add_separation(separation(m, d, w.index, cap=acc.separation_cap()))
         acc.add_contact_state(human_robot_contact(m, d, w.index), coexisting)
-        acc.add_ssm(self._ssm_state.violation and coexisting, self._ssm_state.tcp_speed, self.dt_tick,
+        acc.add_ssm(self._true_violation and coexisting, self._ssm_state.tcp_speed, self.dt_tick,
                     automated=action.mode != C.COOPERATION_MODE and w.system_cls.has_coexistence)
         self.timer.lap("logging")
 
@@ -326,7 +346,7 @@ class CellEnv:
         contact = self.contact
         self.recorder.record(human_force=human.coupling.force.copy() if human.guiding else np.zeros(3),
                              part_force=contact.part_force, human_contact_force=contact.human_force)
-        self.metrics_acc.add_contact_forces(contact.part_force, contact.human_force)
+        self.metrics_acc.add_contact_forces(contact.part_force, contact.human_force, contact.human_share)
         elapsed = self.timer.lap("physics")
         # "physics" is MuJoCo's time alone; the Python around the steps (the contact loop's
         # per-step work, the insertion rules) is the contact loop's.
