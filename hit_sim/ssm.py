@@ -43,8 +43,9 @@ ISO_HUMAN_SPEED = 1.6  # [m/s]
 # ISO 13855:2010 §6.2.3, C = 8 (d - 14 mm) for a detection capability 14 mm < d <= 40 mm.
 ISO13855_C_SLOPE = 8.0  # [-]
 ISO13855_C_D0 = 0.014  # [m]
-# The separation query looks this far (the work cell is about 1.5 m across); farther is reported as it.
-SEPARATION_HORIZON = 3.0  # [m]
+# The separation query looks this far; farther is reported as it (chosen: S_p at the UR5e's 1 m/s is
+# under 0.4 m with the defaults, and at 1 m of separation the speed law allows 1 m/s).
+SEPARATION_HORIZON = 1.0  # [m]
 # A keypoint whose filter's position std exceeds this is lost (chosen: five times the detector's
 # 1 cm noise; a keypoint hidden for about a second, self-occluded or out of view, passes it).
 STALE_STD = 0.05  # [m]
@@ -95,12 +96,13 @@ PROTECTIVE_STOP = StoppingModel(decel=28.0, time_offset=0.0116, distance_offset_
 
 
 class Keypoints(NamedTuple):
-    """Tracked keypoints of the person, world frame (k of them; the wrist alone for now)."""
+    """Tracked keypoints of the person, world frame (k of them)."""
 
     positions: np.ndarray  # (k, 3) [m]
     velocities: np.ndarray  # (k, 3) [m/s]
     covariances: np.ndarray  # (k, 3, 3) [m^2]
     valid: np.ndarray  # (k,) bool: the keypoint has been tracked
+    std: np.ndarray | None = None  # (k,) [m] keypoint_std, where already computed
 
 
 def keypoints_from_wrist(position: np.ndarray, velocity: np.ndarray, covariance: np.ndarray,
@@ -111,9 +113,11 @@ def keypoints_from_wrist(position: np.ndarray, velocity: np.ndarray, covariance:
 
 
 def keypoints_from_estimate(estimate: object) -> Keypoints:
-    """The perception's tracked keypoints (:class:`hit_sim.perception.perception.KeypointEstimate`)."""
-    return Keypoints(estimate.positions, estimate.velocities, estimate.position_covs,  # type: ignore[attr-defined]
-                     np.asarray(estimate.valid, bool))  # type: ignore[attr-defined]
+    """The perception's tracked keypoints (:class:`hit_sim.perception.perception.KeypointEstimate`),
+    their stds computed once."""
+    kp = Keypoints(estimate.positions, estimate.velocities, estimate.position_covs,  # type: ignore[attr-defined]
+                   np.asarray(estimate.valid, bool))  # type: ignore[attr-defined]
+    return kp._replace(std=keypoint_std(kp))
 
 
 class TrackedBody:
@@ -134,7 +138,15 @@ class TrackedBody:
         self.kinds = [name.removeprefix("tracked_") for name, _, _ in C.TRACKED_SEGMENTS]
         self.half_length = model.geom_size[self.geoms, 1].copy()
         self.rbound = model.geom_rbound[self.geoms].copy()
-        self._elbow = {"right_hand": kp["right_elbow"], "left_hand": kp["left_elbow"]}
+        elbow = {"right_hand": kp["right_elbow"], "left_hand": kp["left_elbow"]}
+        # Per capsule: its two keypoints (a, b), the keypoint its axis starts from (base: a, or a
+        # hand's elbow), whether it hangs straight down (the trunk) or lies between a and b.
+        self._a = np.array([e[0] for e in self.ends])
+        self._b = np.array([e[1] for e in self.ends])
+        self._base = np.array([elbow.get(kind, a) for kind, (a, _) in zip(self.kinds, self.ends, strict=True)])
+        self._hangs = np.array([kind == "trunk" for kind in self.kinds])
+        self._between = np.array([kind != "trunk" and not kind.endswith("hand") for kind in self.kinds])
+        self._down = np.tile([0.0, 0.0, -1.0], (len(self.kinds), 1))
 
     def resolve(self, keypoints: Keypoints) -> tuple[np.ndarray, np.ndarray]:
         """Positions (k, 3) [m] and a known-mask (k,) of the keypoints the body is built from: the
@@ -162,29 +174,31 @@ class TrackedBody:
 
     def pose(self, data: mujoco.MjData, keypoints: Keypoints) -> None:
         """Place every capsule from ``keypoints`` (:meth:`resolve`; its mocap body and, for the
-        queries that follow at once, its geom's world pose)."""
+        queries that follow at once, its geom's world pose).
+
+        A capsule between keypoints a and b lies centred between them along b - a; the trunk hangs
+        from the neck straight down; a hand continues its forearm's line from the wrist."""
         p, ok = self.resolve(keypoints)
-        down = np.array([0.0, 0.0, -1.0])
-        for j, ((a, b), kind) in enumerate(zip(self.ends, self.kinds, strict=True)):
-            centre, axis = np.array([0.0, 0.0, -10.0]), down  # not tracked yet: out of the cell
-            if kind == "trunk" and ok[a]:  # from the neck straight down
-                centre = p[a] + down * self.half_length[j]
-            elif kind.endswith("hand") and ok[a] and ok[self._elbow[kind]]:  # the forearm's line on
-                axis = p[a] - p[self._elbow[kind]]
-                axis = axis / max(float(np.linalg.norm(axis)), 1e-9)
-                centre = p[a] + axis * self.half_length[j]
-            elif kind not in ("trunk", "right_hand", "left_hand") and ok[a] and ok[b]:
-                centre = 0.5 * (p[a] + p[b])
-                axis = p[b] - p[a]
-                axis = axis / max(float(np.linalg.norm(axis)), 1e-9)
-            quat = np.empty(4)
-            mujoco.mju_quatZ2Vec(quat, axis)
-            mat = np.empty(9)
-            mujoco.mju_quat2Mat(mat, quat)
-            data.mocap_pos[self.mocap[j]] = centre
-            data.mocap_quat[self.mocap[j]] = quat
-            data.geom_xpos[self.geoms[j]] = centre
-            data.geom_xmat[self.geoms[j]] = mat
+        a, b, base = self._a, self._b, self._base
+        axis = np.where(self._hangs[:, None], self._down, p[b] - p[base])
+        axis /= np.maximum(np.linalg.norm(axis, axis=1, keepdims=True), 1e-9)
+        centre = np.where(self._between[:, None], 0.5 * (p[a] + p[b]), p[a] + axis * self.half_length[:, None])
+        known = ok[a] & ok[b] & ok[base]
+        centre[~known] = (0.0, 0.0, -10.0)  # not tracked yet: out of the cell
+        axis[~known] = self._down[0]
+        # The rotation taking +z to the axis (about z x axis), as a quaternion and a matrix.
+        quat = np.column_stack([1.0 + axis[:, 2], -axis[:, 1], axis[:, 0], np.zeros(len(axis))])
+        flip = quat[:, 0] < 1e-9  # the axis straight down: half a turn about x
+        quat[flip] = (0.0, 1.0, 0.0, 0.0)
+        quat /= np.linalg.norm(quat, axis=1, keepdims=True)
+        w, x, y, z = quat.T
+        mat = np.column_stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
+                               2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+                               2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)])
+        data.mocap_pos[self.mocap] = centre
+        data.mocap_quat[self.mocap] = quat
+        data.geom_xpos[self.geoms] = centre
+        data.geom_xmat[self.geoms] = mat
 
 
 class SeparationQuery(NamedTuple):
@@ -241,6 +255,8 @@ def intrusion_distance(detection_capability: float) -> float:
 def keypoint_std(keypoints: Keypoints) -> np.ndarray:
     """(k,) [m] each keypoint's largest position std (its covariance's largest eigenvalue's root);
     inf where it is not tracked."""
+    if keypoints.std is not None:
+        return keypoints.std
     std = np.full(len(keypoints.valid), np.inf)
     ok = keypoints.valid
     if ok.any():

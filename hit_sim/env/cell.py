@@ -47,7 +47,7 @@ from hit_sim.env.substeps import (
 from hit_sim.errors import HitSimError
 from hit_sim.human.agent import RobotView
 from hit_sim.metrics import MetricsAccumulator
-from hit_sim.monitors import human_robot_contact, separation
+from hit_sim.monitors import human_robot_contact
 from hit_sim.robot.controller import apply_joint_velocities, ramp_rates
 from hit_sim.ssm import (
     MonitorState,
@@ -297,14 +297,16 @@ class CellEnv:
         tcp_speed = norm(self._jac_tcp @ d.qvel)
         est = self._est
         keypoints = keypoints_from_estimate(est.keypoints)
+        true = closest_points(m, d, idx.human_geoms, idx.robot_geoms, idx.human_rbound, idx.robot_rbound)
+        v_true = self._point_velocity(true)
+        violated, sp = self.ssm.violated(true, keypoints, v_true, tcp_speed)
+        self._true_separation, self._true_sp, self._true_violation = true.distance, sp, violated
+        if not self.ssm_active:  # nothing to decide: the tracked person is not needed
+            return MonitorState(np.nan, np.nan, 0.0, False, violated, tcp_speed)
         self.tracked_body.pose(d, keypoints)
         tb = self.tracked_body
         seen = closest_points(m, d, tb.geoms, idx.robot_geoms, tb.rbound, idx.robot_rbound)
-        state = self.ssm.update(seen, keypoints, self._point_velocity(seen), tcp_speed, in_charge=in_charge)
-        true = closest_points(m, d, idx.human_geoms, idx.robot_geoms, idx.human_rbound, idx.robot_rbound)
-        violated, sp = self.ssm.violated(true, keypoints, self._point_velocity(true), tcp_speed)
-        self._true_separation, self._true_sp, self._true_violation = true.distance, sp, violated
-        return state
+        return self.ssm.update(seen, keypoints, self._point_velocity(seen), tcp_speed, in_charge=in_charge)
 
     def _point_velocity(self, query: SeparationQuery) -> np.ndarray:
         """(3,) [m/s] the velocity of the robot's point of ``query`` (zero where none was close)."""
@@ -331,8 +333,8 @@ class CellEnv:
         # for and holding the gripper is contact by design.
         acc = self.metrics_acc
         coexisting = w.human.gt_high != C.COOPERATION_MODE  # (an unknown intention counts as coexisting)
-        if coexisting:
-            acc.add_separation(separation(m, d, w.index, cap=acc.separation_cap()))
+        if coexisting:  # (the monitor's ground-truth query of this tick's state)
+            acc.add_separation(min(self._true_separation, acc.separation_cap()))
         acc.add_contact_state(human_robot_contact(m, d, w.index), coexisting)
         acc.add_ssm(self._true_violation and coexisting, self._ssm_state.tcp_speed, self.dt_tick,
                     automated=action.mode != C.COOPERATION_MODE and w.system_cls.has_coexistence)
