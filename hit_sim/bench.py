@@ -182,7 +182,7 @@ def _step_cost(strip: Callable[[Any], None], n: int = 3000) -> float:
     return max(best[0] - best[1], 0.0)
 
 
-def _without_dynamic_hand(spec: Any) -> None:
+def _without_dynamic_person(spec: Any) -> None:
     """The cell without the dynamic person (its drives, carry welds and contact sensors removed too)."""
     from hit_sim import constants as C
 
@@ -223,9 +223,10 @@ def bench_fidelity(time_limit: float = 60.0, seed: int = 0,
     * ``ft_low_pass`` and ``ramp``: the time of the F/T read (exact-gain filter) and of the ramp
       (TCP Jacobian and rates, once per tick), per call times the calls of a trial, as a share of
       the trial's wall time;
-    * ``dynamic_hand``: the dynamic hand and forearm (a free body held to the mocap target by a weld
-      inside ``mj_step``): the extra time of a physics step of the work cell at rest over the same cell
-      compiled without the arm, times the trial's physics steps, as a share of its wall time;
+    * ``dynamic_person``: the person's dynamic bodies (hand and forearm, upper arm, trunk, each
+      driven toward its mocap target by force-bounded servos inside ``mj_step``, and their contact
+      sensors): the extra time of a physics step of the work cell at rest over the same cell
+      compiled without them, times the trial's physics steps, as a share of its wall time;
     * ``parts_by_contact``: the seals on their slides, the guide welds and the colliding socket walls:
       likewise, over the cell with fixed seals and no guides or walls;
     * ``press_bound``: the guided press's force bound (an F/T read and the external force, every
@@ -275,12 +276,12 @@ def bench_fidelity(time_limit: float = 60.0, seed: int = 0,
         mujoco.mj_jacSite(m, d, jac, None, w.index.tcp_site)
         ramp_rates(qd + 0.1, qd, jac[:, w.arm.qvel], env.dt_tick)
     ramp_s = (time.perf_counter() - t0) / n
-    arm_s = _step_cost(_without_dynamic_hand)
+    arm_s = _step_cost(_without_dynamic_person)
     parts_s = _step_cost(_without_part_mechanisms)
     steps = round(float(d.time) / m.opt.timestep)
     cost = {"contact_forces": statistics.median(walls_on) / statistics.median(walls_off) - 1.0,
             "ft_low_pass": ft_s * reads / wall, "ramp": ramp_s * (env.tick + 1) / wall,
-            "dynamic_hand": arm_s * steps / wall, "parts_by_contact": parts_s * steps / wall,
+            "dynamic_person": arm_s * steps / wall, "parts_by_contact": parts_s * steps / wall,
             "press_bound": (ft_s + ramp_s / 2) * env.press.reads / wall}
 
     class _Saturation(SubstepHook):

@@ -289,7 +289,8 @@ def separation_figure(trace: Mapping[str, Any],
 
     Args:
         trace: needs ``t`` (n,), ``separation`` (n,) [m], ``ssm_sp`` (n,) [m], ``tcp_speed`` (n,)
-            [m/s], ``mode`` (n,).
+            [m/s], ``mode`` (n,); ``separation_tracked`` (n,) [m] where present and finite (the
+            monitor's own measurement) is drawn too.
         metrics: optional; what ran goes into the title.
 
     Returns:
@@ -312,7 +313,10 @@ def separation_figure(trace: Mapping[str, Any],
         if m == 1:
             for ax in (ax_d, ax_v):
                 ax.axvspan(edges[start], edges[stop], color=MODE_COLORS[1], alpha=0.15, lw=0)
-    ax_d.plot(t, sep, color="black", lw=1.0, label="separation")
+    ax_d.plot(t, sep, color="black", lw=1.0, label="separation (the simulated person)")
+    tracked = np.asarray(trace.get("separation_tracked", np.full_like(sep, np.nan)), dtype=float)
+    if np.isfinite(tracked).any():  # a monitored system: what its monitor measured
+        ax_d.plot(t, tracked, color="0.45", lw=0.8, ls="--", label="separation (the tracked person)")
     ax_d.plot(t, sp, color="tab:red", lw=1.0, label="S_p (ISO/TS 15066)")
     ax_d.fill_between(t, 0.0, 1.0, where=short, transform=ax_d.get_xaxis_transform(), color="tab:red",
                       alpha=0.12, lw=0, label="separation < S_p")

@@ -45,7 +45,7 @@ __all__ = ["RUN_FILES", "AfterTrialError", "build_parser", "default_out_dir", "i
 PROG = "hit_sim"
 # Everything a run writes: a folder holding only these (and a valid version.json) is a previous run's.
 RUN_FILES = frozenset({"metrics.json", "trace.npz", "scenario.resolved.yaml", "version.json", "video.mp4",
-                       "tracking.png", "trajectory_force.png"})
+                       "tracking.png", "trajectory_force.png", "separation.png"})
 
 
 class AfterTrialError(HitSimError):

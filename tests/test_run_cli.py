@@ -342,3 +342,18 @@ def test_real_trial_cli_and_rerun(tmp_path: Path) -> None:
 
     again = run_trial(load_scenario(out / "scenario.resolved.yaml"))
     assert to_jsonable(dict(again.metrics)) == metrics
+
+
+@pytest.mark.slow
+def test_a_run_reruns_into_its_own_folder(tmp_path: Path) -> None:
+    """Every file a run writes (every figure included) marks its folder as a previous run's, so the
+    same command run again replaces it instead of refusing it."""
+    out = tmp_path / "again"
+    cmd = [sys.executable, "-m", "hit_sim.run", str(HIT), "--out", str(out), "--set", "time_limit=1.0"]
+    first = subprocess.run(cmd, cwd=tmp_path, env=_env(), capture_output=True, text=True, timeout=120)
+    assert first.returncode == 0, first.stderr
+    written = {p.name for p in out.iterdir()}
+    assert written <= run_mod.RUN_FILES, written - run_mod.RUN_FILES
+    second = subprocess.run(cmd, cwd=tmp_path, env=_env(), capture_output=True, text=True, timeout=120)
+    assert second.returncode == 0, second.stderr
+    assert {p.name for p in out.iterdir()} == written
