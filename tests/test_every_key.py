@@ -27,7 +27,7 @@ VALUES: dict[str, Any] = {
     "system": "coexistence", "seed": 1, "human.subject": "s3",
     "tracking.low.kind": "tests.data.key_probe:NearestGoalTracker", "tracking.low.goal_half_size": 0.1,
     "human.max_adjustments": 0, "human.max_guided_adjustments": 0, "perception.rate_hz": 15.0,
-    "control.detect_prob": 0.99, "control.detect_hold": 3.0, "control.finish_prob": 0.05, "control.coop_prob": 0.02,
+    "control.detect_prob": 0.99, "control.detect_hold": 10.0, "control.finish_prob": 0.05, "control.coop_prob": 0.02,
     "control.coop_hold": 0.05, "control.apf_gain": 2.0, "control.admittance_mass": 20.0,
     "control.admittance_damping": 300.0, "control.contact_force": 20.0, "control.admittance_deadband": 10.0,
     "control.release_force": 10.0, "control.release_time": 3.0, "control.smoothing_window": 30,
