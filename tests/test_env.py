@@ -20,7 +20,12 @@ from hit_sim.trial import run_trial
 
 
 def _same(a: dict, b: dict) -> bool:
-    return a.keys() == b.keys() and all(np.array_equal(np.asarray(a[k]), np.asarray(b[k])) for k in a)
+    """The same keys and arrays, to the bit (NaN where NaN: the tracked separation of a system
+    without monitoring)."""
+    def equal(x: np.ndarray, y: np.ndarray) -> bool:
+        nan_ok = x.dtype.kind == "f" and y.dtype.kind == "f"
+        return np.array_equal(x, y, equal_nan=nan_ok)
+    return a.keys() == b.keys() and all(equal(np.asarray(a[k]), np.asarray(b[k])) for k in a)
 
 
 def test_registered_and_made_from_a_scenario_file() -> None:
