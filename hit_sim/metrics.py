@@ -130,12 +130,9 @@ class MetricsAccumulator:
         self.energy += abs(float(force @ hold_velocity)) * self.dt
 
     # -- every tick ----------------------------------------------------------------
-    def separation_cap(self) -> float:
-        """The distance [m] below which a separation is a new minimum (1 m before any)."""
-        return min(self.min_separation, 1.0)
-
     def add_separation(self, distance: float) -> None:
-        self.min_separation = distance
+        """A coexisting tick's person-robot separation [m]: the running minimum, capped at 1 m."""
+        self.min_separation = min(self.min_separation, distance, 1.0)
 
     def add_contact_state(self, touching: bool, coexisting: bool) -> None:
         """A human-robot contact that begins while the human means to coexist is unintended."""

@@ -23,13 +23,15 @@ def human_robot_contact(model: mujoco.MjModel, data: mujoco.MjData, index: CellI
     return bool(np.any((h[g[:, 0]] & r[g[:, 1]]) | (h[g[:, 1]] & r[g[:, 0]])))
 
 
-def min_distance(model: mujoco.MjModel, data: mujoco.MjData, a: np.ndarray, b: np.ndarray,
-                 radius_a: np.ndarray, radius_b: np.ndarray, cap: float = 1.0) -> float:
-    """Smallest distance [m] between geoms ``a`` (h,) and geoms ``b`` (r,), or ``cap`` [m] if none is
-    closer (``radius_*`` their bounding-sphere radii: pairs that cannot be closer are skipped)."""
-    best = cap
+def closest_pair(model: mujoco.MjModel, data: mujoco.MjData, a: np.ndarray, b: np.ndarray, radius_a: np.ndarray,
+                 radius_b: np.ndarray, cap: float = 1.0) -> tuple[float, int, int, np.ndarray | None]:
+    """The closest pair of geoms ``a`` (h,) and ``b`` (r,) below ``cap`` [m]: (distance [m], index
+    into ``a``, index into ``b``, MuJoCo's ``fromto`` (6,): the points on a's geom and b's), or
+    (``cap``, -1, -1, None) if none is closer (``radius_*`` their bounding-sphere radii: pairs in
+    the order of their sphere gap, stopping at the first that cannot be closer)."""
+    best, pair, best_fromto = cap, (-1, -1), None
     if min_sphere_gap(data.geom_xpos, a, b, radius_a, radius_b) >= best:
-        return best  # (the usual case: one compiled pass, no pair can set a new minimum)
+        return best, -1, -1, None  # (the usual case: one compiled pass, no pair can set a new minimum)
     ax = data.geom_xpos[a]
     bx = data.geom_xpos[b]
     lower = np.linalg.norm(ax[:, None, :] - bx[None, :, :], axis=2)
@@ -42,8 +44,16 @@ def min_distance(model: mujoco.MjModel, data: mujoco.MjData, a: np.ndarray, b: n
         if lower[i, j] >= best:
             break
         dist = mujoco.mj_geomDistance(model, data, int(a[i]), int(b[j]), best, fromto)
-        best = min(best, dist)
-    return best
+        if dist < best:
+            best, pair, best_fromto = dist, (i, j), fromto.copy()
+    return best, pair[0], pair[1], best_fromto
+
+
+def min_distance(model: mujoco.MjModel, data: mujoco.MjData, a: np.ndarray, b: np.ndarray,
+                 radius_a: np.ndarray, radius_b: np.ndarray, cap: float = 1.0) -> float:
+    """Smallest distance [m] between geoms ``a`` (h,) and geoms ``b`` (r,), or ``cap`` [m] if none is
+    closer (:func:`closest_pair`'s distance)."""
+    return closest_pair(model, data, a, b, radius_a, radius_b, cap)[0]
 
 
 def separation(model: mujoco.MjModel, data: mujoco.MjData, index: CellIndex, cap: float = 1.0) -> float:
@@ -92,4 +102,4 @@ def part_contact_force(data: mujoco.MjData, index: CellIndex) -> float:
     return float(np.max(np.linalg.norm(data.sensordata[index.part_force_adr], axis=1)))
 
 
-__all__ = ["contact_forces", "human_contact_forces", "human_robot_contact", "part_contact_force", "min_distance", "robot_contact_possible", "separation"]
+__all__ = ["closest_pair", "contact_forces", "human_contact_forces", "human_robot_contact", "part_contact_force", "min_distance", "robot_contact_possible", "separation"]

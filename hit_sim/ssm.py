@@ -30,10 +30,10 @@ import mujoco
 import numpy as np
 
 from hit_sim import constants as C
-from hit_sim._kernels import min_sphere_gap
 from hit_sim.config import SSMConfig
 from hit_sim.errors import ConfigError
 from hit_sim.human import anthropometry as A
+from hit_sim.monitors import closest_pair
 from hit_sim.robot.controller import ArmIndices, apply_joint_velocities, ramp_rates
 
 # ISO/TS 15066:2016 §5.5.4.2.3 (after ISO 13855:2010 §6.2.3, K = 1600 mm/s): the speed of a person
@@ -213,35 +213,14 @@ class SeparationQuery(NamedTuple):
 def closest_points(model: mujoco.MjModel, data: mujoco.MjData, human_geoms: np.ndarray, robot_geoms: np.ndarray,
                    human_rbound: np.ndarray, robot_rbound: np.ndarray,
                    horizon: float = SEPARATION_HORIZON) -> SeparationQuery:
-    """Smallest distance between geoms ``human_geoms`` (h,) and ``robot_geoms`` (r,) with its points.
-
-    The bounding-sphere pruning of :func:`hit_sim.monitors.min_distance`: pairs in the order of
-    their sphere gap, stopping at the first whose gap is no smaller than the best distance.
-    ``horizon`` [m] is returned (points NaN) when no pair is closer.
-    """
-    best, pair = horizon, (-1, -1)
-    nan = np.full(3, np.nan)
-    if min_sphere_gap(data.geom_xpos, human_geoms, robot_geoms, human_rbound, robot_rbound) >= best:
-        return SeparationQuery(best, nan, nan, -1)
-    hx = data.geom_xpos[human_geoms]
-    rx = data.geom_xpos[robot_geoms]
-    lower = np.linalg.norm(hx[:, None, :] - rx[None, :, :], axis=2)
-    lower -= human_rbound[:, None]
-    lower -= robot_rbound[None, :]
-    fromto = np.zeros(6)
-    best_fromto = np.full(6, np.nan)
-    n_r = len(robot_geoms)
-    for flat in np.argsort(lower, axis=None):
-        i, j = divmod(int(flat), n_r)
-        if lower[i, j] >= best:
-            break
-        dist = mujoco.mj_geomDistance(model, data, int(human_geoms[i]), int(robot_geoms[j]), best, fromto)
-        if dist < best:
-            best, pair = dist, (i, j)
-            best_fromto[:] = fromto
-    if pair[0] < 0:
-        return SeparationQuery(best, nan, nan, -1)
-    return SeparationQuery(float(best), best_fromto[:3].copy(), best_fromto[3:].copy(), int(robot_geoms[pair[1]]))
+    """Smallest distance between geoms ``human_geoms`` (h,) and ``robot_geoms`` (r,) with its points
+    (:func:`hit_sim.monitors.closest_pair`); ``horizon`` [m] is returned (points NaN) when no pair
+    is closer."""
+    best, _, j, fromto = closest_pair(model, data, human_geoms, robot_geoms, human_rbound, robot_rbound, horizon)
+    if fromto is None:
+        nan = np.full(3, np.nan)
+        return SeparationQuery(best, nan, nan.copy(), -1)
+    return SeparationQuery(float(best), fromto[:3], fromto[3:], int(robot_geoms[j]))
 
 
 def intrusion_distance(detection_capability: float) -> float:

@@ -14,6 +14,21 @@ from hit_sim.env.cell import CellEnv
 from hit_sim.perception.ft import DEFAULT_CUTOFF_HZ
 from hit_sim.systems import SystemPolicy
 
+
+def _play_with(env: CellEnv, recorder):  # noqa: ANN001, ANN202 - a hook factory -> the hook
+    """Reset ``env``, add the substep hook ``recorder(env)`` and play the scenario's system to the
+    episode's end; returns the hook."""
+    obs = env.reset()
+    rec = recorder(env)
+    env.hooks = (*env.hooks, rec)
+    policy = SystemPolicy(env.world.make_system(), env.dt_tick)
+    while True:
+        step = env.step(policy(obs))
+        obs = step.observation
+        if step.terminated or step.truncated:
+            return rec
+
+
 FT_STEP = 20.0  # [N] step added to the true wrist force (inside the 50 N range)
 
 
@@ -192,15 +207,7 @@ def test_guided_set_points_ramp_and_no_joint_saturates_in_a_cooperation_trial() 
     from hit_sim import constants as C
 
     env = CellEnv(Scenario(system="cooperation", seed=0, time_limit=20.0))
-    obs = env.reset()
-    rec = _RampRecorder(env)
-    env.hooks = (*env.hooks, rec)
-    policy = SystemPolicy(env.world.make_system(), env.dt_tick)
-    while True:
-        step = env.step(policy(obs))
-        obs = step.observation
-        if step.terminated or step.truncated:
-            break
+    rec = _play_with(env, _RampRecorder)
     assert env.world.insertion.events  # the hand pressed a part through the robot
     assert rec.guided_steps > 2000  # guided for seconds
     assert rec.joint_acc <= C.GUIDED_JOINT_ACCEL * (1 + 1e-9)
@@ -264,18 +271,8 @@ class _HumanRecorder:
 
 
 def _record_human(system: str, time_limit: float) -> tuple[_HumanRecorder, CellEnv]:
-    from hit_sim.systems import SystemPolicy
-
     env = CellEnv(Scenario(system=system, seed=0, time_limit=time_limit))
-    obs = env.reset()
-    rec = _HumanRecorder(env.world)
-    env.hooks = (*env.hooks, rec)
-    policy = SystemPolicy(env.world.make_system(), env.dt_tick)
-    while True:
-        step = env.step(policy(obs))
-        obs = step.observation
-        if step.terminated or step.truncated:
-            return rec, env
+    return _play_with(env, lambda e: _HumanRecorder(e.world)), env
 
 
 @pytest.mark.parametrize("system", ["coexistence", "hit", "cooperation"])

@@ -334,7 +334,7 @@ class CellEnv:
         acc = self.metrics_acc
         coexisting = w.human.gt_high != C.COOPERATION_MODE  # (an unknown intention counts as coexisting)
         if coexisting:  # (the monitor's ground-truth query of this tick's state)
-            acc.add_separation(min(self._true_separation, acc.separation_cap()))
+            acc.add_separation(self._true_separation)
         acc.add_contact_state(human_robot_contact(m, d, w.index), coexisting)
         acc.add_ssm(self._true_violation and coexisting, self._ssm_state.tcp_speed, self.dt_tick,
                     automated=action.mode != C.COOPERATION_MODE and w.system_cls.has_coexistence)

@@ -343,9 +343,6 @@ class ContactForceHook(SubstepHook):
 
     def __init__(self, world: World) -> None:
         self.world = world
-        # Per body region (HUMAN_GEOMS order) [N].
-        self.stop_limits = PROTECTIVE_STOP_SHARE * np.asarray(C.HUMAN_CONTACT_LIMITS)
-        self.release_limits = PROTECTIVE_RELEASE_SHARE * np.asarray(C.HUMAN_CONTACT_LIMITS)
         self.part_force = 0.0  # [N] the tick's largest robot-part force
         self.human_force = 0.0  # [N] the tick's largest robot-human force
         self.human_share = 0.0  # the tick's largest robot-human force as a share of its region's limit
@@ -372,14 +369,16 @@ class ContactForceHook(SubstepHook):
         self.part_force = max(self.part_force, part_contact_force(w.data, w.index))
         human = human_contact_forces(w.data, w.index)
         self.human_force = max(self.human_force, float(human.max()))
-        self.human_share = max(self.human_share, float((human / w.index.human_force_limits).max()))
+        # The largest force as a share of its body region's limit decides the stop and its release.
+        share = float((human / w.index.human_force_limits).max())
+        self.human_share = max(self.human_share, share)
         d = w.data
-        if bool(np.any(human > self.stop_limits)):
+        if share > PROTECTIVE_STOP_SHARE:
             if not self.stopped(d.time):
                 self.protective_stops += 1
             self.stopped_until = d.time + PROTECTIVE_STOP_HOLD
             apply_joint_velocities(d, w.arm, np.zeros(6))
-        elif self._held and bool(np.any(human > self.release_limits)):
+        elif self._held and share > PROTECTIVE_RELEASE_SHARE:
             self.stopped_until = max(self.stopped_until, d.time + PROTECTIVE_RELEASE_CLEAR)  # still pressed
 
     def after_coarse_advance(self) -> None:
