@@ -152,7 +152,6 @@ class CellEnv:
         self._switch_tick = -10**9
         self._qdot_hist: list[np.ndarray] = []
         self._acc = np.zeros(6)
-        self._jac = np.zeros((3, w.model.nv))
         self._prev_tcp = w.data.site_xpos[w.index.tcp_site].copy()
         self.timer.lap("setup")
         self.wall0 = self.timer.last  # the loop's laps start here: they add up to the wall time
@@ -276,9 +275,9 @@ class CellEnv:
             d.ctrl[w.arm.actuators] = 0.0  # until the admittance's first step sets the rates
         else:
             # The set points ramp toward qdot over the tick inside mj_step (the actuators integrate
-            # their rates), at URScript's default accelerations.
-            mujoco.mj_jacSite(w.model, d, self._jac, None, w.index.tcp_site)
-            d.ctrl[w.arm.actuators] = ramp_rates(qdot, d.act[w.arm.act], self._jac[:, w.arm.qvel],
+            # their rates), at URScript's default accelerations (the TCP Jacobian: the monitor's, of
+            # this tick's state).
+            d.ctrl[w.arm.actuators] = ramp_rates(qdot, d.act[w.arm.act], self._jac_tcp[:, w.arm.qvel],
                                                  self.dt_tick)
         self.push.begin_tick(cmd, self.tick * self.dt_tick)
         self.press.begin_tick(action.mode, self._tcp)
