@@ -145,6 +145,11 @@ class CellEnv:
         # stop overrides any set point).
         self.hooks: tuple[SubstepHook, ...] = (self.guidance, self.admittance, self.insertion_rules, self.push,
                                                self.press, self.contact)
+        # The fine loop calls only the per-step methods a hook overrides (the base's do nothing).
+        self._before_substep = [h.before_substep for h in self.hooks
+                                if type(h).before_substep is not SubstepHook.before_substep]
+        self._after_substep = [h.after_substep for h in self.hooks
+                               if type(h).after_substep is not SubstepHook.after_substep]
         self.tick = 0
         self.termination = None
         self._busy = False
@@ -374,14 +379,15 @@ class CellEnv:
         if fine:
             for h in self.hooks:
                 h.begin_advance(t0, t_next)
+            before, after = self._before_substep, self._after_substep
             for _ in range(nstep):
-                for h in self.hooks:
-                    h.before_substep()
+                for f in before:
+                    f()
                 t_step = time.perf_counter()
                 mujoco.mj_step(m, d)
                 step_time += time.perf_counter() - t_step
-                for h in self.hooks:
-                    h.after_substep()
+                for f in after:
+                    f()
         else:
             t_step = time.perf_counter()
             mujoco.mj_step(m, d, nstep=nstep)

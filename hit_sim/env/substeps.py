@@ -220,6 +220,8 @@ class AdmittanceHook(SubstepHook):
         R_down = np.zeros(9)
         mujoco.mju_quat2Mat(R_down, TOOL_DOWN_QUAT)
         self._R_down = R_down.reshape(3, 3)
+        self._down = R_down.tolist()  # row-major
+        self._dls = GUIDED_DLS_DAMPING**2 * np.eye(6)
 
     def begin_tick(self, cmd: TcpCommand) -> None:
         """The tick's command: start (from rest, the reference at the TCP), go on or end."""
@@ -255,19 +257,34 @@ class AdmittanceHook(SubstepHook):
         if self._min_vz > -np.inf:
             lead[2] = max(lead[2], self._min_vz / C.TRACKING_HZ)
         self.x_ref = tcp + lead
-        R = d.site_xmat[idx.tcp_site].reshape(3, 3)
-        rot_err = 0.5 * np.cross(R.T, self._R_down.T).sum(axis=0)  # world frame [rad], small-angle
+        rot_err = self._rotation_error(d.site_xmat[idx.tcp_site].tolist())  # world frame [rad]
         twist = np.concatenate([v + GUIDED_POSE_GAIN * lead, GUIDED_ROT_GAIN * rot_err])
         mujoco.mj_jacSite(m, d, self._jacp, self._jacr, idx.tcp_site)
         qv = w.arm.qvel
         J = np.vstack([self._jacp[:, qv], self._jacr[:, qv]])
-        qdot = J.T @ np.linalg.solve(J @ J.T + GUIDED_DLS_DAMPING**2 * np.eye(6), twist)
+        qdot = J.T @ np.linalg.solve(J @ J.T + self._dls, twist)
         vmax = C.UR5E_MAX_JOINT_SPEED * self._speed_scale
-        peak = float(np.max(np.abs(qdot)))
+        peak = max(abs(q) for q in qdot.tolist())
         if peak > vmax:
             qdot = qdot * (vmax / peak)
         d.ctrl[w.arm.actuators] = ramp_rates(qdot, d.act[w.arm.act], J[:3], dt, GUIDED_JOINT_ACCEL,
                                              GUIDED_TOOL_ACCEL)
+
+    def _rotation_error(self, x: list[float]) -> np.ndarray:
+        """The small-angle rotation (3,) [rad], world frame, from the TCP's orientation ``x`` (row-major
+        3x3) to the tool pointing down: half the sum over the axes of (TCP axis) x (down axis), in
+        floats (every physics step; the same operations as ``0.5 * np.cross(R.T, R_down.T).sum(0)``)."""
+        b = self._down
+        s0 = s1 = s2 = 0.0
+        for i in range(3):
+            a0, a1, a2 = x[i], x[3 + i], x[6 + i]  # column i of R
+            b0, b1, b2 = b[i], b[3 + i], b[6 + i]
+            c0, c1, c2 = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+            if i == 0:
+                s0, s1, s2 = c0, c1, c2
+            else:
+                s0, s1, s2 = s0 + c0, s1 + c1, s2 + c2
+        return np.array([0.5 * s0, 0.5 * s1, 0.5 * s2])
 
     def external_force(self, force_flange: np.ndarray) -> np.ndarray:
         """:meth:`CellEnv.external_force` (3,) [N], world frame, for the F/T's force (3,) [N]."""
@@ -349,6 +366,12 @@ class ContactForceHook(SubstepHook):
         self.stopped_until = -1.0  # [s] physics time the protective stop holds until
         self.protective_stops = 0
         self._held = False
+        # The contact sensors' span of ``sensordata`` (the scene compiles them next to each other).
+        adr = np.concatenate([world.index.part_force_adr.ravel(), world.index.human_force_adr.ravel()])
+        lo, hi = int(adr.min()), int(adr.max()) + 1
+        if hi - lo != len(np.unique(adr)):
+            raise ValueError("the robot-part and robot-person contact sensors must be contiguous in sensordata")
+        self._sensor_span = (lo, hi)
 
     def begin_tick(self) -> None:
         self.part_force = self.human_force = self.human_share = 0.0
@@ -366,6 +389,9 @@ class ContactForceHook(SubstepHook):
 
     def after_substep(self) -> None:
         w = self.world
+        lo, hi = self._sensor_span
+        if not w.data.sensordata[lo:hi].any():
+            return  # no robot contact with a part or the person this step: nothing to record or stop
         self.part_force = max(self.part_force, part_contact_force(w.data, w.index))
         human = human_contact_forces(w.data, w.index)
         self.human_force = max(self.human_force, float(human.max()))
