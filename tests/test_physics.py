@@ -522,3 +522,38 @@ def test_robot_human_contact_forces_stay_within_iso_ts_15066_in_a_cooperation_tr
     assert m["protective_stops"] >= 1  # the robot did meet the person
     assert m["max_human_contact_force"] > 0.0
     assert 0.0 < m["max_human_contact_share"] < 1.0  # every region within its own limit
+
+
+def _pull_out_of_reach(env: CellEnv, seconds: float) -> float:
+    """Guide the arm for ``seconds`` with a steady 30 N pull straight away from its base, as a hand
+    that drags the TCP out of reach; returns the smallest elbow angle [rad] over the physics steps."""
+    from hit_sim import constants as C
+
+    env.reset()
+    w = env.world
+    d = w.data
+    base = d.xpos[w.model.body("shoulder_link").id].copy()
+    away = d.site_xpos[w.index.tcp_site] - base
+    away[2] = 0.0
+    pull = 30.0 * away / np.linalg.norm(away)
+    env.admittance.external_force = lambda force_flange: pull.copy()
+    elbow = int(w.arm.qpos[2])
+    lowest = math.inf
+    for _ in range(int(seconds * C.TRACKING_HZ)):
+        env.step(RobotAction(TcpCommand(guided=True), mode=C.COOPERATION_MODE))
+        lowest = min(lowest, float(d.qpos[elbow]))
+    return lowest
+
+
+def test_a_hand_that_drags_the_guided_arm_out_of_reach_leaves_the_elbow_bent(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The guided safety joint limit: damped least squares alone carries the arm through the stretched
+    singularity (the elbow passes GUIDED_ELBOW_MIN on its way to the elbow-down branch); with the limit
+    the elbow stays bent however far the hand pulls."""
+    from hit_sim.env import substeps
+
+    sc = Scenario(system="cooperation", seed=0, time_limit=10.0)
+    limit = substeps.GUIDED_ELBOW_MIN
+    assert _pull_out_of_reach(CellEnv(sc), 3.0) >= limit - 0.05  # (the servo yields a little to a steady load)
+    monkeypatch.setattr(substeps, "GUIDED_ELBOW_MIN", -math.inf)
+    assert _pull_out_of_reach(CellEnv(sc), 3.0) < limit - 0.3

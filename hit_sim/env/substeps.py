@@ -8,6 +8,8 @@ step runs every hook's ``before_substep``, ``mj_step`` and every hook's
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 
@@ -53,6 +55,15 @@ GUIDED_POSE_GAIN = 10.0  # [1/s]
 GUIDED_ROT_GAIN = 10.0  # [1/s]
 # ... and maps the TCP twist to joint velocities by damped least squares with this damping.
 GUIDED_DLS_DAMPING = 0.01  # [m] (or [rad])
+# A safety joint limit while guided (as a UR's safety configuration restricts a joint's range):
+# the elbow stays bent by at least this (chosen: 29 deg short of the stretched arm's singularity,
+# on the elbow-up branch every trial starts on, home 1.9 rad; the modules work at 1.89-2.25 rad).
+# Damped least squares carries a hand that pulls the TCP out of reach through the singularity to
+# the elbow-down branch, where the upper arm sweeps the table and presses parts into their sockets
+# with hundreds of newtons ...
+GUIDED_ELBOW_MIN = 0.5  # [rad]
+ELBOW = C.ARM_JOINTS.index("elbow_joint")  # the elbow's place among the arm's joints
+GUIDED_LIMIT_RETURN = 0.1  # [s] time constant of the return from past the limit (chosen: three ticks)
 
 
 class SubstepHook:
@@ -222,6 +233,7 @@ class AdmittanceHook(SubstepHook):
         self._R_down = R_down.reshape(3, 3)
         self._down = R_down.tolist()  # row-major
         self._dls = GUIDED_DLS_DAMPING**2 * np.eye(6)
+        self._elbow_qpos = int(world.arm.qpos[2])
 
     def begin_tick(self, cmd: TcpCommand) -> None:
         """The tick's command: start (from rest, the reference at the TCP), go on or end."""
@@ -267,8 +279,17 @@ class AdmittanceHook(SubstepHook):
         peak = max(abs(q) for q in qdot.tolist())
         if peak > vmax:
             qdot = qdot * (vmax / peak)
-        d.ctrl[w.arm.actuators] = ramp_rates(qdot, d.act[w.arm.act], J[:3], dt, GUIDED_JOINT_ACCEL,
-                                             GUIDED_TOOL_ACCEL)
+        act = d.act[w.arm.act]
+        rates = ramp_rates(qdot, act, J[:3], dt, GUIDED_JOINT_ACCEL, GUIDED_TOOL_ACCEL)
+        # The safety joint limit: the elbow's set point stays on the braking curve that stops it at
+        # GUIDED_ELBOW_MIN with the guided ramp's joint acceleration, whatever the rest asks.
+        # Past it (a servo yields to a steady load), the set point turns back to it.
+        gap = float(d.qpos[self._elbow_qpos]) - GUIDED_ELBOW_MIN
+        v_floor = -math.sqrt(2.0 * GUIDED_JOINT_ACCEL * gap) if gap > 0.0 else -gap / GUIDED_LIMIT_RETURN
+        v_elbow = float(act[ELBOW])
+        if v_elbow + dt * float(rates[ELBOW]) < v_floor:
+            rates[ELBOW] = min((v_floor - v_elbow) / dt, GUIDED_JOINT_ACCEL)
+        d.ctrl[w.arm.actuators] = rates
 
     def _rotation_error(self, x: list[float]) -> np.ndarray:
         """The small-angle rotation (3,) [rad], world frame, from the TCP's orientation ``x`` (row-major
