@@ -145,11 +145,7 @@ class CellEnv:
         # stop overrides any set point).
         self.hooks: tuple[SubstepHook, ...] = (self.guidance, self.admittance, self.insertion_rules, self.push,
                                                self.press, self.contact)
-        # The fine loop calls only the per-step methods a hook overrides (the base's do nothing).
-        self._before_substep = [h.before_substep for h in self.hooks
-                                if type(h).before_substep is not SubstepHook.before_substep]
-        self._after_substep = [h.after_substep for h in self.hooks
-                               if type(h).after_substep is not SubstepHook.after_substep]
+        self._substep_calls: tuple[tuple[SubstepHook, ...], list, list] | None = None
         self.tick = 0
         self.termination = None
         self._busy = False
@@ -379,7 +375,7 @@ class CellEnv:
         if fine:
             for h in self.hooks:
                 h.begin_advance(t0, t_next)
-            before, after = self._before_substep, self._after_substep
+            before, after = self._per_step_calls()
             for _ in range(nstep):
                 for f in before:
                     f()
@@ -396,6 +392,20 @@ class CellEnv:
                 h.after_coarse_advance()
         self._step_time = step_time
         return self.push.take_outcome()
+
+    def _per_step_calls(self) -> tuple[list, list]:
+        """The hooks' ``before_substep`` and ``after_substep`` methods that do something (a hook's
+        own, not the base's), for the hooks as they are now (a caller may add its own)."""
+        calls = self._substep_calls
+        if calls is None or calls[0] is not self.hooks:
+            hooks = self.hooks
+            calls = self._substep_calls = (
+                hooks,
+                [h.before_substep for h in hooks if getattr(type(h), "before_substep", None)
+                 is not SubstepHook.before_substep],
+                [h.after_substep for h in hooks if getattr(type(h), "after_substep", None)
+                 is not SubstepHook.after_substep])
+        return calls[1], calls[2]
 
     # -- the records ---------------------------------------------------------------------
     def trace(self) -> dict[str, np.ndarray]:

@@ -8,14 +8,19 @@ step runs every hook's ``before_substep``, ``mj_step`` and every hook's
 
 from __future__ import annotations
 
-import math
-
 import mujoco
 import numpy as np
 
 from hit_sim import constants as C
 from hit_sim.config import ControlConfig
-from hit_sim.control.admittance import GUIDED_JOINT_ACCEL, GUIDED_TOOL_ACCEL, REF_LEASH, Admittance
+from hit_sim.control._kernels import guided_params, guided_rates
+from hit_sim.control.admittance import (
+    GUIDED_JOINT_ACCEL,
+    GUIDED_TOOL_ACCEL,
+    PRESS_LATERAL_GAIN,
+    REF_LEASH,
+    Admittance,
+)
 from hit_sim.control.modules import PUSH_TIMEOUT, PushOutcome, TcpCommand, over_part
 from hit_sim.insertion import PartState
 from hit_sim.metrics import MetricsAccumulator
@@ -210,8 +215,10 @@ class AdmittanceHook(SubstepHook):
     it), and commands the TCP twist ``v + GUIDED_POSE_GAIN (x_ref - x)`` with the tool held
     pointing down; damped least squares on the arm's Jacobian gives the joint velocities, and
     the set points ramp toward them at ``GUIDED_TOOL_ACCEL`` / ``GUIDED_JOINT_ACCEL``
-    (:func:`hit_sim.robot.controller.ramp_rates` over one step). While the press's bound or the
-    protective stop holds the arm, the admittance waits (``v`` zero, the reference at the TCP).
+    (:func:`hit_sim.robot.controller.ramp_rates` over one step), the elbow held by its safety limit
+    (``GUIDED_ELBOW_MIN``). The arithmetic is one compiled call,
+    :func:`hit_sim.control._kernels.guided_rates`. While the press's bound or the protective stop
+    holds the arm, the admittance waits (``v`` zero, the reference at the TCP).
     """
 
     def __init__(self, world: World, cfg: ControlConfig, push: PushHook, press: PressHook,
@@ -227,13 +234,25 @@ class AdmittanceHook(SubstepHook):
         nv = world.model.nv
         self._jacp = np.zeros((3, nv))
         self._jacr = np.zeros((3, nv))
+        self._jac = np.zeros((6, 6))
         self._acc = np.zeros(6)
+        self._rates = np.zeros(6)
         R_down = np.zeros(9)
         mujoco.mju_quat2Mat(R_down, TOOL_DOWN_QUAT)
-        self._R_down = R_down.reshape(3, 3)
-        self._down = R_down.tolist()  # row-major
-        self._dls = GUIDED_DLS_DAMPING**2 * np.eye(6)
-        self._elbow_qpos = int(world.arm.qpos[2])
+        if not np.allclose(R_down, [1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0]):
+            raise ValueError("guided_rates holds the tool pointing down as diag(1, -1, -1)")
+        self._elbow_qpos = int(world.arm.qpos[ELBOW])
+        self._params = self._make_params()
+
+    def _make_params(self) -> np.ndarray:
+        adm, min_vz = self.admittance, self._min_vz
+        return guided_params(
+            mass=adm.mass, damping=adm.damping, deadband=adm.deadband, press_force=adm.press_force,
+            lateral_gain=PRESS_LATERAL_GAIN, max_accel=adm.max_accel, max_speed=adm.max_speed,
+            dt=self.world.model.opt.timestep, min_vz=min_vz, descent_lead=min_vz / C.TRACKING_HZ, leash=REF_LEASH,
+            pose_gain=GUIDED_POSE_GAIN, rot_gain=GUIDED_ROT_GAIN, dls_damping=GUIDED_DLS_DAMPING,
+            vmax=C.UR5E_MAX_JOINT_SPEED * self._speed_scale, joint_accel=GUIDED_JOINT_ACCEL,
+            tool_accel=GUIDED_TOOL_ACCEL, elbow_min=GUIDED_ELBOW_MIN, limit_return=GUIDED_LIMIT_RETURN)
 
     def begin_tick(self, cmd: TcpCommand) -> None:
         """The tick's command: start (from rest, the reference at the TCP), go on or end."""
@@ -242,8 +261,10 @@ class AdmittanceHook(SubstepHook):
             self.v = np.zeros(3)
             self.x_ref = w.data.site_xpos[w.index.tcp_site].copy()
         self.active = cmd.guided
-        self._min_vz = -cmd.guided_max_descent if cmd.guided_max_descent is not None else -np.inf
-        self._speed_scale = cmd.speed_scale or 1.0
+        if cmd.guided:
+            self._min_vz = -cmd.guided_max_descent if cmd.guided_max_descent is not None else -np.inf
+            self._speed_scale = cmd.speed_scale or 1.0
+            self._params = self._make_params()
 
     def wants_fine_steps(self, tcp: np.ndarray) -> bool:
         return self.active
@@ -258,54 +279,14 @@ class AdmittanceHook(SubstepHook):
             self.v = np.zeros(3)
             self.x_ref = tcp.copy()
             return
-        dt = m.opt.timestep
-        self.v = v = self.admittance.step(self.v, self.external_force(w.perception.read_ft(d).force_filtered), dt,
-                                          self._min_vz)
-        x_ref = self.x_ref + v * dt
-        lead = x_ref - tcp
-        dist = float(np.sqrt(lead @ lead))
-        if dist > REF_LEASH:
-            lead = lead * (REF_LEASH / dist)
-        if self._min_vz > -np.inf:
-            lead[2] = max(lead[2], self._min_vz / C.TRACKING_HZ)
-        self.x_ref = tcp + lead
-        rot_err = self._rotation_error(d.site_xmat[idx.tcp_site].tolist())  # world frame [rad]
-        twist = np.concatenate([v + GUIDED_POSE_GAIN * lead, GUIDED_ROT_GAIN * rot_err])
+        force = self.external_force(w.perception.read_ft(d).force_filtered)
         mujoco.mj_jacSite(m, d, self._jacp, self._jacr, idx.tcp_site)
-        qv = w.arm.qvel
-        J = np.vstack([self._jacp[:, qv], self._jacr[:, qv]])
-        qdot = J.T @ np.linalg.solve(J @ J.T + self._dls, twist)
-        vmax = C.UR5E_MAX_JOINT_SPEED * self._speed_scale
-        peak = max(abs(q) for q in qdot.tolist())
-        if peak > vmax:
-            qdot = qdot * (vmax / peak)
-        act = d.act[w.arm.act]
-        rates = ramp_rates(qdot, act, J[:3], dt, GUIDED_JOINT_ACCEL, GUIDED_TOOL_ACCEL)
-        # The safety joint limit: the elbow's set point stays on the braking curve that stops it at
-        # GUIDED_ELBOW_MIN with the guided ramp's joint acceleration, whatever the rest asks.
-        # Past it (a servo yields to a steady load), the set point turns back to it.
-        gap = float(d.qpos[self._elbow_qpos]) - GUIDED_ELBOW_MIN
-        v_floor = -math.sqrt(2.0 * GUIDED_JOINT_ACCEL * gap) if gap > 0.0 else -gap / GUIDED_LIMIT_RETURN
-        v_elbow = float(act[ELBOW])
-        if v_elbow + dt * float(rates[ELBOW]) < v_floor:
-            rates[ELBOW] = min((v_floor - v_elbow) / dt, GUIDED_JOINT_ACCEL)
-        d.ctrl[w.arm.actuators] = rates
-
-    def _rotation_error(self, x: list[float]) -> np.ndarray:
-        """The small-angle rotation (3,) [rad], world frame, from the TCP's orientation ``x`` (row-major
-        3x3) to the tool pointing down: half the sum over the axes of (TCP axis) x (down axis), in
-        floats (every physics step; the same operations as ``0.5 * np.cross(R.T, R_down.T).sum(0)``)."""
-        b = self._down
-        s0 = s1 = s2 = 0.0
-        for i in range(3):
-            a0, a1, a2 = x[i], x[3 + i], x[6 + i]  # column i of R
-            b0, b1, b2 = b[i], b[3 + i], b[6 + i]
-            c0, c1, c2 = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
-            if i == 0:
-                s0, s1, s2 = c0, c1, c2
-            else:
-                s0, s1, s2 = s0 + c0, s1 + c1, s2 + c2
-        return np.array([0.5 * s0, 0.5 * s1, 0.5 * s2])
+        qv, jac = w.arm.qvel, self._jac
+        jac[:3] = self._jacp[:, qv]
+        jac[3:] = self._jacr[:, qv]
+        guided_rates(force, self.v, self.x_ref, tcp, d.site_xmat[idx.tcp_site], jac, d.act[w.arm.act],
+                     float(d.qpos[self._elbow_qpos]), ELBOW, self._params, self._rates)
+        d.ctrl[w.arm.actuators] = self._rates
 
     def external_force(self, force_flange: np.ndarray) -> np.ndarray:
         """:meth:`CellEnv.external_force` (3,) [N], world frame, for the F/T's force (3,) [N]."""
