@@ -147,6 +147,8 @@ class TrackedBody:
         self._hangs = np.array([kind == "trunk" for kind in self.kinds])
         self._between = np.array([kind != "trunk" and not kind.endswith("hand") for kind in self.kinds])
         self._down = np.tile([0.0, 0.0, -1.0], (len(self.kinds), 1))
+        self._capsules = list(zip(self._a.tolist(), self._b.tolist(), self._base.tolist(), self._hangs.tolist(),
+                                  self._between.tolist(), self.half_length.tolist(), strict=True))
 
     def resolve(self, keypoints: Keypoints) -> tuple[np.ndarray, np.ndarray]:
         """Positions (k, 3) [m] and a known-mask (k,) of the keypoints the body is built from: the
@@ -177,7 +179,49 @@ class TrackedBody:
         queries that follow at once, its geom's world pose).
 
         A capsule between keypoints a and b lies centred between them along b - a; the trunk hangs
-        from the neck straight down; a hand continues its forearm's line from the wrist."""
+        from the neck straight down; a hand continues its forearm's line from the wrist. Written in
+        Python floats (every tick of a monitored trial; nine capsules); :meth:`pose_reference` is the
+        same in numpy, and a test checks that the two agree to the bit."""
+        p, ok = self.resolve(keypoints)
+        p, ok = p.tolist(), ok.tolist()
+        centres, quats, mats = [], [], []
+        for a, b, base, hangs, between, half in self._capsules:
+            if ok[a] and ok[b] and ok[base]:
+                if hangs:
+                    ax, ay, az = 0.0, 0.0, -1.0
+                else:
+                    (bx, by, bz), (cx, cy, cz) = p[b], p[base]
+                    ax, ay, az = bx - cx, by - cy, bz - cz
+                n = max(math.sqrt(ax * ax + ay * ay + az * az), 1e-9)
+                ax, ay, az = ax / n, ay / n, az / n
+                (px, py, pz) = p[a]
+                if between:
+                    qx, qy, qz = p[b]
+                    centres.append((0.5 * (px + qx), 0.5 * (py + qy), 0.5 * (pz + qz)))
+                else:
+                    centres.append((px + ax * half, py + ay * half, pz + az * half))
+            else:  # not tracked yet: out of the cell
+                ax, ay, az = 0.0, 0.0, -1.0
+                centres.append((0.0, 0.0, -10.0))
+            # The rotation taking +z to the axis (about z x axis), as a quaternion and a matrix.
+            w, x, y, z = 1.0 + az, -ay, ax, 0.0
+            if w < 1e-9:  # the axis straight down: half a turn about x
+                w, x, y, z = 0.0, 1.0, 0.0, 0.0
+            n = math.sqrt(((w * w + x * x) + y * y) + z * z)
+            w, x, y, z = w / n, x / n, y / n, z / n
+            quats.append((w, x, y, z))
+            mats.append((1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
+                         2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+                         2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)))
+        centre = np.array(centres)
+        quat = np.array(quats)
+        data.mocap_pos[self.mocap] = centre
+        data.mocap_quat[self.mocap] = quat
+        data.geom_xpos[self.geoms] = centre
+        data.geom_xmat[self.geoms] = np.array(mats)
+
+    def pose_reference(self, data: mujoco.MjData, keypoints: Keypoints) -> None:
+        """:meth:`pose` written with numpy arrays (the readable form)."""
         p, ok = self.resolve(keypoints)
         a, b, base = self._a, self._b, self._base
         axis = np.where(self._hangs[:, None], self._down, p[b] - p[base])

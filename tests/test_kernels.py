@@ -32,7 +32,12 @@ def test_guided_rates_agrees_with_its_numpy_twin() -> None:
     """The guided admittance's compiled step against the same step in numpy and the modules' own
     functions, on random states: below and above the dead band, pressing down, capped, near and past
     the elbow's limit."""
-    from hit_sim.control._kernels import GUIDED_PARAMS, guided_params, guided_rates, guided_rates_reference
+    from hit_sim.control._kernels import (
+        GUIDED_PARAMS,
+        guided_params,
+        guided_rates,
+        guided_rates_reference,
+    )
 
     rng = np.random.default_rng(3)
     base = dict(mass=8.0, damping=60.0, deadband=3.0, press_force=8.0, lateral_gain=0.0, max_accel=2.5,

@@ -184,3 +184,35 @@ def test_enabled_key_puts_the_law_in_charge_of_any_system() -> None:
         env.reset()
         assert env.ssm_active is active
     assert math.isclose(intrusion_distance(0.014), 0.0)
+
+
+def test_the_tracked_body_is_posed_in_floats_as_in_numpy_to_the_bit() -> None:
+    """TrackedBody.pose (Python floats, every monitored tick) against pose_reference (numpy) on random
+    keypoint sets, some lost or never tracked: the same mocap poses and geom poses, bit for bit."""
+    import mujoco
+
+    from hit_sim.config import Scenario
+    from hit_sim.env.cell import CellEnv
+    from hit_sim.ssm import Keypoints
+
+    env = CellEnv(Scenario(system="hit_ssm", seed=0, time_limit=1.0))
+    env.reset()
+    w, tb = env.world, env.tracked_body
+    d = w.data
+    rng = np.random.default_rng(5)
+    k = len(C.HUMAN_KEYPOINTS)
+    for case in range(200):
+        pos = np.array([0.0, 0.3, 1.2]) + rng.normal(0.0, 0.25, (k, 3))
+        std = rng.choice([0.005, 0.02, 0.2], k)  # in view, in view, lost
+        cov = std[:, None, None] ** 2 * np.eye(3)
+        valid = rng.random(k) > (0.1 if case % 2 else 0.4)
+        kp = Keypoints(pos, rng.normal(0.0, 0.2, (k, 3)), cov, valid)
+        out = []
+        for pose in (tb.pose, tb.pose_reference):
+            pose(d, kp)
+            out.append([d.mocap_pos[tb.mocap].copy(), d.mocap_quat[tb.mocap].copy(), d.geom_xpos[tb.geoms].copy(),
+                        d.geom_xmat[tb.geoms].copy()])
+        for a, b in zip(*out, strict=True):
+            np.testing.assert_array_equal(a, b)
+    mujoco.mj_forward(w.model, d)  # the posed capsules sit where their mocap bodies put them
+    np.testing.assert_allclose(d.geom_xpos[tb.geoms], d.mocap_pos[tb.mocap], atol=1e-12)
