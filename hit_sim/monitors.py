@@ -9,7 +9,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from hit_sim._kernels import min_sphere_gap
+from hit_sim._kernels import sphere_gaps_into
 from hit_sim.world import CellIndex
 
 
@@ -30,19 +30,16 @@ def closest_pair(model: mujoco.MjModel, data: mujoco.MjData, a: np.ndarray, b: n
     (``cap``, -1, -1, None) if none is closer (``radius_*`` their bounding-sphere radii: pairs in
     the order of their sphere gap, stopping at the first that cannot be closer)."""
     best, pair, best_fromto = cap, (-1, -1), None
-    if min_sphere_gap(data.geom_xpos, a, b, radius_a, radius_b) >= best:
+    lower = np.empty(len(a) * len(b))
+    if sphere_gaps_into(data.geom_xpos, a, b, radius_a, radius_b, lower) >= best:
         return best, -1, -1, None  # (the usual case: one compiled pass, no pair can set a new minimum)
-    ax = data.geom_xpos[a]
-    bx = data.geom_xpos[b]
-    lower = np.linalg.norm(ax[:, None, :] - bx[None, :, :], axis=2)
-    lower -= radius_a[:, None]
-    lower -= radius_b[None, :]
     fromto = np.zeros(6)
     n_b = len(b)
-    for flat in np.argsort(lower, axis=None):
-        i, j = divmod(int(flat), n_b)
-        if lower[i, j] >= best:
+    gaps = lower.tolist()
+    for flat in np.argsort(lower).tolist():
+        if gaps[flat] >= best:
             break
+        i, j = divmod(flat, n_b)
         dist = mujoco.mj_geomDistance(model, data, int(a[i]), int(b[j]), best, fromto)
         if dist < best:
             best, pair, best_fromto = dist, (i, j), fromto.copy()

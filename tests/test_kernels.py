@@ -68,3 +68,19 @@ def test_guided_rates_agrees_with_its_numpy_twin() -> None:
         np.testing.assert_allclose(states[0][0], states[1][0], rtol=1e-9, atol=1e-12)
         np.testing.assert_allclose(states[0][1], states[1][1], rtol=1e-9, atol=1e-12)
         np.testing.assert_allclose(out[0], out[1], rtol=1e-7, atol=1e-9)
+
+
+def test_sphere_gaps_agree_with_their_numpy_twin_to_the_bit() -> None:
+    """The closest-pair query's bounding-sphere gaps, compiled, against numpy: the same numbers bit for
+    bit (the query visits pairs in their order), and the same smallest gap as min_sphere_gap."""
+    from hit_sim._kernels import sphere_gaps_into, sphere_gaps_reference
+
+    rng = np.random.default_rng(11)
+    for _ in range(50):
+        xpos = rng.normal(0.0, 0.5, (30, 3))
+        a, b = rng.choice(30, 12, replace=False), rng.choice(30, 15, replace=False)
+        ra, rb = rng.uniform(0.0, 0.2, 12), rng.uniform(0.0, 0.2, 15)
+        out = np.empty(12 * 15)
+        best = sphere_gaps_into(xpos, a, b, ra, rb, out)
+        np.testing.assert_array_equal(out, sphere_gaps_reference(xpos, a, b, ra, rb))
+        assert best == min_sphere_gap(xpos, a, b, ra, rb) == out.min()
