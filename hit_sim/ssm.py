@@ -147,6 +147,17 @@ class TrackedBody:
         self._hangs = np.array([kind == "trunk" for kind in self.kinds])
         self._between = np.array([kind != "trunk" and not kind.endswith("hand") for kind in self.kinds])
         self._down = np.tile([0.0, 0.0, -1.0], (len(self.kinds), 1))
+        # A lost keypoint placed from its neighbours (resolve): the neck between the shoulders, then
+        # (parent, child, offset [m]) in this order.
+        self._neck_rule = (kp["neck"], kp["right_shoulder"], kp["left_shoulder"])
+        self._rules = tuple((parent, child, tuple(float(c) for c in offset)) for parent, child, offset in (
+            (kp["neck"], kp["nose"], (0.0, -A.SKULL_RADIUS, A.NECK_LENGTH + A.HEAD_LENGTH / 2)),
+            (kp["right_shoulder"], kp["left_shoulder"], (A.SHOULDER_WIDTH, 0.0, 0.0)),
+            (kp["left_shoulder"], kp["right_shoulder"], (-A.SHOULDER_WIDTH, 0.0, 0.0)),
+            (kp["right_shoulder"], kp["right_elbow"], (0.0, 0.0, -A.UPPER_ARM_LENGTH)),
+            (kp["left_shoulder"], kp["left_elbow"], (0.0, 0.0, -A.UPPER_ARM_LENGTH)),
+            (kp["right_elbow"], kp["right_wrist"], (0.0, 0.0, -A.FOREARM_LENGTH)),
+            (kp["left_elbow"], kp["left_wrist"], (0.0, 0.0, -A.FOREARM_LENGTH))))
         self._capsules = list(zip(self._a.tolist(), self._b.tolist(), self._base.tolist(), self._hangs.tolist(),
                                   self._between.tolist(), self.half_length.tolist(), strict=True))
 
@@ -157,20 +168,28 @@ class TrackedBody:
         across the person, who faces world -y; an elbow or wrist hanging below its parent joint)."""
         p = np.where(np.isfinite(keypoints.positions), keypoints.positions, 0.0).copy()
         ok = seen_keypoints(keypoints).copy()
-        k = self._kp
-        rules = ((k["neck"], k["nose"], np.array([0.0, -A.SKULL_RADIUS, A.NECK_LENGTH + A.HEAD_LENGTH / 2])),
-                 (k["right_shoulder"], k["left_shoulder"], np.array([A.SHOULDER_WIDTH, 0.0, 0.0])),
-                 (k["left_shoulder"], k["right_shoulder"], np.array([-A.SHOULDER_WIDTH, 0.0, 0.0])),
-                 (k["right_shoulder"], k["right_elbow"], np.array([0.0, 0.0, -A.UPPER_ARM_LENGTH])),
-                 (k["left_shoulder"], k["left_elbow"], np.array([0.0, 0.0, -A.UPPER_ARM_LENGTH])),
-                 (k["right_elbow"], k["right_wrist"], np.array([0.0, 0.0, -A.FOREARM_LENGTH])),
-                 (k["left_elbow"], k["left_wrist"], np.array([0.0, 0.0, -A.FOREARM_LENGTH])))
-        if not ok[k["neck"]] and ok[k["right_shoulder"]] and ok[k["left_shoulder"]]:
-            p[k["neck"]] = 0.5 * (p[k["right_shoulder"]] + p[k["left_shoulder"]])
-            ok[k["neck"]] = True
-        for parent, child, offset in rules:
+        neck, right, left = self._neck_rule
+        if not ok[neck] and ok[right] and ok[left]:
+            p[neck] = 0.5 * (p[right] + p[left])
+            ok[neck] = True
+        for parent, child, offset in self._rules:
             if ok[parent] and not ok[child]:
-                p[child] = p[parent] + offset
+                p[child] = p[parent] + np.array(offset)
+                ok[child] = True
+        return p, ok
+
+    def _resolve_floats(self, keypoints: Keypoints) -> tuple[list[list[float]], list[bool]]:
+        """:meth:`resolve` in Python floats (lists), for :meth:`pose`."""
+        p = [[x if math.isfinite(x) else 0.0 for x in row] for row in keypoints.positions.tolist()]
+        ok = seen_keypoints(keypoints).tolist()
+        neck, right, left = self._neck_rule
+        if not ok[neck] and ok[right] and ok[left]:
+            p[neck] = [0.5 * (a + b) for a, b in zip(p[right], p[left], strict=True)]
+            ok[neck] = True
+        for parent, child, (ox, oy, oz) in self._rules:
+            if ok[parent] and not ok[child]:
+                px, py, pz = p[parent]
+                p[child] = [px + ox, py + oy, pz + oz]
                 ok[child] = True
         return p, ok
 
@@ -182,8 +201,7 @@ class TrackedBody:
         from the neck straight down; a hand continues its forearm's line from the wrist. Written in
         Python floats (every tick of a monitored trial; nine capsules); :meth:`pose_reference` is the
         same in numpy, and a test checks that the two agree to the bit."""
-        p, ok = self.resolve(keypoints)
-        p, ok = p.tolist(), ok.tolist()
+        p, ok = self._resolve_floats(keypoints)
         centres, quats, mats = [], [], []
         for a, b, base, hangs, between, half in self._capsules:
             if ok[a] and ok[b] and ok[base]:

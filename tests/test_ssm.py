@@ -206,6 +206,8 @@ def test_the_tracked_body_is_posed_in_floats_as_in_numpy_to_the_bit() -> None:
         std = rng.choice([0.005, 0.02, 0.2], k)  # in view, in view, lost
         cov = std[:, None, None] ** 2 * np.eye(3)
         valid = rng.random(k) > (0.1 if case % 2 else 0.4)
+        if case % 3 == 0:
+            pos[~valid] = np.nan  # never tracked: the filter has no position yet
         kp = Keypoints(pos, rng.normal(0.0, 0.2, (k, 3)), cov, valid)
         out = []
         for pose in (tb.pose, tb.pose_reference):
