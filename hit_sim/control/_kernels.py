@@ -4,7 +4,7 @@
 the arm: the admittance law, the reference pose, the damped-least-squares joint mapping, the set-point
 ramp and the elbow's safety limit, on a handful of 3-vectors and one 6x6 system, for which numpy's
 per-call cost far exceeds the arithmetic. :func:`guided_rates_reference` is the same in numpy (the
-readable form, built from :class:`hit_sim.control.admittance.Admittance` and
+readable form: the law of :meth:`hit_sim.control.admittance.Admittance.step`, LAPACK's solve and
 :func:`hit_sim.robot.controller.ramp_rates`); ``tests/test_kernels.py`` checks that the two agree.
 """
 

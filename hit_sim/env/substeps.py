@@ -22,6 +22,7 @@ from hit_sim.control.admittance import (
     Admittance,
 )
 from hit_sim.control.modules import PUSH_TIMEOUT, PushOutcome, TcpCommand, over_part
+from hit_sim.errors import ModelError
 from hit_sim.insertion import PartState
 from hit_sim.metrics import MetricsAccumulator
 from hit_sim.monitors import human_contact_forces, part_contact_force, robot_contact_possible
@@ -240,7 +241,7 @@ class AdmittanceHook(SubstepHook):
         R_down = np.zeros(9)
         mujoco.mju_quat2Mat(R_down, TOOL_DOWN_QUAT)
         if not np.allclose(R_down, [1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0]):
-            raise ValueError("guided_rates holds the tool pointing down as diag(1, -1, -1)")
+            raise ModelError("guided_rates holds the tool pointing down as diag(1, -1, -1)")
         self._elbow_qpos = int(world.arm.qpos[ELBOW])
         self._params = self._make_params()
 
@@ -372,7 +373,7 @@ class ContactForceHook(SubstepHook):
         adr = np.concatenate([world.index.part_force_adr.ravel(), world.index.human_force_adr.ravel()])
         lo, hi = int(adr.min()), int(adr.max()) + 1
         if hi - lo != len(np.unique(adr)):
-            raise ValueError("the robot-part and robot-person contact sensors must be contiguous in sensordata")
+            raise ModelError("the robot-part and robot-person contact sensors must be contiguous in sensordata")
         self._sensor_span = (lo, hi)
 
     def begin_tick(self) -> None:

@@ -178,26 +178,36 @@ class FTSensor:
         sd = data.sensordata
         fa, ta = self._force_adr, self._torque_adr
         true = sd[fa:fa + 3].tolist() + sd[ta:ta + 3].tolist()
-        raw = self.noise_model.apply(true)
+        nm = self.noise_model
+        raw = nm.apply(true)
         t = float(data.time)
         y, n = self._y, self._n
-        noisy = self.noise_model.noise
         if y is None or self._t is None or t < self._t:
-            y = list(true)
-            if noisy:  # the filtered noise starts from its stationary spread
-                n = [s * w for s, w in zip(self._filtered_std, self.noise_model.draw(), strict=True)]
+            y = true
+            if nm.noise:  # the filtered noise starts from its stationary spread
+                s0, s1, s2, s3, s4, s5 = self._filtered_std
+                w0, w1, w2, w3, w4, w5 = nm.draw()
+                n = [s0 * w0, s1 * w1, s2 * w2, s3 * w3, s4 * w4, s5 * w5]
         elif t > self._t:
             e = math.exp(-(t - self._t) / self.tau)
-            y = [x + e * (yi - x) for x, yi in zip(true, y, strict=True)]
-            if noisy:
+            x0, x1, x2, x3, x4, x5 = true
+            y0, y1, y2, y3, y4, y5 = y
+            y = [x0 + e * (y0 - x0), x1 + e * (y1 - x1), x2 + e * (y2 - x2),
+                 x3 + e * (y3 - x3), x4 + e * (y4 - x4), x5 + e * (y5 - x5)]
+            if nm.noise:
                 g = math.sqrt(1.0 - e * e)
-                n = [e * ni + g * s * w for ni, s, w in zip(n, self._filtered_std, self.noise_model.draw(),
-                                                           strict=True)]
+                s0, s1, s2, s3, s4, s5 = self._filtered_std
+                w0, w1, w2, w3, w4, w5 = nm.draw()
+                n0, n1, n2, n3, n4, n5 = n
+                n = [e * n0 + g * s0 * w0, e * n1 + g * s1 * w1, e * n2 + g * s2 * w2,
+                     e * n3 + g * s3 * w3, e * n4 + g * s4 * w4, e * n5 + g * s5 * w5]
         self._y, self._n, self._t = y, n, t
-        rf, rt = self.noise_model.force_range, self.noise_model.torque_range
-        filtered = [min(max(yi + ni, -r), r) for yi, ni, r in zip(y, n, (rf, rf, rf, rt, rt, rt), strict=True)]
-        raw_a, filt_a = np.array(raw), np.array(filtered)
-        return FTReading(raw_a[:3], raw_a[3:], filt_a[:3], filt_a[3:])
+        rf, rt = nm.force_range, nm.torque_range
+        y0, y1, y2, y3, y4, y5 = y
+        n0, n1, n2, n3, n4, n5 = n
+        return FTReading(np.array(raw[:3]), np.array(raw[3:]),
+                         np.array([min(max(y0 + n0, -rf), rf), min(max(y1 + n1, -rf), rf), min(max(y2 + n2, -rf), rf)]),
+                         np.array([min(max(y3 + n3, -rt), rt), min(max(y4 + n4, -rt), rt), min(max(y5 + n5, -rt), rt)]))
 
     def reset(self) -> None:
         self._y = None

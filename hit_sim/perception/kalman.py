@@ -17,6 +17,7 @@ Because F, Q and H are block structured, the covariance is kept as its three
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -80,6 +81,13 @@ class ConstantVelocityKF:
     def position_covariance(self) -> FloatArray:
         """Position block of the covariance (3, 3) [m^2]."""
         return self._Ppp.copy()
+
+    @staticmethod
+    def stack(filters: Sequence[ConstantVelocityKF]) -> tuple[FloatArray, FloatArray, FloatArray, np.ndarray]:
+        """Positions (k, 3), velocities (k, 3), position covariances (k, 3, 3) and whether each is
+        initialised (k,) of ``filters``, as new arrays (one per quantity, not k copies)."""
+        return (np.array([f._p for f in filters]), np.array([f._v for f in filters]),
+                np.array([f._Ppp for f in filters]), np.array([f.initialized for f in filters]))
 
     # -- filter --
     def predict(self, dt: float) -> None:

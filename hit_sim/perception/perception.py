@@ -202,10 +202,7 @@ class Perception:
             else:
                 z[:] = np.nan
                 R[:] = np.nan
-        pos = np.array([kf.position for kf in self.keypoint_filters])
-        vel = np.array([kf.velocity for kf in self.keypoint_filters])
-        cov = np.array([kf.position_covariance for kf in self.keypoint_filters])
-        valid = np.array([kf.initialized for kf in self.keypoint_filters])
+        pos, vel, cov, valid = ConstantVelocityKF.stack(self.keypoint_filters)
         return KeypointEstimate(t=t, names=self.detector.keypoint_names, positions=pos, velocities=vel,
                                 position_covs=cov, valid=valid, measurements=z_all, measurement_covs=R_all,
                                 n_views_detected=det.detected.sum(axis=0), detections=det)
