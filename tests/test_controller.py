@@ -44,13 +44,13 @@ def _targets(model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, np.ndarray
 
 
 def _drive(model: mujoco.MjModel, data: mujoco.MjData, idx: ArmIndices, ctl: ArmController,
-           target: np.ndarray, max_ticks: int = 150) -> tuple[float, int]:
+           target: np.ndarray, max_ticks: int = 150, arrive: bool = True) -> tuple[float, int]:
     """Run 30 Hz ticks until the TCP rests at ``target``; returns (peak TCP speed [m/s], ticks)."""
     tcp = model.site(C.TCP_SITE).id
     prev = data.site_xpos[tcp].copy()
     peak = 0.0
     for tick in range(max_ticks):
-        apply_joint_velocities(data, idx, ctl.velocities_to_pose(data.qpos[idx.qpos], target))
+        apply_joint_velocities(data, idx, ctl.velocities_to_pose(data.qpos[idx.qpos], target, arrive=arrive))
         for _ in range(PHYSICS_STEPS_PER_TICK):
             mujoco.mj_step(model, data)
             pos = data.site_xpos[tcp].copy()
@@ -89,9 +89,14 @@ def test_speed_scale_sets_the_tcp_speed_cap(cell) -> None:
     target = _targets(model, data)[C.REGION_SITES[0]]
     ctl = ArmController(base, speed_scale=0.6)
     assert ctl.max_tcp_speed == pytest.approx(0.6)
-    peak, ticks = _drive(model, data, idx, ctl, target)
+    # The cap itself, on a move that does not slow into its target (a moving target's lead) ...
+    peak, ticks = _drive(model, data, idx, ctl, target, arrive=False)
     assert ticks < 150
     assert 0.45 < peak <= 0.6 * SPEED_TOLERANCE
+    # ... and a move that arrives stays below it, on the braking curve sqrt(2 a d).
+    data = _home(model)
+    peak_arriving, _ = _drive(model, data, idx, ctl, target)
+    assert peak_arriving < peak
     ctl.set_speed_scale(0.1)
     assert ctl.max_tcp_speed == pytest.approx(0.1)
 

@@ -557,3 +557,32 @@ def test_a_hand_that_drags_the_guided_arm_out_of_reach_leaves_the_elbow_bent(
     assert _pull_out_of_reach(CellEnv(sc), 3.0) >= limit - 0.05  # (the servo yields a little to a steady load)
     monkeypatch.setattr(substeps, "GUIDED_ELBOW_MIN", -math.inf)
     assert _pull_out_of_reach(CellEnv(sc), 3.0) < limit - 0.3
+
+
+def _overrun_of_a_fast_move(monkeypatch: pytest.MonkeyPatch | None = None) -> float:
+    """Move the TCP 25 cm down to a pose target at the UR5e's full speed (speed_scale 1, as a
+    monitored robot may) with the cell's ramp; returns how far [m] it went past the target."""
+    from hit_sim import constants as C
+
+    env = CellEnv(Scenario(system="coexistence", seed=0, time_limit=10.0))
+    env.reset()
+    d, tcp = env.world.data, env.world.index.tcp_site
+    start = d.site_xpos[tcp].copy()
+    goal = start - np.array([0.0, 0.0, 0.25])
+    lowest = math.inf
+    for _ in range(int(2.0 * C.TRACKING_HZ)):
+        env.step(RobotAction(TcpCommand(target=goal, speed_scale=1.0)))
+        lowest = min(lowest, float(d.site_xpos[tcp][2]))
+    return goal[2] - lowest
+
+
+def test_a_fast_move_decelerates_into_its_target(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A pose target is where a move ends (URScript's movel): its speed follows the braking curve
+    sqrt(2 a d), so at full speed the TCP stops within 5 mm of the target. Commanding the full speed
+    up to the target instead overruns it by centimetres (the ramp cannot stop the arm in time; a
+    monitored robot struck the part below its approach pose with 1-3 kN)."""
+    from hit_sim.robot import controller
+
+    assert _overrun_of_a_fast_move() < 0.005
+    monkeypatch.setattr(controller, "APPROACH_DECEL", math.inf)
+    assert _overrun_of_a_fast_move() > 0.02

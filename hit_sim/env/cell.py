@@ -255,7 +255,7 @@ class CellEnv:
         if cmd.guided:
             qdot = d.act[w.arm.act].copy()  # the admittance drives the set points (AdmittanceHook)
         elif cmd.target is not None:
-            qdot = w.controller.velocities_to_pose(q, cmd.target)
+            qdot = w.controller.velocities_to_pose(q, cmd.target, arrive=not cmd.pushing)
         else:
             qdot = w.controller.velocities_for_tcp_velocity(q, cmd.velocity)
         # Running mean of joint velocities around a module switch (paper §IV-E).

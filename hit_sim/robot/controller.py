@@ -17,6 +17,7 @@ external forces.
 
 from __future__ import annotations
 
+import math
 from ctypes import c_int
 from dataclasses import dataclass
 
@@ -36,6 +37,13 @@ TOOL_DOWN_QUAT = np.array([0.0, 1.0, 0.0, 0.0])  # wxyz, rotation of pi about x
 # the velocity servo resolves in one 33 ms tick).
 AT_TARGET_POS = 2e-4  # [m]
 AT_TARGET_ROT = 2e-3  # [rad]
+# A move to a pose target arrives as URScript's movel does, decelerating: its speed at most
+# sqrt(2 a d) at a distance d from the target, with a this (chosen: a quarter of URScript's
+# default tool acceleration; the ramp, whose joint acceleration binds before its tool
+# acceleration, decelerates the TCP at about 0.45 m/s^2 in the work cell, and the set points lag
+# the command by up to a tick). Without it the ramp cannot stop a fast move in time: a monitored
+# robot at 0.4 m/s overran its approach pose by centimetres and struck the part below with 1-3 kN.
+APPROACH_DECEL = 0.25 * C.URSCRIPT_TOOL_ACCEL  # [m/s^2]
 # DAQP's "no lower bound" for one-sided rows G dq <= h (as the qpsolvers front end passes it).
 _NO_LOWER = -1e30
 
@@ -185,8 +193,14 @@ class ArmController:
         target_pos_world: np.ndarray,
         target_quat: np.ndarray = TOOL_DOWN_QUAT,
         max_tcp_speed: float | None = None,
+        arrive: bool = True,
     ) -> np.ndarray:
-        """Joint velocities (6,) [rad/s] that move the TCP toward a world pose at bounded speed."""
+        """Joint velocities (6,) [rad/s] that move the TCP toward a world pose at bounded speed.
+
+        ``arrive``: the pose is where the move ends, so it decelerates into it (``APPROACH_DECEL``);
+        False for a target that leads the TCP at a commanded velocity (a push's descent, a TCP
+        velocity command), which must not slow as it nears.
+        """
         self._load(q_arm)
         vmax = self.max_tcp_speed if max_tcp_speed is None else min(max_tcp_speed, self.max_tcp_speed)
         T = self.configuration.get_transform_frame_to_world(C.TCP_SITE, "site")
@@ -196,6 +210,8 @@ class ArmController:
         dist = norm(step)
         if dist < AT_TARGET_POS and self._at_rest(q_arm, T, target_quat):
             return np.zeros(len(self._arm_v))  # holding still: no QP needed
+        if arrive:
+            vmax = min(vmax, math.sqrt(2.0 * APPROACH_DECEL * dist))
         max_step = vmax * self.dt
         if dist > max_step:
             goal = pos + step * (max_step / dist)
@@ -246,7 +262,7 @@ class ArmController:
         speed = norm(v)
         if speed > self.max_tcp_speed:
             v = v * (self.max_tcp_speed / speed)
-        return self.velocities_to_pose(q_arm, pos + v * self.dt, target_quat)
+        return self.velocities_to_pose(q_arm, pos + v * self.dt, target_quat, arrive=False)
 
 
 def apply_joint_velocities(data: mujoco.MjData, idx: ArmIndices, qdot: np.ndarray) -> None:
