@@ -331,7 +331,8 @@ def separation_figure(trace: Mapping[str, Any],
     ax_v.legend(loc="upper right", fontsize="small")
     for key, value in (("separation", sep), ("ssm_sp", sp), ("tcp_speed", speed), ("short", short)):
         rec.add(key, value)
-    ax_d.set_title("speed and separation monitoring (shaded blue: cooperation)", fontsize="medium")
+    ax_d.set_title(f"speed and separation monitoring (shaded {MODE_COLORS[1].removeprefix('tab:')}: cooperation)",
+                    fontsize="medium")
     if metrics:
         fig.suptitle(_title(metrics), fontsize="medium")
     return fig, rec.result()
