@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -35,6 +36,10 @@ CAMERA_DISTANCE = 1.9  # [m]
 CAMERA_AZIMUTH = -90.0  # [deg]
 CAMERA_ELEVATION = -30.0  # [deg]
 SPEEDS = (1 / 16, 1 / 8, 1 / 4, 1 / 2, 1.0, 2.0, 4.0)  # real-time factors the keys step through
+# The passive viewer's window lives on a daemon thread; once it is closed the run waits this long
+# at most for that thread to finish tearing the window down (chosen). A process that exits while
+# it still does can segfault in GLFW's teardown.
+VIEWER_CLOSE_TIMEOUT = 10.0  # [s]
 
 
 class Controls:
@@ -114,6 +119,7 @@ def run_viewer(scenario: Any, *, drive: bool = False, speed: float = 1.0,
     policy = SystemPolicy(w.make_system(), cell.dt_tick)
     controls = Controls(speed)
     ended = False
+    threads_before = set(threading.enumerate())
     with mujoco.viewer.launch_passive(m, d, key_callback=controls.key, show_left_ui=False,
                                       show_right_ui=False) as viewer:
         with viewer.lock():
@@ -142,6 +148,8 @@ def run_viewer(scenario: Any, *, drive: bool = False, speed: float = 1.0,
             lag = (d.time - sim_t0) / speed_now - (time.perf_counter() - wall_t0)
             if lag > 0:
                 time.sleep(lag)
+    for thread in set(threading.enumerate()) - threads_before:  # the window's thread, closing
+        thread.join(timeout=VIEWER_CLOSE_TIMEOUT)
     if cell.termination is None:
         cell.termination = STOPPED
     trace = cell.trace()
