@@ -9,33 +9,11 @@ import numpy as np
 
 
 @numba.njit(cache=True, error_model="numpy")
-def min_sphere_gap(xpos: np.ndarray, a: np.ndarray, b: np.ndarray, radius_a: np.ndarray,
-                   radius_b: np.ndarray) -> float:
-    """Smallest gap [m] between the bounding spheres of geoms ``a`` and geoms ``b``: centre
-    distance minus both radii, over all pairs (a lower bound on their distance).
-    :func:`min_sphere_gap_reference` is the same in numpy."""
-    best = np.inf
-    for i in range(a.shape[0]):
-        ax, ay, az = xpos[a[i], 0], xpos[a[i], 1], xpos[a[i], 2]
-        for j in range(b.shape[0]):
-            dx, dy, dz = ax - xpos[b[j], 0], ay - xpos[b[j], 1], az - xpos[b[j], 2]
-            gap = math.sqrt(dx * dx + dy * dy + dz * dz) - radius_a[i] - radius_b[j]
-            best = min(best, gap)
-    return best
-
-
-def min_sphere_gap_reference(xpos: np.ndarray, a: np.ndarray, b: np.ndarray, radius_a: np.ndarray,
-                             radius_b: np.ndarray) -> float:
-    """:func:`min_sphere_gap` written with numpy arrays (the readable form)."""
-    centre_dist = np.linalg.norm(xpos[a][:, None, :] - xpos[b][None, :, :], axis=2)
-    return float(np.min(centre_dist - radius_a[:, None] - radius_b[None, :], initial=np.inf))
-
-
-@numba.njit(cache=True, error_model="numpy")
 def sphere_gaps_into(xpos: np.ndarray, a: np.ndarray, b: np.ndarray, radius_a: np.ndarray, radius_b: np.ndarray,
                      out: np.ndarray) -> float:
-    """Every pair's bounding-sphere gap [m] (:func:`min_sphere_gap`'s terms) into ``out`` (a x b,
-    flat, row-major: pair (i, j) at ``i * len(b) + j``); returns the smallest (inf for no pairs).
+    """Every pair's bounding-sphere gap [m] (centre distance minus both radii: a lower bound on the
+    pair's distance) into ``out`` (a x b, flat, row-major: pair (i, j) at ``i * len(b) + j``);
+    returns the smallest (inf for no pairs).
     :func:`sphere_gaps_reference` is the same in numpy."""
     best = np.inf
     nb = b.shape[0]

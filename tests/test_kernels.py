@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from hit_sim._kernels import min_sphere_gap, min_sphere_gap_reference
+from hit_sim._kernels import sphere_gaps_into, sphere_gaps_reference
 
 
-def test_min_sphere_gap_agrees_with_its_numpy_twin() -> None:
+def test_sphere_gaps_agree_with_their_numpy_twin() -> None:
     rng = np.random.default_rng(0)
     for _ in range(300):
         n_geom = int(rng.integers(2, 40))
@@ -16,16 +16,18 @@ def test_min_sphere_gap_agrees_with_its_numpy_twin() -> None:
         n_a = int(rng.integers(1, n_geom))
         a, b = ids[:n_a], ids[n_a:]
         ra, rb = rng.uniform(0.0, 0.5, len(a)), rng.uniform(0.0, 0.5, len(b))
-        fast = min_sphere_gap(xpos, a, b, ra, rb)
-        ref = min_sphere_gap_reference(xpos, a, b, ra, rb)
-        assert abs(fast - ref) <= 1e-15 * max(1.0, abs(ref))
+        out = np.empty(len(a) * len(b))
+        best = sphere_gaps_into(xpos, a, b, ra, rb, out)
+        ref = sphere_gaps_reference(xpos, a, b, ra, rb)
+        assert abs(best - ref.min()) <= 1e-15 * max(1.0, abs(ref.min()))
+        np.testing.assert_allclose(out, ref, rtol=1e-15, atol=1e-15)
 
 
-def test_min_sphere_gap_of_no_pair_is_infinite() -> None:
+def test_sphere_gaps_of_no_pair_are_infinite() -> None:
     xpos = np.zeros((2, 3))
     empty = np.zeros(0, dtype=np.int64)
-    assert min_sphere_gap(xpos, np.array([0]), empty, np.zeros(1), np.zeros(0)) == np.inf
-    assert min_sphere_gap_reference(xpos, np.array([0]), empty, np.zeros(1), np.zeros(0)) == np.inf
+    assert sphere_gaps_into(xpos, np.array([0]), empty, np.zeros(1), np.zeros(0), np.zeros(0)) == np.inf
+    assert sphere_gaps_reference(xpos, np.array([0]), empty, np.zeros(1), np.zeros(0)).size == 0
 
 
 def test_guided_rates_agrees_with_its_numpy_twin() -> None:
@@ -72,9 +74,7 @@ def test_guided_rates_agrees_with_its_numpy_twin() -> None:
 
 def test_sphere_gaps_agree_with_their_numpy_twin_to_the_bit() -> None:
     """The closest-pair query's bounding-sphere gaps, compiled, against numpy: the same numbers bit for
-    bit (the query visits pairs in their order), and the same smallest gap as min_sphere_gap."""
-    from hit_sim._kernels import sphere_gaps_into, sphere_gaps_reference
-
+    bit (the query visits pairs in their order), and the smallest returned."""
     rng = np.random.default_rng(11)
     for _ in range(50):
         xpos = rng.normal(0.0, 0.5, (30, 3))
@@ -83,4 +83,4 @@ def test_sphere_gaps_agree_with_their_numpy_twin_to_the_bit() -> None:
         out = np.empty(12 * 15)
         best = sphere_gaps_into(xpos, a, b, ra, rb, out)
         np.testing.assert_array_equal(out, sphere_gaps_reference(xpos, a, b, ra, rb))
-        assert best == min_sphere_gap(xpos, a, b, ra, rb) == out.min()
+        assert best == out.min()

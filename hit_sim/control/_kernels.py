@@ -4,7 +4,7 @@
 the arm: the admittance law, the reference pose, the damped-least-squares joint mapping, the set-point
 ramp and the elbow's safety limit, on a handful of 3-vectors and one 6x6 system, for which numpy's
 per-call cost far exceeds the arithmetic. :func:`guided_rates_reference` is the same in numpy (the
-readable form: the law of :meth:`hit_sim.control.admittance.Admittance.step`, LAPACK's solve and
+readable form: :meth:`hit_sim.control.admittance.Admittance.step` itself, LAPACK's solve and
 :func:`hit_sim.robot.controller.ramp_rates`); ``tests/test_kernels.py`` checks that the two agree.
 """
 
@@ -146,23 +146,17 @@ def guided_rates_reference(force: np.ndarray, v: np.ndarray, x_ref: np.ndarray, 
                            tcp_xmat: np.ndarray, jac: np.ndarray, act: np.ndarray, q_elbow: float, elbow: int,
                            params: np.ndarray, rates: np.ndarray) -> None:
     """:func:`guided_rates` written with numpy arrays and the modules' own functions (the readable form)."""
+    from hit_sim.config import ControlConfig
+    from hit_sim.control import admittance
     from hit_sim.robot.controller import ramp_rates
 
     p = dict(zip(GUIDED_PARAMS, params.tolist(), strict=True))
-    force = np.asarray(force, float)
-    fmag = float(np.linalg.norm(force))
-    f_eff = force * max(0.0, 1.0 - p["deadband"] / max(fmag, 1e-9))
-    if f_eff[2] < -p["press_force"] and abs(f_eff[2]) > math.hypot(f_eff[0], f_eff[1]):
-        f_eff = f_eff * np.array([p["lateral_gain"], p["lateral_gain"], 1.0])
-    acc = (f_eff - p["damping"] * v) / p["mass"]
-    a = float(np.linalg.norm(acc))
-    if a > p["max_accel"]:
-        acc = acc * (p["max_accel"] / a)
-    v_new = v + p["dt"] * acc
-    v_new[2] = max(v_new[2], p["min_vz"])
-    speed = float(np.linalg.norm(v_new))
-    if speed > p["max_speed"]:
-        v_new = v_new * (p["max_speed"] / speed)
+    if p["lateral_gain"] != admittance.PRESS_LATERAL_GAIN:
+        raise ValueError(f"the twin's law is Admittance's: lateral_gain must be {admittance.PRESS_LATERAL_GAIN}")
+    law = admittance.Admittance(ControlConfig(admittance_mass=p["mass"], admittance_damping=p["damping"],
+                                              admittance_deadband=p["deadband"], contact_force=p["press_force"]),
+                                max_accel=p["max_accel"], max_speed=p["max_speed"])
+    v_new = law.step(v, np.asarray(force, float), p["dt"], p["min_vz"])
     v[:] = v_new
     lead = x_ref + v_new * p["dt"] - tcp
     dist = float(np.linalg.norm(lead))
