@@ -216,9 +216,10 @@ class SSMConfig:
 
     enabled: bool = _f(False, "the speed law sets the automated motion's speed for any system (the systems "
                               "coexistence_ssm and hit_ssm monitor regardless)")
-    human_speed: str = _f("iso13855", "human speed toward the robot in S_h: iso13855 (1.6 m/s, ISO/TS 15066 "
-                                      "§5.5.4.2.3 when not monitored) or tracked (the keypoints' tracked velocity)",
-                          choices=("iso13855", "tracked"))
+    human_speed: str = _f("tracked", "human speed toward the robot in S_h: tracked (the keypoints' tracked "
+                                     "velocity, as ISO/TS 15066 §5.5.4.2.3 allows where the speed is monitored) "
+                                     "or iso13855 (1.6 m/s, the conservative option for an unmonitored speed)",
+                          choices=("tracked", "iso13855"))
     reaction_time: float = _f(2.0 / 30.0, "T_r [s]: one 30 Hz camera frame (a motion begins just after a frame) "
                                           "plus one control tick until the set points change (chosen)", 0.0, 2.0)
     detection_capability: float = _f(0.020, "d [m] of ISO 13855 C = 8 (d - 14 mm) for 14 < d <= 40 mm: what the "

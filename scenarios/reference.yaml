@@ -182,8 +182,8 @@ reward:
 ssm:
   # the speed law sets the automated motion's speed for any system (the systems coexistence_ssm and hit_ssm monitor regardless) [true/false]
   enabled: false
-  # human speed toward the robot in S_h: iso13855 (1.6 m/s, ISO/TS 15066 §5.5.4.2.3 when not monitored) or tracked (the keypoints' tracked velocity) [string; one of iso13855, tracked]
-  human_speed: iso13855
+  # human speed toward the robot in S_h: tracked (the keypoints' tracked velocity, as ISO/TS 15066 §5.5.4.2.3 allows where the speed is monitored) or iso13855 (1.6 m/s, the conservative option for an unmonitored speed) [string; one of tracked, iso13855]
+  human_speed: tracked
   # T_r [s]: one 30 Hz camera frame (a motion begins just after a frame) plus one control tick until the set points change (chosen) [float; 0.0 <= value <= 2.0]
   reaction_time: 0.06666666666666667
   # d [m] of ISO 13855 C = 8 (d - 14 mm) for 14 < d <= 40 mm: what the hand/forearm geoms can miss of the body, about a finger (chosen) [float; 0.014 <= value <= 0.04]

@@ -34,7 +34,7 @@ VALUES: dict[str, Any] = {
     "control.guided_speed_scale": 0.05, "tracking.high.min_speed": 1.0,
     "insertion.insertion_force": 40.0, "insertion.capture_tolerance": 0.0002, "insertion.yaw_tolerance_deg": 0.05,
     "insertion.seat_height_tolerance": 0.0, "insertion.jam_offset": 0.0005, "insertion.knock_distance": 0.02,
-    "ssm.max_tcp_speed": 0.02, "ssm.crawl_speed": 0.2, "ssm.resume_speed": 0.5, "ssm.human_speed": "tracked",
+    "ssm.max_tcp_speed": 0.02, "ssm.crawl_speed": 0.5, "ssm.resume_speed": 0.5, "ssm.human_speed": "iso13855",
 }
 # (system, time limit [s]) where a key acts; the rest: hit, 20 s.
 CONTEXTS: dict[str, tuple[str, float]] = {

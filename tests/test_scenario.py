@@ -24,7 +24,7 @@ from hit_sim.scenario import (
 
 REPO = Path(__file__).resolve().parents[1]
 SCENARIOS = REPO / "scenarios"
-SWEEP_FILES = {"ablation.yaml", "ablation_ssm.yaml", "sensitivity.yaml", "ssm_tracked.yaml"}
+SWEEP_FILES = {"ablation.yaml", "ablation_ssm.yaml", "sensitivity.yaml", "ssm_iso13855.yaml"}
 
 
 @pytest.mark.parametrize(
@@ -38,17 +38,18 @@ def test_shipped_scenarios_validate(path: str) -> None:
 
 def test_the_ssm_sweeps_pair_with_the_ablation() -> None:
     """ablation_ssm holds the ablation's 150 trials and the two monitored systems at the same (seed,
-    subject) pairs; ssm_tracked the monitored systems with the tracked human speed."""
+    subject) pairs; ssm_iso13855 the monitored systems with ISO 13855's 1.6 m/s."""
     from hit_sim.sweep import expand, load_sweep
 
     five = expand(load_sweep(SCENARIOS / "ablation_ssm.yaml"))
-    tracked = expand(load_sweep(SCENARIOS / "ssm_tracked.yaml"))
-    assert len(five) == 250 and len(tracked) == 100
+    conservative = expand(load_sweep(SCENARIOS / "ssm_iso13855.yaml"))
+    assert len(five) == 250 and len(conservative) == 100
     assert {t.overrides["system"] for t in five} == {"coexistence", "cooperation", "hit", "coexistence_ssm",
                                                      "hit_ssm"}
-    assert {t.overrides["ssm.human_speed"] for t in tracked} == {"tracked"}
+    assert {t.overrides["ssm.human_speed"] for t in conservative} == {"iso13855"}
+    assert {t.scenario["ssm"]["human_speed"] for t in five} == {"tracked"}
     pairs = {(t.overrides["seed"], t.overrides["human.subject"]) for t in five}
-    assert pairs == {(t.overrides["seed"], t.overrides["human.subject"]) for t in tracked} and len(pairs) == 50
+    assert pairs == {(t.overrides["seed"], t.overrides["human.subject"]) for t in conservative} and len(pairs) == 50
     # The three paper systems' trials are the ablation's, to the resolved scenario.
     ablation = {t.trial_id for t in expand(load_sweep(SCENARIOS / "ablation.yaml"))}
     assert ablation <= {t.trial_id for t in five}
