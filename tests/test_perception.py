@@ -22,7 +22,9 @@ from hit_sim.perception import (
     SkeletonDetector,
     fuse_detections,
 )
+from hit_sim.perception._kernels import fuse_into
 from hit_sim.perception.ft import low_pass_time_constant
+from hit_sim.perception.kalman import FilterBank
 
 # Two cameras looking at a wrist (body ``human_arm``, the body the cameras see) at (0, 0, 0.5): "top" from 1.5 m above
 # (MuJoCo cameras look along -z), "side" from 2 m along +x. The forearm sticks
@@ -135,7 +137,7 @@ def test_detection_noise_is_larger_along_the_viewing_axis(scene) -> None:
 
 
 def test_detect_agrees_with_its_numpy_twin(scene) -> None:
-    """The float path of detect and detect_reference draw the same numbers and agree."""
+    """The compiled detect and detect_reference draw the same numbers and agree to the bit."""
     model, data = scene
     rng = np.random.default_rng(11)
     fast = SkeletonDetector(model, np.random.default_rng(5), dropout=(0.2, 0.3))
@@ -147,8 +149,8 @@ def test_detect_agrees_with_its_numpy_twin(scene) -> None:
         a, b = fast.detect(data), ref.detect_reference(data)
         np.testing.assert_array_equal(a.visible, b.visible)
         np.testing.assert_array_equal(a.detected, b.detected)
-        np.testing.assert_allclose(a.positions, b.positions, rtol=0.0, atol=1e-15)
-        np.testing.assert_allclose(a.covariances, b.covariances, rtol=1e-15, atol=1e-20)
+        np.testing.assert_array_equal(a.positions, b.positions)
+        np.testing.assert_array_equal(a.covariances, b.covariances)
         seen.update(map(tuple, np.stack([a.visible, a.detected], axis=1).tolist()))
     assert seen >= {(True, True), (True, False), (False, False)}  # seen, dropped, hidden
 
@@ -207,6 +209,42 @@ def test_kalman_matches_the_textbook_equations() -> None:
         x, P = x + K @ (z - H @ x), (np.eye(6) - K @ H) @ P
         np.testing.assert_allclose(kf.state, x, rtol=1e-9, atol=1e-12)
         np.testing.assert_allclose(kf.covariance, P, rtol=1e-7, atol=1e-14)
+
+
+def test_filter_bank_agrees_with_its_filters_one_by_one_to_the_bit() -> None:
+    """FilterBank's stacked predict and fuse-and-update against ConstantVelocityKF's per filter
+    (fuse_into, then update): the same numbers bit for bit, a skipped filter left alone."""
+    rng = np.random.default_rng(3)
+    n, k, skip = 2, 5, 3
+    bank = FilterBank(k, 2.0)
+    alone = [ConstantVelocityKF(2.0) for _ in range(k)]
+    for _ in range(60):
+        dt = float(rng.choice([0.0, 1 / 30, 0.05]))
+        bank.predict(dt)
+        for kf in alone:
+            kf.predict(dt)
+        truth = rng.normal(0.0, 0.5, (k, 3))
+        positions = truth + rng.normal(0.0, 0.01, (n, k, 3))
+        a = rng.normal(size=(n, k, 3, 3))
+        covariances = 1e-4 * (np.eye(3) + 0.3 * a @ a.transpose(0, 1, 3, 2))
+        detected = rng.random((n, k)) < 0.6
+        z, R = bank.fuse_update(positions, covariances, detected, skip=skip)
+        for j, kf in enumerate(alone):
+            zj, Rj = np.full(3, np.nan), np.full((3, 3), np.nan)
+            if fuse_into(positions[:, j].copy(), covariances[:, j].copy(), detected[:, j].copy(), zj, Rj) \
+                    and j != skip:
+                kf.update(zj, Rj)
+            np.testing.assert_array_equal(z[j], zj)
+            np.testing.assert_array_equal(R[j], Rj)
+        for j, (f, kf) in enumerate(zip(bank.filters, alone, strict=True)):
+            assert f.initialized == kf.initialized == (j != skip and bool(bank.initialized[j]))
+            np.testing.assert_array_equal(f.state, kf.state)
+            np.testing.assert_array_equal(f.covariance, kf.covariance)
+    pos, vel, cov, valid = bank.snapshot()
+    np.testing.assert_array_equal(pos, np.array([kf.position for kf in alone]))
+    assert valid.sum() == k - 1
+    bank.reset()
+    assert not bank.initialized.any() and np.isnan(bank.p).all() and not bank.filters[0].initialized
 
 
 def test_kalman_coasts_without_detections() -> None:

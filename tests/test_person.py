@@ -206,6 +206,26 @@ def test_a_keypoint_behind_the_head_is_not_seen_from_above(model) -> None:
     np.testing.assert_allclose(seen.positions[side, neck], data.site(C.HUMAN_KEYPOINT_SITES[neck]).xpos, atol=1e-9)
 
 
+def test_detect_keypoints_agrees_with_its_numpy_twin_to_the_bit(model) -> None:
+    """The compiled detect_keypoints and detect_keypoints_reference draw the same numbers and agree
+    bit for bit, over poses where keypoints are seen, dropped and hidden (and with a site missing)."""
+    rng = np.random.default_rng(4)
+    sites = list(C.HUMAN_KEYPOINT_SITES)
+    sites[0] = "no_such_site"
+    for keypoint_sites in (C.HUMAN_KEYPOINT_SITES, tuple(sites)):
+        fast, ref = (SkeletonDetector(model, np.random.default_rng(8), dropout=(0.2, 0.3),
+                                      keypoint_sites=keypoint_sites) for _ in range(2))
+        seen = set()
+        for i in range(40):
+            data, _ = _home(model, WRISTS[i % len(WRISTS)] + rng.uniform(-0.08, 0.08, 3))
+            a = fast.detect_keypoints(data, fast.detect(data))
+            b = ref.detect_keypoints_reference(data, ref.detect_reference(data))
+            for field in ("positions", "covariances", "visible", "detected"):
+                np.testing.assert_array_equal(getattr(a, field), getattr(b, field))
+            seen.update(zip(a.visible.ravel().tolist(), a.detected.ravel().tolist(), strict=True))
+        assert seen == {(True, True), (True, False), (False, False)}  # seen, dropped, hidden
+
+
 def test_keypoint_tracks_are_deterministic_and_keep_the_wrist(model) -> None:
     data, body = _home(model, WRISTS[2])
     cfg = PerceptionConfig()

@@ -48,7 +48,18 @@ from hit_sim.constants import (
     RIGHT_WRIST_KEYPOINT,
 )
 from hit_sim.errors import ConfigError, ModelError
-from hit_sim.perception._kernels import fuse_into
+from hit_sim.perception._kernels import (
+    N_VIEW_PARAMS,
+    VIEW_DEPTH_STD,
+    VIEW_EXCESS_VAR,
+    VIEW_LATERAL_VAR,
+    VIEW_NOISE_STD,
+    VIEW_TAN_FOVX,
+    VIEW_TAN_FOVY,
+    drop_undetected,
+    fuse_into,
+    view_geometry_into,
+)
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -212,9 +223,22 @@ class SkeletonDetector:
         tan_half_fovy = np.tan(np.radians(model.cam_fovy[self.cam_ids]) / 2.0)
         self._tan_half_fovy = tan_half_fovy.tolist()
         self._tan_half_fovx = (aspect * tan_half_fovy).tolist()
-        self._origin = np.zeros(3)
-        self._unit = np.zeros(3)
         self._geomid = np.zeros(1, dtype=np.int32)
+        # view_geometry_into's per-view parameters (columns VIEW_*) and point layouts.
+        view = np.empty((n, N_VIEW_PARAMS))
+        view[:, VIEW_LATERAL_VAR], view[:, VIEW_EXCESS_VAR] = c_lat2, c_dep2 - c_lat2
+        view[:, VIEW_NOISE_STD], view[:, VIEW_DEPTH_STD] = self.noise_std, self.depth_std
+        view[:, VIEW_TAN_FOVX], view[:, VIEW_TAN_FOVY] = aspect * tan_half_fovy, tan_half_fovy
+        self._view = view
+        self._cam_ids = self.cam_ids.astype(np.intp)
+        self._one = np.ones(1, dtype=bool)
+        self._col0 = np.zeros(1, dtype=np.intp)
+        # The keypoints other than the right wrist, in column order: the columns their draws fill.
+        others = [j for j in range(len(self.keypoint_site_ids)) if j != self.wrist_keypoint]
+        self._kp_cols = np.array(others, dtype=np.intp)
+        self._kp_sites = np.array([max(self.keypoint_site_ids[j], 0) for j in others], dtype=np.intp)
+        self._kp_present = np.array([self.keypoint_site_ids[j] >= 0 for j in others], dtype=bool)
+        self._kp_any = bool(self._kp_present.any())  # a model without the sites may have none to index
         # Rays test only collision geometry (group 0: table, floor, human; group 3: robot and
         # parts), not the visual meshes, which have the same outline and cost far more.
         self._geomgroup = np.array([1, 0, 0, 1, 0, 0], dtype=np.uint8)
@@ -261,25 +285,31 @@ class SkeletonDetector:
             ignore = self.ignore_geom_ids
         if exclude_body is None:
             exclude_body = self.wrist_id
-        ox, oy, oz = data.cam_xpos[cid].tolist()
+        origin = data.cam_xpos[cid]
+        ox, oy, oz = origin.tolist()
         vx, vy, vz = px - ox, py - oy, pz - oz
         dist = math.sqrt(vx * vx + vy * vy + vz * vz)
         if dist < 1e-9:
             return True
-        unit, origin = self._unit, self._origin
-        unit[:] = (vx / dist, vy / dist, vz / dist)
-        origin[:] = (ox, oy, oz)
+        return self._march(data, origin, np.array((vx / dist, vy / dist, vz / dist)), dist, ignore, exclude_body)
+
+    def _march(self, data: mujoco.MjData, origin: FloatArray, unit: FloatArray, dist: float,
+               ignore: frozenset[int], exclude_body: int) -> bool:
+        """Whether the ray from ``origin`` (3,) along ``unit`` (3,) reaches ``dist`` [m] (less the
+        occlusion margin) through at most ``_MAX_RAY_HOPS`` geoms of ``ignore``, the body
+        ``exclude_body`` (-1 none) not tested; :meth:`_clear` for a given direction."""
+        if dist < 1e-9:
+            return True
         travelled = 0.0
         reach = dist - self.margin
         for _ in range(_MAX_RAY_HOPS):
-            hit = mujoco.mj_ray(self.model, data, origin, unit, self._geomgroup, 1, exclude_body,
-                               self._geomid)
+            hit = mujoco.mj_ray(self.model, data, origin, unit, self._geomgroup, 1, exclude_body, self._geomid)
             if hit < 0.0 or travelled + hit >= reach:
                 return True
             if int(self._geomid[0]) not in ignore:
                 return False
             step = hit + 1e-4  # continue just past the ignored geom's surface
-            origin += step * unit
+            origin = origin + step * unit  # a new array: the first origin is the caller's
             travelled += step
         return True
 
@@ -287,45 +317,31 @@ class SkeletonDetector:
     def detect(self, data: mujoco.MjData) -> ViewDetections:
         """Detections for the current kinematics of ``data`` (after mj_forward / mj_step).
 
-        Written per view in Python floats: a frame is a handful of 3-vectors, for which
-        numpy's per-call cost exceeds the arithmetic. :meth:`detect_reference` is the same
-        model in numpy; ``tests/test_perception.py`` checks that the two agree.
+        The geometry, noise and dropouts run in the kernels ``view_geometry_into`` and
+        ``drop_undetected``, the occlusion rays in between. :meth:`detect_reference` is the
+        same model in numpy; ``tests/test_perception.py`` checks that the two agree to the bit.
         """
         n = len(self.cameras)
-        wx, wy, wz = data.xpos[self.wrist_id].tolist()
-        # Fixed number of draws per frame: dropouts (n,), lateral (n, 3), depth (n,).
-        u_drop = self.rng.random(n).tolist()
-        noise = self.rng.standard_normal((n, 4)).tolist()
-        cam_pos = data.cam_xpos[self.cam_ids].tolist()
-        cam_mat = data.cam_xmat[self.cam_ids].tolist()
-        nan = math.nan
-        positions, covariances, visible, detected = [], [], [], []
-        for k in range(n):
-            cx, cy, cz = cam_pos[k]
-            rx, ry, rz = wx - cx, wy - cy, wz - cz  # camera -> wrist
-            norm = max(math.sqrt(rx * rx + ry * ry + rz * rz), 1e-9)
-            ax, ay, az = rx / norm, ry / norm, rz / norm  # viewing (depth) direction
-            lat, exc = self._lateral_var[k], self._depth_excess_var[k]
-            covariances.append([[lat + exc * ax * ax, exc * ax * ay, exc * ax * az],
-                                [exc * ay * ax, lat + exc * ay * ay, exc * ay * az],
-                                [exc * az * ax, exc * az * ay, lat + exc * az * az]])
-            seen = self._sees(k, cam_mat[k], rx, ry, rz) if self.check_fov else True
-            if seen and self.occlusion:
-                seen = self._clear(data, self.cam_ids[k], wx, wy, wz)
-            hit = seen and u_drop[k] >= self._dropout[k]
-            visible.append(seen)
-            detected.append(hit)
-            if hit:
-                n0, n1, n2, n3 = noise[k]
-                along = (n0 * ax + n2 * az) + n1 * ay  # the noise's component along the ray
-                s_lat, s_dep = self._noise_std[k], self._depth_std[k] * n3
-                positions.append([wx + s_lat * (n0 - along * ax) + s_dep * ax,
-                                  wy + s_lat * (n1 - along * ay) + s_dep * ay,
-                                  wz + s_lat * (n2 - along * az) + s_dep * az])
-            else:
-                positions.append([nan, nan, nan])
-        return ViewDetections(self.cameras, np.array(positions), np.array(covariances),
-                              np.array(visible), np.array(detected))
+        # Fixed number of draws per frame: dropouts (n,), lateral (n, 3) and depth (n,) normals.
+        u_drop = self.rng.random(n)
+        noise = self.rng.standard_normal((n, 4))
+        positions, covariances = np.empty((n, 3)), np.empty((n, 3, 3))
+        visible, detected = np.empty(n, dtype=bool), np.empty(n, dtype=bool)
+        axis, dist = np.empty((n, 1, 3)), np.empty((n, 1))
+        wid = self.wrist_id
+        view_geometry_into(data.xpos[wid:wid + 1], self._one, self._col0, data.cam_xpos, data.cam_xmat,
+                           self._cam_ids, self._view, noise.reshape(n, 1, 4), self.check_fov,
+                           positions.reshape(n, 1, 3), covariances.reshape(n, 1, 3, 3), visible.reshape(n, 1),
+                           axis, dist)
+        if self.occlusion:
+            cam_xpos = data.cam_xpos
+            for k, seen in enumerate(visible.tolist()):
+                if seen:
+                    visible[k] = self._march(data, cam_xpos[self._cam_ids[k]], axis[k, 0], float(dist[k, 0]),
+                                             self.ignore_geom_ids, wid)
+        drop_undetected(visible.reshape(n, 1), u_drop.reshape(n, 1), self._col0, self.dropout,
+                        positions.reshape(n, 1, 3), detected.reshape(n, 1))
+        return ViewDetections(self.cameras, positions, covariances, visible, detected)
 
     def detect_keypoints(self, data: mujoco.MjData, wrist: ViewDetections) -> KeypointDetections:
         """Every keypoint's detections for the current kinematics of ``data``, the right wrist's
@@ -333,74 +349,35 @@ class SkeletonDetector:
 
         Each keypoint as :meth:`detect` treats the wrist, its line of sight blocked by any geom
         but its own segments'. Draws, every frame whatever is visible: dropouts (n, k - 1), then
-        normals (n, k - 1, 4), the wrist's column skipped.
+        normals (n, k - 1, 4), the wrist's column skipped. The kernels of :meth:`detect`;
+        :meth:`detect_keypoints_reference` is the same model in numpy.
         """
         n, k = len(self.cameras), len(self.keypoint_site_ids)
+        cols = self._kp_cols
+        m = len(cols)
+        u_drop = self.rng.random((n, m))
+        noise = self.rng.standard_normal((n, m, 4))
+        positions, covariances = np.empty((n, k, 3)), np.empty((n, k, 3, 3))
+        visible, detected = np.zeros((n, k), dtype=bool), np.zeros((n, k), dtype=bool)
+        axis, dist = np.empty((n, k, 3)), np.empty((n, k))
+        points = data.site_xpos[self._kp_sites] if self._kp_any else np.zeros((m, 3))
+        view_geometry_into(points, self._kp_present, cols, data.cam_xpos, data.cam_xmat,
+                           self._cam_ids, self._view, noise, self.check_fov, positions, covariances, visible,
+                           axis, dist)
+        if self.occlusion:
+            cam_xpos = data.cam_xpos
+            dists = dist.tolist()
+            for v, row in enumerate(visible.tolist()):
+                origin = cam_xpos[self._cam_ids[v]]
+                for j in cols.tolist():
+                    if row[j]:
+                        visible[v, j] = self._march(data, origin, axis[v, j], dists[v][j], self.keypoint_ignore[j], -1)
+        drop_undetected(visible, u_drop, cols, self.dropout, positions, detected)
         kw = self.wrist_keypoint
-        m = k - (1 if kw >= 0 else 0)
-        u_drop = self.rng.random((n, m)).tolist()
-        noise = self.rng.standard_normal((n, m, 4)).tolist()
-        cam_pos = data.cam_xpos[self.cam_ids].tolist()
-        cam_mat = data.cam_xmat[self.cam_ids].tolist()
-        site_xpos = data.site_xpos
-        nan = math.nan
-        missing = [nan, nan, nan]
-        pos: list[list[list[float]]] = []
-        cov: list[list[object]] = []
-        visible: list[list[bool]] = []
-        detected: list[list[bool]] = []
-        points = [site_xpos[sid].tolist() if sid >= 0 else None for sid in self.keypoint_site_ids]
-        for v in range(n):
-            cid = int(self.cam_ids[v])
-            cx, cy, cz = cam_pos[v]
-            lat, exc = self._lateral_var[v], self._depth_excess_var[v]
-            s_lat, s_dep_std, drop = self._noise_std[v], self._depth_std[v], self._dropout[v]
-            pos_v, cov_v, vis_v, det_v = [], [], [], []
-            pos.append(pos_v)
-            cov.append(cov_v)
-            visible.append(vis_v)
-            detected.append(det_v)
-            col = 0
-            for j in range(k):
-                if j == kw:
-                    pos_v.append(wrist.positions[v].tolist())
-                    cov_v.append(wrist.covariances[v].tolist())
-                    vis_v.append(bool(wrist.visible[v]))
-                    det_v.append(bool(wrist.detected[v]))
-                    continue
-                u, nz = u_drop[v][col], noise[v][col]
-                col += 1
-                p = points[j]
-                if p is None:
-                    pos_v.append(missing)
-                    cov_v.append([[lat, 0.0, 0.0], [0.0, lat, 0.0], [0.0, 0.0, lat]])
-                    vis_v.append(False)
-                    det_v.append(False)
-                    continue
-                px, py, pz = p
-                rx, ry, rz = px - cx, py - cy, pz - cz
-                norm = max(math.sqrt(rx * rx + ry * ry + rz * rz), 1e-9)
-                ax, ay, az = rx / norm, ry / norm, rz / norm
-                cov_v.append([[lat + exc * ax * ax, exc * ax * ay, exc * ax * az],
-                              [exc * ay * ax, lat + exc * ay * ay, exc * ay * az],
-                              [exc * az * ax, exc * az * ay, lat + exc * az * az]])
-                seen = self._sees(v, cam_mat[v], rx, ry, rz) if self.check_fov else True
-                if seen and self.occlusion:
-                    seen = self._clear(data, cid, px, py, pz, self.keypoint_ignore[j], -1)
-                hit = seen and u >= drop
-                vis_v.append(seen)
-                det_v.append(hit)
-                if hit:
-                    n0, n1, n2, n3 = nz
-                    along = (n0 * ax + n2 * az) + n1 * ay
-                    s_dep = s_dep_std * n3
-                    pos_v.append([px + s_lat * (n0 - along * ax) + s_dep * ax,
-                                  py + s_lat * (n1 - along * ay) + s_dep * ay,
-                                  pz + s_lat * (n2 - along * az) + s_dep * az])
-                else:
-                    pos_v.append(missing)
-        return KeypointDetections(self.cameras, self.keypoint_names, np.array(pos), np.array(cov), np.array(visible),
-                                  np.array(detected))
+        if kw >= 0:
+            positions[:, kw], covariances[:, kw] = wrist.positions, wrist.covariances
+            visible[:, kw], detected[:, kw] = wrist.visible, wrist.detected
+        return KeypointDetections(self.cameras, self.keypoint_names, positions, covariances, visible, detected)
 
     def detect_reference(self, data: mujoco.MjData) -> ViewDetections:
         """:meth:`detect` written with numpy arrays (the readable form; draws the same numbers).
@@ -426,9 +403,53 @@ class SkeletonDetector:
             if visible[k] and self.occlusion:
                 visible[k] = self.line_of_sight(data, k, wrist)
         detected = visible & (u_drop >= self.dropout)
-        along = np.sum(noise[:, :3] * axis, axis=1)
+        # n . a summed in the kernel's order (x, z, then y), so the two agree to the bit.
+        along = (noise[:, 0] * axis[:, 0] + noise[:, 2] * axis[:, 2]) + noise[:, 1] * axis[:, 1]
         lateral = noise[:, :3] - along[:, None] * axis
         positions = (wrist + self.noise_std[:, None] * lateral
                      + (self.depth_std * noise[:, 3])[:, None] * axis)
         positions[~detected] = np.nan
         return ViewDetections(self.cameras, positions, covariances, visible, detected)
+
+    def detect_keypoints_reference(self, data: mujoco.MjData, wrist: ViewDetections) -> KeypointDetections:
+        """:meth:`detect_keypoints` written with numpy arrays (the readable form; draws the same
+        numbers): each keypoint but the right wrist as :meth:`detect_reference` treats the wrist,
+        occluded by any geom but its own segments'; a keypoint without its site is never seen."""
+        n, k = len(self.cameras), len(self.keypoint_site_ids)
+        kw = self.wrist_keypoint
+        others = [j for j in range(k) if j != kw]
+        u_drop = self.rng.random((n, len(others)))
+        noise = self.rng.standard_normal((n, len(others), 4))
+        lateral_var = np.array(self._lateral_var)
+        excess_var = np.array(self._depth_excess_var)
+        positions = np.full((n, k, 3), np.nan)
+        covariances = np.zeros((n, k, 3, 3))
+        visible = np.zeros((n, k), dtype=bool)
+        detected = np.zeros((n, k), dtype=bool)
+        diag = np.arange(3)
+        for col, j in enumerate(others):
+            sid = self.keypoint_site_ids[j]
+            covariances[:, j, diag, diag] = lateral_var[:, None]
+            if sid < 0:
+                continue
+            point = data.site_xpos[sid].copy()
+            ray = point - data.cam_xpos[self.cam_ids]  # (n, 3) camera -> keypoint
+            axis = ray / np.maximum(np.linalg.norm(ray, axis=1), 1e-9)[:, None]
+            # c_lat^2 on the diagonal added to (c_dep^2 - c_lat^2) a a^T, entry by entry.
+            covariances[:, j] = excess_var[:, None, None] * axis[:, :, None] * axis[:, None, :]
+            covariances[:, j, diag, diag] = lateral_var[:, None] + covariances[:, j, diag, diag]
+            for v in range(n):
+                visible[v, j] = self.in_view(data, v, point) if self.check_fov else True
+                if visible[v, j] and self.occlusion:
+                    px, py, pz = point.tolist()
+                    visible[v, j] = self._clear(data, self.cam_ids[v], px, py, pz, self.keypoint_ignore[j], -1)
+            detected[:, j] = visible[:, j] & (u_drop[:, col] >= self.dropout)
+            nz = noise[:, col]
+            along = (nz[:, 0] * axis[:, 0] + nz[:, 2] * axis[:, 2]) + nz[:, 1] * axis[:, 1]
+            lateral = nz[:, :3] - along[:, None] * axis
+            noisy = point + self.noise_std[:, None] * lateral + (self.depth_std * nz[:, 3])[:, None] * axis
+            positions[detected[:, j], j] = noisy[detected[:, j]]
+        if kw >= 0:
+            positions[:, kw], covariances[:, kw] = wrist.positions, wrist.covariances
+            visible[:, kw], detected[:, kw] = wrist.visible, wrist.detected
+        return KeypointDetections(self.cameras, self.keypoint_names, positions, covariances, visible, detected)

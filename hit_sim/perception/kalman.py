@@ -11,7 +11,8 @@ detection), ``H = [I, 0]``. The filter starts uninitialised and takes its
 first measurement as the position, with zero velocity of std ``init_vel_std``.
 Because F, Q and H are block structured, the covariance is kept as its three
 3x3 blocks; predict and update run as numba kernels on them, in place
-(``hit_sim.perception._kernels``).
+(``hit_sim.perception._kernels``). A :class:`FilterBank` stacks many filters' states, and
+predicts or updates them all in one kernel call.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from hit_sim.errors import ConfigError
-from hit_sim.perception._kernels import kf_predict, kf_update
+from hit_sim.perception._kernels import fuse_update_all, kf_predict, kf_predict_all, kf_update
 
 FloatArray = NDArray[np.float64]
 
@@ -33,28 +34,49 @@ _I3 = np.eye(3)
 class ConstantVelocityKF:
     """Kalman filter of a 3D point moving at nearly constant velocity.
 
+    Its state lives in row ``index`` of ``bank``'s stacked arrays (a :class:`FilterBank`), so
+    the bank can predict and update all its filters in one kernel call; without ``bank`` the
+    filter holds a bank of its own.
+
     Args:
         accel_std: white-acceleration std q [m/s^2] (``PerceptionConfig.kf_accel_std``).
         init_vel_std: velocity std [m/s] assumed at the first measurement.
+        bank, index: the stacked state and this filter's row in it.
     """
 
-    def __init__(self, accel_std: float, *, init_vel_std: float = 1.0) -> None:
+    def __init__(self, accel_std: float, *, init_vel_std: float = 1.0, bank: FilterBank | None = None,
+                 index: int = 0) -> None:
         if not (math.isfinite(accel_std) and accel_std > 0.0):
             raise ConfigError(f"accel_std must be a positive number of m/s^2, got {accel_std}")
         if not (math.isfinite(init_vel_std) and init_vel_std > 0.0):
             raise ConfigError(f"init_vel_std must be a positive number of m/s, got {init_vel_std}")
         self.accel_std = float(accel_std)
         self.init_vel_std = float(init_vel_std)
+        if bank is None:
+            bank = FilterBank(1, accel_std, init_vel_std=init_vel_std, filters=False)
+        self._bank, self._index = bank, index
+        # Views into the bank's rows: every write below is in place.
+        self._p, self._v = bank.p[index], bank.v[index]
+        self._Ppp, self._Ppv, self._Pvv = bank.Ppp[index], bank.Ppv[index], bank.Pvv[index]
         self.reset()
 
     def reset(self) -> None:
         """Forget the track: the next :meth:`update` initialises the filter."""
-        self._p = np.full(3, np.nan)
-        self._v = np.zeros(3)
-        self._Ppp = np.full((3, 3), np.nan)
-        self._Ppv = np.zeros((3, 3))
-        self._Pvv = np.zeros((3, 3))
+        self._p[:] = np.nan
+        self._v[:] = 0.0
+        self._Ppp[:] = np.nan
+        self._Ppv[:] = 0.0
+        self._Pvv[:] = 0.0
         self.initialized = False
+
+    @property
+    def initialized(self) -> bool:
+        """Whether a measurement has initialised the filter."""
+        return bool(self._bank.initialized[self._index])
+
+    @initialized.setter
+    def initialized(self, value: bool) -> None:
+        self._bank.initialized[self._index] = value
 
     # -- state --
     @property
@@ -103,11 +125,77 @@ class ConstantVelocityKF:
         z_v = np.ascontiguousarray(z, dtype=float).reshape(3)
         R_m = np.ascontiguousarray(R, dtype=float).reshape(3, 3)
         if not self.initialized:
-            self._p = z_v.copy()
-            self._v = np.zeros(3)
-            self._Ppp = R_m.copy()
-            self._Ppv = np.zeros((3, 3))
-            self._Pvv = self.init_vel_std**2 * _I3
+            self._p[:] = z_v
+            self._v[:] = 0.0
+            self._Ppp[:] = R_m
+            self._Ppv[:] = 0.0
+            self._Pvv[:] = self.init_vel_std**2 * _I3
             self.initialized = True
             return
         kf_update(self._p, self._v, self._Ppp, self._Ppv, self._Pvv, z_v, R_m)
+
+
+class FilterBank:
+    """``k`` :class:`ConstantVelocityKF` filters with their states stacked, predicted and updated
+    together by one kernel call each (``kf_predict_all``, ``fuse_update_all``).
+
+    Each filter's :meth:`ConstantVelocityKF.predict` and :meth:`ConstantVelocityKF.update` are
+    the readable one-filter forms of :meth:`predict` and :meth:`fuse_update`, and agree with them
+    to the bit (``tests/test_perception.py``).
+
+    Args:
+        k: number of filters.
+        accel_std, init_vel_std: as :class:`ConstantVelocityKF`, the same for every filter.
+        filters: make the ``k`` filter objects (:attr:`filters`); a lone filter's own bank has none.
+
+    Attributes:
+        p, v: (k, 3) positions [m] and velocities [m/s].
+        Ppp, Ppv, Pvv: (k, 3, 3) covariance blocks.
+        initialized: (k,) whether each filter has taken a measurement.
+        filters: the filters, ``filters[j]`` viewing row ``j``.
+    """
+
+    def __init__(self, k: int, accel_std: float, *, init_vel_std: float = 1.0, filters: bool = True) -> None:
+        self.p = np.full((k, 3), np.nan)
+        self.v = np.zeros((k, 3))
+        self.Ppp = np.full((k, 3, 3), np.nan)
+        self.Ppv = np.zeros((k, 3, 3))
+        self.Pvv = np.zeros((k, 3, 3))
+        self.initialized = np.zeros(k, dtype=bool)
+        self.filters = [ConstantVelocityKF(accel_std, init_vel_std=init_vel_std, bank=self, index=j)
+                        for j in range(k)] if filters else []
+        self._q2 = float(accel_std) ** 2
+        self._init_pvv = float(init_vel_std) ** 2 * _I3
+
+    def reset(self) -> None:
+        """Forget every track."""
+        for f in self.filters:
+            f.reset()
+
+    def predict(self, dt: float) -> None:
+        """:meth:`ConstantVelocityKF.predict` of every filter by ``dt`` [s] >= 0."""
+        if not (math.isfinite(dt) and dt >= 0.0):
+            raise ValueError(f"dt must be a non-negative number of seconds, got {dt}")
+        if dt == 0.0:
+            return
+        kf_predict_all(self.p, self.v, self.Ppp, self.Ppv, self.Pvv, self.initialized, dt, self._q2)
+
+    def fuse_update(self, positions: FloatArray, covariances: FloatArray, detected: NDArray[np.bool_],
+                    skip: int = -1) -> tuple[FloatArray, FloatArray]:
+        """Fuse each filter's views and update it with the result (filter ``skip`` not updated).
+
+        ``positions`` (n, k, 3) [m], ``covariances`` (n, k, 3, 3) [m^2] and ``detected`` (n, k):
+        ``n`` views' detections of each filter's point, as ``fuse_into`` takes them per filter.
+        Returns the fused measurements (k, 3) and their covariances (k, 3, 3), NaN where no view
+        detected the point.
+        """
+        k = len(self.p)
+        z, R = np.full((k, 3), np.nan), np.full((k, 3, 3), np.nan)
+        fuse_update_all(positions, covariances, detected, skip, z, R, self.p, self.v, self.Ppp, self.Ppv, self.Pvv,
+                        self.initialized, self._init_pvv)
+        return z, R
+
+    def snapshot(self) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.bool_]]:
+        """Copies of the positions (k, 3), velocities (k, 3), position covariances (k, 3, 3) and
+        the initialised flags (k,)."""
+        return self.p.copy(), self.v.copy(), self.Ppp.copy(), self.initialized.copy()

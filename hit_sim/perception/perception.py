@@ -41,7 +41,7 @@ from hit_sim.perception.cameras import (
     ViewDetections,
 )
 from hit_sim.perception.ft import FTReading, FTSensor
-from hit_sim.perception.kalman import ConstantVelocityKF
+from hit_sim.perception.kalman import ConstantVelocityKF, FilterBank
 
 __all__ = ["KeypointEstimate", "Perception", "WristEstimate"]
 
@@ -134,11 +134,12 @@ class Perception:
             depth_ratio=depth_ratio, occlusion=cfg.occlusion, check_fov=check_fov,
             wrist_body=wrist_body, ignore_geoms=ignore_geoms,
         )
-        self.kf = ConstantVelocityKF(cfg.kf_accel_std)
         # One filter per keypoint, the right wrist's being self.kf (the trackers' track).
         n_kp = len(self.detector.keypoint_site_ids)
-        self.keypoint_filters = [self.kf if j == self.detector.wrist_keypoint else ConstantVelocityKF(cfg.kf_accel_std)
-                                 for j in range(n_kp)]
+        self.keypoint_bank = FilterBank(n_kp, cfg.kf_accel_std)
+        self.keypoint_filters = self.keypoint_bank.filters
+        wk = self.detector.wrist_keypoint
+        self.kf = self.keypoint_filters[wk] if wk >= 0 else ConstantVelocityKF(cfg.kf_accel_std)
         self._tracks_keypoints = any(sid >= 0 for j, sid in enumerate(self.detector.keypoint_site_ids)
                                      if j != self.detector.wrist_keypoint)
         self.keypoints: KeypointEstimate | None = None  # the last frame's
@@ -156,8 +157,7 @@ class Perception:
 
     def reset(self) -> None:
         """Forget the track and the F/T filter state (random streams continue)."""
-        for kf in self.keypoint_filters:
-            kf.reset()
+        self.keypoint_bank.reset()
         self.keypoints = None
         if self.ft is not None:
             self.ft.reset()
@@ -168,9 +168,7 @@ class Perception:
         if self._t_last is not None:
             if t < self._t_last:
                 raise ValueError(f"observe times must not decrease: got t={t} after t={self._t_last}")
-            dt = t - self._t_last
-            for kf in self.keypoint_filters:
-                kf.predict(dt)
+            self.keypoint_bank.predict(t - self._t_last)
         self._t_last = t
         det = self.detector.detect(data)
         z, R = np.empty(3), np.empty((3, 3))
@@ -189,20 +187,9 @@ class Perception:
 
     def _track_keypoints(self, t: float, det: KeypointDetections) -> KeypointEstimate:
         """Fuse each keypoint's views and update its filter (the wrist's was updated already)."""
-        k = len(self.keypoint_filters)
-        z_all, R_all = np.full((k, 3), np.nan), np.full((k, 3, 3), np.nan)
-        wk = self.detector.wrist_keypoint
-        positions, covariances = det.positions.transpose(1, 0, 2).copy(), det.covariances.transpose(1, 0, 2, 3).copy()
-        detected = det.detected.T.copy()
-        for j, kf in enumerate(self.keypoint_filters):
-            z, R = z_all[j], R_all[j]
-            if fuse_into(positions[j], covariances[j], detected[j], z, R):
-                if j != wk:
-                    kf.update(z, R)
-            else:
-                z[:] = np.nan
-                R[:] = np.nan
-        pos, vel, cov, valid = ConstantVelocityKF.stack(self.keypoint_filters)
+        bank = self.keypoint_bank
+        z_all, R_all = bank.fuse_update(det.positions, det.covariances, det.detected, skip=self.detector.wrist_keypoint)
+        pos, vel, cov, valid = bank.snapshot()
         return KeypointEstimate(t=t, names=self.detector.keypoint_names, positions=pos, velocities=vel,
                                 position_covs=cov, valid=valid, measurements=z_all, measurement_covs=R_all,
                                 n_views_detected=det.detected.sum(axis=0), detections=det)
