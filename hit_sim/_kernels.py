@@ -34,3 +34,24 @@ def sphere_gaps_reference(xpos: np.ndarray, a: np.ndarray, b: np.ndarray, radius
     lower -= radius_a[:, None]
     lower -= radius_b[None, :]
     return lower.ravel()
+
+
+@numba.njit(cache=True, error_model="numpy")
+def seen_approach(positions: np.ndarray, velocities: np.ndarray, std: np.ndarray, point: np.ndarray,
+                  stale_std: float) -> tuple[float, float]:
+    """Over the keypoints in view (``std`` (k,) [m] at most ``stale_std``): the largest speed [m/s]
+    toward ``point`` (3,) [m] of ``velocities`` (k, 3) at ``positions`` (k, 3), and the largest std [m];
+    (-inf, -inf) where none is in view. The unit direction is ``d / max(|d|, 1e-9)``,
+    ``d = point - position``; the arithmetic is numpy's of :func:`hit_sim.ssm.human_approach_speed`,
+    operation for operation (``tests/test_ssm.py`` holds them equal to the bit)."""
+    speed = -np.inf
+    largest = -np.inf
+    for i in range(positions.shape[0]):
+        s = std[i]
+        if not s <= stale_std:
+            continue
+        largest = max(largest, s)
+        dx, dy, dz = point[0] - positions[i, 0], point[1] - positions[i, 1], point[2] - positions[i, 2]
+        n = max(math.sqrt(dx * dx + dy * dy + dz * dz), 1e-9)
+        speed = max(speed, velocities[i, 0] * (dx / n) + velocities[i, 1] * (dy / n) + velocities[i, 2] * (dz / n))
+    return speed, largest

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hit_sim._kernels import sphere_gaps_into
+from hit_sim._kernels import seen_approach, sphere_gaps_into
 from hit_sim.control._kernels import guided_params, guided_rates
 from hit_sim.intention.gilm import GaussianILM
 from hit_sim.intention.mif import MutableIntentionFilter
@@ -39,6 +39,7 @@ def warm_up() -> None:
                        np.zeros((n, k, 4)), True, positions, np.empty((n, k, 3, 3)), visible, np.empty((n, k, 3)),
                        np.empty((n, k)))
     drop_undetected(visible, np.ones((n, k)), np.arange(k), np.zeros(n), positions, np.zeros((n, k), dtype=bool))
+    seen_approach(np.zeros((2, 3)), np.zeros((2, 3)), np.zeros(2), np.ones(3), 0.05)
     sphere_gaps_into(np.zeros((3, 3)), np.array([0]), np.array([1, 2]), np.zeros(1), np.zeros(2), np.zeros(2))
     params = guided_params(mass=8.0, damping=60.0, deadband=3.0, press_force=8.0, lateral_gain=0.0, max_accel=2.5,
                            max_speed=1.0, dt=0.002, min_vz=-np.inf, descent_lead=-np.inf, leash=0.02, pose_gain=10.0,

@@ -30,6 +30,7 @@ import mujoco
 import numpy as np
 
 from hit_sim import constants as C
+from hit_sim._kernels import seen_approach
 from hit_sim.config import SSMConfig
 from hit_sim.errors import ConfigError
 from hit_sim.human import anthropometry as A
@@ -51,6 +52,7 @@ SEPARATION_HORIZON = 1.0  # [m]
 STALE_STD = 0.05  # [m]
 # A robot point moves "toward the person" faster than this (chosen: above the servo's creep at rest).
 TOWARD_SPEED = 0.005  # [m/s]
+_ORIGIN = np.zeros(3)  # stands in for an unknown robot point (its speed toward it is not used)
 # The speed law's limit is rounded down to this step, so the controller caches a bounded set of
 # joint-speed limits (chosen: 1 % of the UR5e's 1 m/s).
 SPEED_STEP = 0.01  # [m/s]
@@ -334,6 +336,23 @@ def human_approach_speed(keypoints: Keypoints, robot_point: np.ndarray, mode: st
     return max(0.0, float(np.max(np.sum(keypoints.velocities[ok] * u, axis=1))))
 
 
+def human_terms(keypoints: Keypoints, robot_point: np.ndarray, mode: str, sigma_k: float) -> tuple[float, float]:
+    """(v_h [m/s], Z_d [m]): :func:`human_approach_speed` and :func:`position_uncertainty` in one
+    compiled pass over the keypoints (every tick of every trial; the two functions are the
+    readable form, and ``tests/test_ssm.py`` holds this equal to them to the bit)."""
+    if mode not in ("iso13855", "tracked"):
+        raise ConfigError(f"human_speed must be iso13855 or tracked, got {mode!r}")
+    px, py, pz = robot_point.tolist()
+    known = math.isfinite(px) and math.isfinite(py) and math.isfinite(pz)
+    speed, largest = seen_approach(keypoints.positions, keypoints.velocities, keypoint_std(keypoints),
+                                   robot_point if known else _ORIGIN, STALE_STD)
+    seen = largest > -math.inf
+    z_d = sigma_k * largest if seen else 0.0
+    if mode == "iso13855" or not seen or not known:
+        return ISO_HUMAN_SPEED, z_d
+    return max(0.0, speed), z_d
+
+
 class SeparationBudget(NamedTuple):
     """The terms of S_p [m] (ISO/TS 15066 §5.5.4.2.3) and their sum."""
 
@@ -416,8 +435,7 @@ class SpeedSeparationMonitor:
         """(S_p [m], v_r [m/s], v_h [m/s], Z_d [m]) for the closest pair ``query``, the robot's closest
         point moving at ``robot_point_velocity`` (3,) [m/s] and its TCP at ``tcp_speed`` [m/s]."""
         cfg = self.cfg
-        v_h = human_approach_speed(keypoints, query.robot_point, cfg.human_speed)
-        z_d = position_uncertainty(keypoints, cfg.sigma_k)
+        v_h, z_d = human_terms(keypoints, query.robot_point, cfg.human_speed, cfg.sigma_k)
         toward = query.human_point - query.robot_point
         dist = float(np.linalg.norm(toward))
         v_r = max(0.0, float(robot_point_velocity @ toward) / dist) if dist > 1e-9 and np.isfinite(dist) else 0.0
@@ -592,5 +610,5 @@ def fit_stopping(measurements: list[StopMeasurement], source: str = "") -> Stopp
 __all__ = ["ISO_HUMAN_SPEED", "PROTECTIVE_STOP", "RAMP_STOP", "TrackedBody", "keypoints_from_estimate", "STOP_SPEEDS", "UR5_CB3_CAT0", "Keypoints", "MonitorState",
            "SeparationBudget", "SeparationQuery", "SpeedSeparationMonitor", "StopMeasurement", "StoppingModel",
            "allowed_speed", "closest_points", "fit_stopping", "human_approach_speed", "intrusion_distance",
-           "joint_stop", "keypoints_from_wrist", "measure_stop", "position_uncertainty", "protective_separation",
+           "human_terms", "joint_stop", "keypoints_from_wrist", "measure_stop", "position_uncertainty", "protective_separation",
            "speed_share", "tcp_stop"]

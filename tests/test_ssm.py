@@ -52,6 +52,29 @@ def test_z_d_is_k_sigma_of_the_largest_std() -> None:
     assert position_uncertainty(kp._replace(valid=np.array([False])), 3.0) == 0.0
 
 
+def test_human_terms_equal_their_readable_forms_to_the_bit() -> None:
+    """The monitor's compiled v_h and Z_d against human_approach_speed and position_uncertainty."""
+    from hit_sim.ssm import Keypoints, human_approach_speed, human_terms, keypoint_std, position_uncertainty
+
+    rng = np.random.default_rng(7)
+    cases = 0
+    for _ in range(300):
+        k = int(rng.integers(1, 9))
+        a = rng.standard_normal((k, 3, 3)) * rng.uniform(0.002, 0.04)
+        kp = Keypoints(rng.uniform(-1, 1, (k, 3)), rng.standard_normal((k, 3)), a @ a.transpose(0, 2, 1),
+                       rng.random(k) < 0.8)
+        kp = kp._replace(std=keypoint_std(kp))
+        point = rng.uniform(-1, 1, 3) if rng.random() < 0.9 else np.array([np.nan, 0.0, 0.0])
+        for mode in ("tracked", "iso13855"):
+            v_h, z_d = human_terms(kp, point, mode, 3.0)
+            assert v_h == human_approach_speed(kp, point, mode)
+            assert z_d == position_uncertainty(kp, 3.0)
+            cases += v_h not in (0.0, ISO_HUMAN_SPEED)
+    assert cases > 100  # most cases have a tracked speed toward the point
+    with pytest.raises(ConfigError, match="iso13855 or tracked"):
+        human_terms(kp, point, "fast", 3.0)
+
+
 @pytest.mark.parametrize("separation", [0.25, 0.4, 0.8, 1.5])
 def test_allowed_speed_keeps_sp_and_just_above_violates(separation: float) -> None:
     c, z_d, z_r, t_r, v_h = 0.048, 0.03, 3e-5, 2 / 30, ISO_HUMAN_SPEED
