@@ -54,7 +54,13 @@ def test_z_d_is_k_sigma_of_the_largest_std() -> None:
 
 def test_human_terms_equal_their_readable_forms_to_the_bit() -> None:
     """The monitor's compiled v_h and Z_d against human_approach_speed and position_uncertainty."""
-    from hit_sim.ssm import Keypoints, human_approach_speed, human_terms, keypoint_std, position_uncertainty
+    from hit_sim.ssm import (
+        Keypoints,
+        human_approach_speed,
+        human_terms,
+        keypoint_std,
+        position_uncertainty,
+    )
 
     rng = np.random.default_rng(7)
     cases = 0
