@@ -132,7 +132,7 @@ def test_a_violation_at_the_present_speed_stops_the_arm() -> None:
 
 
 def test_violation_needs_motion_toward_the_person() -> None:
-    mon = SpeedSeparationMonitor(SSMConfig())
+    mon = SpeedSeparationMonitor(SSMConfig(human_speed="iso13855"))  # S_h > 0 with the person still
     kp = keypoints_from_wrist(np.zeros(3), np.zeros(3), np.eye(3) * 1e-6, True)
     toward, away = np.array([0.0, 0.2, 0.0]), np.array([0.0, -0.2, 0.0])
     assert mon.update(_query(0.15), kp, toward, 0.2, in_charge=False).violation
@@ -175,10 +175,12 @@ def test_step_stop_is_faster_than_the_ramp() -> None:
 
 
 def test_ssm_keys_and_violations_off_and_on() -> None:
-    """The same person (seed 0, s1) beside the coexistence baseline and beside it with monitoring."""
+    """The same person (seed 0, s1) beside the coexistence baseline and beside it with monitoring,
+    S_p with ISO 13855's 1.6 m/s (with the tracked speed the baseline's 30 s stay above S_p)."""
     results = {}
     for system in ("coexistence", "coexistence_ssm"):
-        sc = load_scenario(SCENARIOS / f"{system}.yaml", {"seed": 0, "human.subject": "s1", "time_limit": 30.0})
+        sc = load_scenario(SCENARIOS / f"{system}.yaml", {"seed": 0, "human.subject": "s1", "time_limit": 30.0,
+                                                           "ssm.human_speed": "iso13855"})
         results[system] = run_trial(sc)
     for r in results.values():
         for key in ("ssm_violation_time", "ssm_stops", "automated_tcp_speed", "min_separation"):
