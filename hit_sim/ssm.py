@@ -45,7 +45,7 @@ ISO_HUMAN_SPEED = 1.6  # [m/s]
 ISO13855_C_SLOPE = 8.0  # [-]
 ISO13855_C_D0 = 0.014  # [m]
 # The separation query looks this far; farther is reported as it (chosen: S_p at the UR5e's 1 m/s is
-# under 0.4 m with the defaults, and at 1 m of separation the speed law allows 1 m/s).
+# under 0.4 m with 1.6 m/s for the person, and at 1 m of separation the speed law allows 1 m/s).
 SEPARATION_HORIZON = 1.0  # [m]
 # A keypoint whose filter's position std exceeds this is lost (chosen: five times the detector's
 # 1 cm noise; a keypoint hidden for about a second, self-occluded or out of view, passes it).
