@@ -168,6 +168,20 @@ def test_retarget_is_continuous_in_position_velocity_and_acceleration() -> None:
     assert tr.done(tr.end_time) and not tr.done(tr.end_time - 0.01)
 
 
+def test_rebase_holds_where_the_body_is_then_reaches_for_the_old_goal() -> None:
+    traj = Trajectory([0.0, 0.0, 0.0])
+    traj.reach([0.4, 0.0, 0.0], 1.0)
+    traj.hold(0.5)
+    body = np.array([0.1, 0.02, 0.0])  # held back behind the plan
+    traj.rebase(0.6, body, 0.3, 0.8)
+    np.testing.assert_allclose(traj.nominal_position(0.6), body)
+    np.testing.assert_allclose(traj.nominal_position(0.9), body)  # the pause
+    assert traj.end_time == pytest.approx(0.6 + 0.3 + 0.8)
+    np.testing.assert_allclose(traj.end_position, [0.4, 0.0, 0.0], atol=1e-12)  # where the plan was going
+    np.testing.assert_allclose(traj.nominal_position(0.6 + 0.3 + 0.4), (body + [0.4, 0.0, 0.0]) / 2, atol=1e-12)
+    traj.hold(0.2)  # the plan goes on from its new end
+
+
 def test_dwell_corrects_towards_final_position() -> None:
     rng = np.random.default_rng(5)
     start, final = np.array([0.1, 0.45, 0.8]), np.array([0.105, 0.447, 0.8])

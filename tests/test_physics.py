@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from hit_sim.config import PerceptionConfig, Scenario
+from hit_sim.config import HumanConfig, PerceptionConfig, Scenario
 from hit_sim.control.modules import RobotAction, TcpCommand
 from hit_sim.env.cell import CellEnv
 from hit_sim.perception.ft import DEFAULT_CUTOFF_HZ
@@ -522,6 +522,20 @@ def test_robot_human_contact_forces_stay_within_iso_ts_15066_in_a_cooperation_tr
     assert m["protective_stops"] >= 1  # the robot did meet the person
     assert m["max_human_contact_force"] > 0.0
     assert 0.0 < m["max_human_contact_share"] < 1.0  # every region within its own limit
+
+
+@pytest.mark.slow
+def test_a_hand_held_back_by_the_robot_gives_way_instead_of_striking_it() -> None:
+    """Cooperation seed 9 x s2, where the person's forearm pressed against the stopped robot while
+    its target ran 37 cm ahead and then struck the gripper with 209 N: the hand gives way
+    (YIELD_FORCE) and every robot-person contact stays within its region's quasi-static limit."""
+    from hit_sim.trial import Trial
+
+    trial = Trial(Scenario(system="cooperation", seed=9, time_limit=40.0, human=HumanConfig(subject="s2")))
+    m = trial.run().metrics
+    assert trial.human.yields >= 1
+    assert m["protective_stops"] >= 1  # the robot and the person did meet
+    assert 0.0 < m["max_human_contact_share"] < 1.0
 
 
 def _pull_out_of_reach(env: CellEnv, seconds: float) -> float:

@@ -187,7 +187,8 @@ class CellEnv:
         m, d, idx = w.model, w.data, w.index
         t = self.tick * self.dt_tick
         tcp = d.site_xpos[idx.tcp_site].copy()
-        view = RobotView(tcp=tcp, grasp=d.site_xpos[idx.grasp_site].copy(), busy=self._busy)
+        view = RobotView(tcp=tcp, grasp=d.site_xpos[idx.grasp_site].copy(), busy=self._busy,
+                         touch=self.contact.human_force)
         w.human.tick(t, d, view)
         w.human.apply(d, t)
         mujoco.mj_kinematics(m, d)

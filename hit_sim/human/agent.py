@@ -125,6 +125,19 @@ class HumanState:
     gave_up: set[int] = field(default_factory=set)
 
 
+# A hand held back by the robot gives way: when the person presses on the robot with more than
+# YIELD_FORCE while the wrist lags its plan by more than YIELD_LAG, the plan is dropped, the wrist
+# holds where it is for YIELD_PAUSE and then reaches again for where it was going
+# (Trajectory.rebase). Without it the wrist's target ran on up to 0.39 m ahead of a forearm
+# pressed against the stopped robot, and the forearm struck the robot at 1.3 m/s when it slipped
+# free (docs/models.md, "Impacts"). All chosen: 20 N is a firm touch, a seventh of the hand's
+# quasi-static limit; 5 cm twice the lag of an unobstructed reach at 0.8 m/s (the drive's 15 ms
+# servo); 0.3 s a tactile reaction (0.15-0.2 s) and the decision to go on.
+YIELD_FORCE = 20.0  # [N]
+YIELD_LAG = 0.05  # [m]
+YIELD_PAUSE = 0.3  # [s]
+
+
 class HumanAgent:
     """Scripted human for one trial.
 
@@ -169,6 +182,7 @@ class HumanAgent:
         self.tremor = subject.make_tremor(rng)
         self.state = HumanState()
         self.adjustments = [0] * C.NUM_PARTS
+        self.yields = 0  # times the hand gave way to the robot (YIELD_FORCE)
         self.pushes_seen = [0] * C.NUM_PARTS
         self.placed_at = [np.inf] * C.NUM_PARTS  # when each part was last aligned [s]
         self.traj: Trajectory | None = None
@@ -213,6 +227,12 @@ class HumanAgent:
         """Advance the script to time ``t`` [s] (30 Hz)."""
         self.robot.see(t, view)
         self._t, self._data = t, data
+        if self.traj is not None and not self.coupling.engaged and view.touch > YIELD_FORCE:
+            wrist = data.xpos[self.body.hand_body].copy()
+            if float(np.linalg.norm(self.traj.position(t) - wrist)) > YIELD_LAG:  # held back: give way
+                self.traj.rebase(t, wrist, YIELD_PAUSE,
+                                 self.subject.reach_time(float(np.linalg.norm(self.traj.end_position - wrist))))
+                self.yields += 1
         if self._script is not None and not self.state.done:
             try:
                 next(self._script)

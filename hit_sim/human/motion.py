@@ -618,6 +618,19 @@ class Trajectory:
         self._ends.append(seg.t_end)
         return seg
 
+    def rebase(self, t: float, position: ArrayLike, pause: float, duration: float) -> None:
+        """A blocked hand gives way at time ``t`` [s]: the plan after ``t`` is dropped, the wrist
+        holds at ``position`` [m] (where the body is) for ``pause`` [s], then reaches in
+        ``duration`` [s] for where the plan was going."""
+        goal = self.end_position.copy()
+        t0 = max(float(t), self._t_origin)
+        self._cut(t0)
+        seg = Hold(t0, pause, _vec3(position, "position"))
+        self._segments.append(seg)
+        self._starts.append(seg.t0)
+        self._ends.append(seg.t_end)
+        self.reach(goal, duration)
+
     def prune(self, before: float) -> None:
         """Forget segments that ended before time ``before`` [s] (long trials)."""
         keep = 0

@@ -20,6 +20,7 @@ class RobotView:
     tcp: np.ndarray  # (3,) [m]
     grasp: np.ndarray  # (3,) gripper handle [m]
     busy: bool  # the robot is moving or pushing on its own
+    touch: float = 0.0  # [N] the largest robot-person contact force over the last tick
 
 
 class RobotWatcher:
