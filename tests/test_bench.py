@@ -46,8 +46,8 @@ def test_targets_and_report_name_what_is_missed() -> None:
     assert t["hit_realtime_30x"] == {"value": 20.0, "met": False}
     assert t["hit_wall_le_2x_physics"] == {"value": 3.0, "met": False}
     assert t["sweep_speedup_1_to_2"]["met"] is True
-    # 150 trials x 85 s at 20x on 1.9 workers: 335 s, over the 5 minutes.
-    assert abs(t["ablation_under_5_min_estimate"]["value_s"] - 150 * 85.0 / 20.0 / 1.9) < 1e-6
+    # 150 trials x 81.3 s at 20x on 1.9 workers: 321 s, over the 5 minutes.
+    assert abs(t["ablation_under_5_min_estimate"]["value_s"] - 150 * 81.3 / 20.0 / 1.9) < 1e-6
     assert t["ablation_under_5_min_estimate"]["met"] is False
     text = bench.format_report(report)
     assert "target hit_realtime_30x: MISSED (20.00)" in text
