@@ -553,6 +553,10 @@ class Trajectory:
                 f"segment starts at {segment.start_position.tolist()} but the plan ends at "
                 f"{self.end_position.tolist()}"
             )
+        return self._push(segment)
+
+    def _push(self, segment: Segment) -> Segment:
+        """Add ``segment`` at the end of the plan, unchecked (the callers make it join)."""
         self._segments.append(segment)
         self._starts.append(segment.t0)
         self._ends.append(segment.t_end)
@@ -612,11 +616,7 @@ class Trajectory:
                 break
             duration *= 1.2
             seg = Reach(t_switch, duration, state.position, goal_v, bow_v, state.velocity, state.acceleration)
-        # Joins with the cut plan by construction (same state at t_switch).
-        self._segments.append(seg)
-        self._starts.append(seg.t0)
-        self._ends.append(seg.t_end)
-        return seg
+        return self._push(seg)  # joins with the cut plan by construction (same state at t_switch)
 
     def rebase(self, t: float, position: ArrayLike, pause: float, duration: float) -> None:
         """A blocked hand gives way at time ``t`` [s]: the plan after ``t`` is dropped, the wrist
@@ -625,10 +625,7 @@ class Trajectory:
         goal = self.end_position.copy()
         t0 = max(float(t), self._t_origin)
         self._cut(t0)
-        seg = Hold(t0, pause, _vec3(position, "position"))
-        self._segments.append(seg)
-        self._starts.append(seg.t0)
-        self._ends.append(seg.t_end)
+        self._push(Hold(t0, pause, _vec3(position, "position")))  # where the body is, not the plan
         self.reach(goal, duration)
 
     def prune(self, before: float) -> None:
