@@ -54,6 +54,14 @@ from hit_sim.human.posture import Skeleton, left_arm_in_trunk, mat_to_quat
 
 # Contacts that carry the push through a few-gram part must be stiff (chosen): impedance close to 1.
 STIFF_SOLIMP = [0.99, 0.9999, 0.0005, 0.5, 2]
+# Geom priority of the parts' and sockets' stiff geoms (chosen). MuJoCo takes every contact parameter
+# (condim, friction, solref, solimp) from the geom of higher priority, so a part's contact with the robot,
+# the table or the person is as stiff as the part; between two of these geoms (a part in its socket, two
+# parts) the priorities are equal and MuJoCo combines them as usual (friction the larger, solref and
+# solimp the average of equal values). Priority replaces the per-geom solmix that MuJoCo 4.1 removed;
+# with it the part's sliding friction (0.8) also holds against the fingers, the floor and the person
+# (under solmix the larger coefficient, 1.0, held there). docs/models.md, "Contact parameters".
+PART_PRIORITY = 1
 
 # A contact sensor's intprm: data = force (bit 1 of mjtConDataField), reduce = netforce (3), one
 # value: the net contact force [N] of all matching contacts (MuJoCo's "contact" sensor; a subtree as
@@ -388,14 +396,14 @@ def build_spec(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
         seal.add_geom(name=C.SEAL_GEOMS[i], type=mujoco.mjtGeom.mjGEOM_BOX,
                       size=[fx / 2 + margin, fy / 2 + margin, travel / 2], contype=SEAL_BITS, conaffinity=0,
                       group=3, rgba=[0.2, 0.8, 0.2, 0.2], solref=[0.004, 1.0], solimp=STIFF_SOLIMP,
-                      mass=SEAL_MASS)
+                      priority=PART_PRIORITY, mass=SEAL_MASS)
         lock = spec.add_equality(name=C.SEAL_LOCKS[i], type=mujoco.mjtEq.mjEQ_JOINT, name1=C.SEAL_JOINTS[i],
                                  active=True, solref=[0.004, 1.0], solimp=STIFF_SOLIMP)
         lock.data[:5] = [0, 0, 0, 0, 0]  # the slide's position held at 0: the seal closed
         fem.add_geom(name=C.SEAT_GEOMS[i], type=mujoco.mjtGeom.mjGEOM_BOX,
                      size=[fx / 2, fy / 2, seated_z / 2], pos=[0, 0, seated_z / 2],
                      contype=SEAL_BITS, conaffinity=0, group=3, rgba=[0.8, 0.2, 0.2, 0.2],
-                     solref=[0.004, 1.0], solimp=STIFF_SOLIMP)
+                     solref=[0.004, 1.0], solimp=STIFF_SOLIMP, priority=PART_PRIORITY)
         # Socket walls, compiled colliding with the males: they guide the plug home. Their top
         # lead_in stops short of the rim: the mouth's chamfer, where an aligned plug tip rests
         # (a placed part within the chamfer's capture touches no wall).
@@ -409,7 +417,8 @@ def build_spec(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
             pos[2] -= lead_in / 2
             fem.add_geom(name=C.CAVITY_GEOM_PREFIXES[i] + box.name, type=mujoco.mjtGeom.mjGEOM_BOX,
                          size=half, pos=pos, contype=SEAL_BITS, conaffinity=0, group=3,
-                         rgba=[0.5, 0.5, 0.9, 0.2], solref=[0.004, 1.0], solimp=STIFF_SOLIMP)
+                         rgba=[0.5, 0.5, 0.9, 0.2], solref=[0.004, 1.0], solimp=STIFF_SOLIMP,
+                         priority=PART_PRIORITY)
         fem.add_site(name=f"female_{i + 1}_axis", pos=[0, 0, fz], size=[0.002, 0, 0], group=4)
 
     colors = ([0.85, 0.2, 0.2, 1], [0.2, 0.65, 0.25, 1], [0.2, 0.35, 0.85, 1], [0.9, 0.6, 0.1, 1])
@@ -426,7 +435,7 @@ def build_spec(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
                 g.friction = [0.8, 0.005, 0.0001]
                 g.solimp = STIFF_SOLIMP
                 g.solref = [0.004, 1.0]
-                g.solmix = 100.0  # the part's stiff contact parameters win over the robot's
+                g.priority = PART_PRIORITY  # the part's stiff contact parameters win over the robot's
         male.add_site(name=f"male_{i + 1}_top", pos=[0, 0, geo.male_height], size=[0.002, 0, 0], group=4)
         # Inertia from the collision boxes at the part's total mass.
         total_volume = sum(float(np.prod(2 * b.half_size)) for b in male_boxes)
