@@ -409,12 +409,11 @@ def bench_ssm(repeats: int = 3, time_limit: float = 60.0, seed: int = 0) -> dict
 
 def run_all(quick: bool = False, progress: Callable[[str], None] | None = None) -> dict[str, Any]:
     say = progress or (lambda _msg: None)
-    report: dict[str, Any] = {"machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0]}}
-    import mujoco
-
     from hit_sim import __version__
+    from hit_sim.versions import machine, result_versions
 
-    report["machine"].update({"mujoco": mujoco.__version__, "hit_sim": __version__})
+    report: dict[str, Any] = {"machine": {"cpus": os.cpu_count(), "cpu": machine(), "hit_sim": __version__,
+                                          **result_versions()}}
     say("physics")
     report["physics"] = bench_physics(repeats=3 if quick else 5)
     say("trials")

@@ -157,17 +157,14 @@ def _progress_bar(total_s: float) -> tuple[Callable[[float], None] | None, Calla
 
 
 def _versions(argv: Sequence[str], started: datetime, wall_s: float) -> dict[str, Any]:
-    import mujoco
-    import numpy
-
     from hit_sim import __version__
+    from hit_sim.versions import machine, result_versions
 
     return {
         "hit_sim": __version__,
-        "mujoco": mujoco.__version__,
-        "numpy": numpy.__version__,
-        "python": platform.python_version(),
+        **result_versions(),
         "platform": platform.platform(),
+        "machine": machine(),
         "command": [Path(sys.executable).name, "-m", "hit_sim.run", *argv],
         "started_utc": started.isoformat(timespec="seconds"),
         "wall_time_s": round(wall_s, 3),

@@ -29,7 +29,7 @@ BAD_INPUTS: dict[str, tuple[str | None, list[str], str]] = {
     "wrong type": ("seed: true\n", [], r"bad.yaml: seed: wrong type \(got true; expected an integer\)"),
     "negative time": ("time_limit: -5\n", [],
                       r"bad.yaml: time_limit: out of range \(got -5.0; expected 0.1 <= value <= 3600.0\)"),
-    "missing file": (None, [], r"bad.yaml: file not found \(got .*bad.yaml; expected an existing scenario YAML file\)"),
+    "missing file": (None, [], r"bad.yaml: file not found \(got .*bad.yaml; expected an existing scenario YAML file, or a shipped name: ablation, .*\)"),
     "malformed yaml": ("control: {push_force: 3\n", [], r"bad.yaml: line \d+, column \d+: malformed YAML: "),
     "object tag": ("name: !!python/object/new:os.system ['touch /tmp/hit_sim_pwned']\n", [],
                    r"bad.yaml: line 1, column 7: YAML tag not allowed \(got !!python/object/new:os.system; "),
@@ -114,7 +114,13 @@ def test_run_writes_folder(tmp_path: Path, fake_trial: list[Any], capsys: pytest
     resolved = load_scenario(out / "scenario.resolved.yaml")
     assert resolved == fake_trial[0] and resolved.seed == 4 and resolved.human.subject == "s2"
     version = json.loads((out / "version.json").read_text())
-    assert version["command"][-2:] == ["--set", "human.subject=s2"] and "mujoco" in version
+    assert version["command"][-2:] == ["--set", "human.subject=s2"]
+    from importlib import metadata
+
+    from hit_sim.versions import RESULT_PACKAGES
+    assert {name: version[name] for name in ("mujoco", "numba", "mink", "daqp")} == {
+        name: metadata.version(name) for name in ("mujoco", "numba", "mink", "daqp")}
+    assert set(RESULT_PACKAGES) | {"python", "machine", "hit_sim"} <= version.keys()
     assert "wrote" in capsys.readouterr().out
     assert [p.name for p in tmp_path.iterdir()] == ["run1"]  # no temp folder left behind
 
