@@ -11,8 +11,22 @@ from pathlib import Path
 
 # --- Paths -------------------------------------------------------------------
 PACKAGE_ROOT = Path(__file__).resolve().parent
-REPO_ROOT = PACKAGE_ROOT.parent
-ASSETS_DIR = REPO_ROOT / "assets"
+
+
+def _data_root() -> Path:
+    """Where the robot's and connectors' assets and the shipped scenarios are read from.
+
+    A built wheel carries them as package data in ``hit_sim/_data/`` (``setup.py`` copies them there
+    from the repository's top-level ``assets/`` and ``scenarios/``, their editable home); a source
+    checkout and an editable install read those top-level folders themselves.
+    """
+    packaged = PACKAGE_ROOT / "_data"
+    return packaged if packaged.is_dir() else PACKAGE_ROOT.parent
+
+
+DATA_ROOT = _data_root()
+ASSETS_DIR = DATA_ROOT / "assets"
+SCENARIOS_DIR = DATA_ROOT / "scenarios"  # the shipped scenario and sweep files, found by name
 ROBOT_DIR = ASSETS_DIR / "ur5e_handE"
 ROBOT_XML = ROBOT_DIR / "ur5e_handE.xml"
 ROBOT_SCENE_XML = ROBOT_DIR / "scene.xml"

@@ -65,7 +65,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog="python -m hit_sim.run",
         description="Run one hit_sim trial and write metrics, trace, figures and optionally a video.",
     )
-    parser.add_argument("scenario", help="scenario YAML file (see scenarios/reference.yaml)")
+    parser.add_argument("scenario", help="scenario YAML file, or a shipped name such as hit or cooperation "
+                        "(see scenarios/reference.yaml)")
     parser.add_argument("--out", type=Path, default=None,
                         help="output folder (default: runs/<name>-<timestamp>-seed<N>/)")
     parser.add_argument("--seed", type=int, default=None, help="trial seed (overrides the file)")

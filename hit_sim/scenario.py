@@ -11,6 +11,10 @@ Typing rules: ``bool`` is not a number; an ``int`` is accepted for a
 ``float``; YAML lists become tuples (nested ones too); floats must be finite.
 A file may start with ``base: other.yaml`` (relative to the file) to inherit
 from another scenario; mappings merge key by key, everything else replaces.
+Wherever a scenario or sweep file is named (the command lines, ``base:``, the
+Gymnasium and dm_env faces), a shipped file may be named instead: ``hit`` or
+``hit.yaml`` is ``scenarios/hit.yaml`` unless a file of that name exists there
+(:func:`find_file`).
 
 Command line: ``python -m hit_sim.scenario --reference`` prints the commented
 reference scenario (committed as ``scenarios/reference.yaml``);
@@ -36,13 +40,14 @@ import yaml
 
 from hit_sim import config
 from hit_sim.config import Scenario
-from hit_sim.constants import CAMERAS, NUM_PARTS
+from hit_sim.constants import CAMERAS, NUM_PARTS, SCENARIOS_DIR
 from hit_sim.errors import ConfigError
 from hit_sim.registry import LOW_TRACKERS, SUBJECTS, SYSTEMS, Registry, import_object
 
 __all__ = [
     "apply_overrides",
     "dump_scenario",
+    "find_file",
     "load_scenario",
     "load_yaml",
     "parse_override",
@@ -50,6 +55,7 @@ __all__ = [
     "scenario_from_dict",
     "scenario_to_dict",
     "set_dotted",
+    "shipped_names",
 ]
 
 # Keys whose string value must name a registry entry (or be an import path).
@@ -119,6 +125,36 @@ def _yaml_error_line(source: str, exc: yaml.YAMLError) -> str:
     return f"{source}: {where}malformed YAML: {detail}"
 
 
+def shipped_names() -> list[str]:
+    """The names of the scenario and sweep files that ship with hit_sim (``hit``, ``ablation``, ...)."""
+    return sorted(p.stem for p in SCENARIOS_DIR.glob("*.yaml"))
+
+
+def find_file(ref: str | Path, folder: Path | None = None) -> Path:
+    """The file a scenario or sweep reference names: a path (relative to ``folder``, else the working
+    directory) where that file exists, else for a bare name (``hit`` or ``hit.yaml``) that name's
+    ``.yaml`` file there, else the shipped file of that name.
+
+    A file beside the referring one wins over a shipped file of the same name; a reference with a
+    folder in it is only ever that path. One that names nothing comes back as the path it names, for
+    the caller's "file not found".
+    """
+    p = Path(ref)
+    candidate = p if folder is None or p.is_absolute() else folder / p
+    if candidate.is_file() or p.parent != Path("."):
+        return candidate
+    name = p.name if p.suffix == ".yaml" else f"{p.name}.yaml"
+    for found in (candidate.with_name(name), SCENARIOS_DIR / name):
+        if found.is_file():
+            return found
+    return candidate
+
+
+def _not_found(p: Path, what: str) -> str:
+    return (f"{p}: file not found (got {p}; expected an existing {what} YAML file, or a shipped name: "
+            f"{', '.join(shipped_names())})")
+
+
 def load_yaml(path: str | Path, what: str = "scenario") -> Any:
     """Read one YAML document with the strict safe loader.
 
@@ -129,9 +165,7 @@ def load_yaml(path: str | Path, what: str = "scenario") -> Any:
     try:
         text = p.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise ConfigError(
-            f"{p}: file not found (got {p}; expected an existing {what} YAML file)"
-        ) from None
+        raise ConfigError(_not_found(p, what)) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError(f"{p}: cannot read {what} file ({type(exc).__name__}: {exc})") from None
     return parse_yaml(text, str(p))
@@ -500,7 +534,7 @@ def load_scenario_data(path: str | Path, _chain: tuple[Path, ...] = ()) -> dict[
     comments only) is refused: a truncated file must not run the defaults; ``{}``
     asks for them. A ``base:`` chain may be at most ``MAX_BASE_CHAIN`` files long.
     """
-    p = Path(path)
+    p = find_file(path)
     source = str(p)
     if len(_chain) >= MAX_BASE_CHAIN:
         raise ConfigError(f"{_chain[0]}: base: inheritance chain too long (got more than {MAX_BASE_CHAIN} files; "
@@ -519,9 +553,10 @@ def load_scenario_data(path: str | Path, _chain: tuple[Path, ...] = ()) -> dict[
     if base_ref is not None:
         if not isinstance(base_ref, str) or not base_ref:
             raise _error(source, "base", "wrong type", base_ref, "a path to another scenario file")
-        base_path = (p.parent / base_ref) if not Path(base_ref).is_absolute() else Path(base_ref)
+        base_path = find_file(base_ref, p.parent)
         if not base_path.is_file():
-            raise _error(source, "base", "file not found", base_ref, f"a scenario file relative to {p.parent}")
+            raise _error(source, "base", "file not found", base_ref,
+                         f"a scenario file relative to {p.parent}, or a shipped name: {', '.join(shipped_names())}")
         data = _merge(load_scenario_data(base_path, (*_chain, resolved)), data)
     if not own_name:
         data["name"] = p.stem

@@ -153,7 +153,13 @@ def sweep_from_dict(data: Any, source: str = "<dict>", folder: Path = Path("."))
     """
     import difflib
 
-    from hit_sim.scenario import load_scenario_data, scenario_from_dict, scenario_to_dict
+    from hit_sim.scenario import (
+        find_file,
+        load_scenario_data,
+        scenario_from_dict,
+        scenario_to_dict,
+        shipped_names,
+    )
 
     if not isinstance(data, Mapping):
         raise _err(source, "(top level)", "wrong type", data, "a mapping with base, grid, list, seeds")
@@ -165,9 +171,10 @@ def sweep_from_dict(data: Any, source: str = "<dict>", folder: Path = Path("."))
 
     base_value = data.get("base")
     if isinstance(base_value, str):
-        base_path = folder / base_value
+        base_path = find_file(base_value, folder)
         if not base_path.is_file():
-            raise _err(source, "base", "file not found", base_value, f"a scenario file relative to {folder}")
+            raise _err(source, "base", "file not found", base_value,
+                       f"a scenario file relative to {folder}, or a shipped name: {', '.join(shipped_names())}")
         base_raw = load_scenario_data(base_path)
         base_source = str(base_path)
     elif isinstance(base_value, Mapping):
@@ -176,9 +183,10 @@ def sweep_from_dict(data: Any, source: str = "<dict>", folder: Path = Path("."))
             from hit_sim.scenario import _merge
 
             ref = base_raw.pop("base")
-            if not isinstance(ref, str) or not (folder / ref).is_file():
-                raise _err(source, "base.base", "file not found", ref, f"a scenario file relative to {folder}")
-            base_raw = _merge(load_scenario_data(folder / ref), base_raw)
+            if not isinstance(ref, str) or not find_file(ref, folder).is_file():
+                raise _err(source, "base.base", "file not found", ref,
+                           f"a scenario file relative to {folder}, or a shipped name: {', '.join(shipped_names())}")
+            base_raw = _merge(load_scenario_data(find_file(ref, folder)), base_raw)
         base_source = f"{source}: base"
     elif base_value is None:
         raise _err(source, "base", "missing", None, "a scenario file path or an inline scenario mapping")
@@ -217,9 +225,9 @@ def sweep_from_dict(data: Any, source: str = "<dict>", folder: Path = Path("."))
 
 def load_sweep(path: str | Path) -> SweepSpec:
     """Read and validate a sweep file (see the module docstring)."""
-    from hit_sim.scenario import load_yaml
+    from hit_sim.scenario import find_file, load_yaml
 
-    p = Path(path)
+    p = find_file(path)
     return sweep_from_dict(load_yaml(p, what="sweep"), str(p), p.parent)
 
 
@@ -570,7 +578,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser = _OneLineParser(prog="python -m hit_sim.sweep",
                             description="Run a sweep of hit_sim trials and write results.csv and the Table I summary.")
-    parser.add_argument("sweep", help="sweep YAML file (see scenarios/ablation.yaml)")
+    parser.add_argument("sweep", help="sweep YAML file, or a shipped name such as ablation (see scenarios/ablation.yaml)")
     parser.add_argument("--out", type=Path, default=None, help="output folder (default runs/<name>-<timestamp>/)")
     parser.add_argument("--workers", type=int, default=None,
                         help="worker processes (default: all CPUs; 0 = run in this process); with ray, trials in flight")

@@ -179,7 +179,7 @@ def _write(tmp_path: Path, text: str, name: str = "s.yaml") -> Path:
 
 def test_file_errors(tmp_path: Path) -> None:
     missing = tmp_path / "nope.yaml"
-    with pytest.raises(ConfigError, match=r"nope.yaml: file not found \(got .*nope.yaml; expected an existing scenario YAML file\)$"):
+    with pytest.raises(ConfigError, match=r"nope.yaml: file not found \(got .*nope.yaml; expected an existing scenario YAML file, or a shipped name: ablation, .*\)$"):
         load_scenario(missing)
     p = _write(tmp_path, "seed: [1, 2\nname: x\n")
     with pytest.raises(ConfigError, match=r"s.yaml: line \d+, column \d+: malformed YAML: "):
@@ -273,3 +273,30 @@ def test_a_section_override_merges_like_base(tmp_path: Path) -> None:
         load_scenario(child, ["control=null"])
     with pytest.raises(ConfigError, match=r"^--set: control.apf_gainn: unknown key"):
         load_scenario(child, ["control={apf_gainn: 0.1}"])
+
+
+def test_a_shipped_file_is_found_by_name(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from hit_sim.constants import SCENARIOS_DIR
+    from hit_sim.sweep import load_sweep
+
+    assert SCENARIOS_DIR == SCENARIOS  # a source checkout reads its own scenarios/
+    monkeypatch.chdir(tmp_path)
+    shipped = load_scenario(SCENARIOS / "cooperation.yaml")
+    assert load_scenario("cooperation") == shipped and load_scenario("cooperation.yaml") == shipped
+    assert load_sweep("ablation").name == "ablation"
+    # A user's file in another folder inherits a shipped scenario by its name.
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "pushy.yaml").write_text("base: cooperation.yaml\ncontrol:\n  push_force: 40\n")
+    mine = load_scenario(tmp_path / "mine" / "pushy.yaml")
+    assert mine.system == "cooperation" and mine.control.push_force == 40 and mine.name == "pushy"
+    # A file of that name beside the referring file (or in the working directory) wins.
+    (tmp_path / "mine" / "cooperation.yaml").write_text("system: coexistence\n")
+    assert load_scenario(tmp_path / "mine" / "pushy.yaml").system == "coexistence"
+    (tmp_path / "cooperation.yaml").write_text("system: hit\n")
+    assert load_scenario("cooperation").system == "hit"
+    # A path with a folder in it is only ever that path; an unknown name lists the shipped ones.
+    with pytest.raises(ConfigError, match=r"^sub/hit.yaml: file not found"):
+        load_scenario("sub/hit.yaml")
+    with pytest.raises(ConfigError, match=r"^nope: file not found \(got nope; expected an existing scenario YAML "
+                                          r"file, or a shipped name: ablation, ablation_ssm, coexistence, .*hit_ssm"):
+        load_scenario("nope")
