@@ -33,7 +33,7 @@ import re
 import sys
 import time
 from collections.abc import Callable, Sequence
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -216,7 +216,7 @@ def run_scenario(
     staged = StagedFolder(out, is_run_folder)
     tmp = staged.open()
     try:
-        started = datetime.now(timezone.utc)
+        started = datetime.now(UTC)
         t0 = time.perf_counter()
         result = run_trial(scenario, progress=progress)
         atomic_write_json(tmp / "metrics.json", result.metrics)

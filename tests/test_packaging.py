@@ -73,3 +73,13 @@ def test_wheel_runs_a_trial_outside_the_clone(tmp_path: Path) -> None:
                             "--set", "output.figures=false"], cwd=work, env=env, capture_output=True, text=True,
                            timeout=600)
     assert named.returncode == 0, named.stderr
+
+
+def test_ci_runs_the_readmes_test_command_verbatim() -> None:
+    readme = (REPO / "README.md").read_text(encoding="utf-8")
+    quickstart = readme.split("## Quickstart", 1)[1].split("```bash\n", 1)[1].split("```", 1)[0]
+    run_main, run_tests = quickstart.strip().splitlines()  # exactly two commands
+    assert "hit_sim.run default" in run_main and "python -m venv .venv" in run_main
+    assert "pip check" in run_tests and run_tests.endswith("python -m pytest -q")
+    ci = (REPO / ".ci" / "run").read_text(encoding="utf-8").splitlines()
+    assert run_tests in ci and ci[ci.index(run_tests) - 1] == "rm -rf .venv"  # a fresh environment
