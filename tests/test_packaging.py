@@ -32,6 +32,8 @@ def _copy_source(dst: Path) -> None:
 
 @pytest.mark.slow
 def test_wheel_runs_a_trial_outside_the_clone(tmp_path: Path) -> None:
+    pytest.importorskip("pip", reason="builds and installs the wheel with this environment's pip (the README's "
+                                      "python -m venv has it; a uv-made environment may not)")
     src, dist, venv, work = (tmp_path / n for n in ("src", "dist", "venv", "work"))
     for folder in (src, work):
         folder.mkdir()
