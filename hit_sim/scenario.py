@@ -150,6 +150,11 @@ def find_file(ref: str | Path, folder: Path | None = None) -> Path:
     return candidate
 
 
+def relative_or_shipped(folder: Path) -> str:
+    """What a ``base:`` reference in ``folder`` may name, for an error's "expected" part."""
+    return f"a scenario file relative to {folder}, or a shipped name: {', '.join(shipped_names())}"
+
+
 def _not_found(p: Path, what: str) -> str:
     return (f"{p}: file not found (got {p}; expected an existing {what} YAML file, or a shipped name: "
             f"{', '.join(shipped_names())})")
@@ -555,8 +560,7 @@ def load_scenario_data(path: str | Path, _chain: tuple[Path, ...] = ()) -> dict[
             raise _error(source, "base", "wrong type", base_ref, "a path to another scenario file")
         base_path = find_file(base_ref, p.parent)
         if not base_path.is_file():
-            raise _error(source, "base", "file not found", base_ref,
-                         f"a scenario file relative to {p.parent}, or a shipped name: {', '.join(shipped_names())}")
+            raise _error(source, "base", "file not found", base_ref, relative_or_shipped(p.parent))
         data = _merge(load_scenario_data(base_path, (*_chain, resolved)), data)
     if not own_name:
         data["name"] = p.stem

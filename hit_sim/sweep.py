@@ -156,9 +156,9 @@ def sweep_from_dict(data: Any, source: str = "<dict>", folder: Path = Path("."))
     from hit_sim.scenario import (
         find_file,
         load_scenario_data,
+        relative_or_shipped,
         scenario_from_dict,
         scenario_to_dict,
-        shipped_names,
     )
 
     if not isinstance(data, Mapping):
@@ -173,8 +173,7 @@ def sweep_from_dict(data: Any, source: str = "<dict>", folder: Path = Path("."))
     if isinstance(base_value, str):
         base_path = find_file(base_value, folder)
         if not base_path.is_file():
-            raise _err(source, "base", "file not found", base_value,
-                       f"a scenario file relative to {folder}, or a shipped name: {', '.join(shipped_names())}")
+            raise _err(source, "base", "file not found", base_value, relative_or_shipped(folder))
         base_raw = load_scenario_data(base_path)
         base_source = str(base_path)
     elif isinstance(base_value, Mapping):
@@ -183,10 +182,10 @@ def sweep_from_dict(data: Any, source: str = "<dict>", folder: Path = Path("."))
             from hit_sim.scenario import _merge
 
             ref = base_raw.pop("base")
-            if not isinstance(ref, str) or not find_file(ref, folder).is_file():
-                raise _err(source, "base.base", "file not found", ref,
-                           f"a scenario file relative to {folder}, or a shipped name: {', '.join(shipped_names())}")
-            base_raw = _merge(load_scenario_data(find_file(ref, folder)), base_raw)
+            ref_path = find_file(ref, folder) if isinstance(ref, str) else None
+            if ref_path is None or not ref_path.is_file():
+                raise _err(source, "base.base", "file not found", ref, relative_or_shipped(folder))
+            base_raw = _merge(load_scenario_data(ref_path), base_raw)
         base_source = f"{source}: base"
     elif base_value is None:
         raise _err(source, "base", "missing", None, "a scenario file path or an inline scenario mapping")
