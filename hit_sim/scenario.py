@@ -150,14 +150,17 @@ def find_file(ref: str | Path, folder: Path | None = None) -> Path:
     return candidate
 
 
+def _or_shipped() -> str:
+    return f"or a shipped name: {', '.join(shipped_names())}"
+
+
 def relative_or_shipped(folder: Path) -> str:
     """What a ``base:`` reference in ``folder`` may name, for an error's "expected" part."""
-    return f"a scenario file relative to {folder}, or a shipped name: {', '.join(shipped_names())}"
+    return f"a scenario file relative to {folder}, {_or_shipped()}"
 
 
 def _not_found(p: Path, what: str) -> str:
-    return (f"{p}: file not found (got {p}; expected an existing {what} YAML file, or a shipped name: "
-            f"{', '.join(shipped_names())})")
+    return f"{p}: file not found (got {p}; expected an existing {what} YAML file, {_or_shipped()})"
 
 
 def load_yaml(path: str | Path, what: str = "scenario") -> Any:

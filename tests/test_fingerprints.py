@@ -57,8 +57,7 @@ def metric_differences(stored: dict[str, Any], now: dict[str, Any], rel: float, 
     out = []
     for key in sorted(stored.keys() | now.keys()):
         a, b = stored.get(key), now.get(key)
-        floats = isinstance(a, float) and isinstance(b, float) and not isinstance(a, bool)
-        if floats and math.isfinite(a) and math.isfinite(b):
+        if isinstance(a, float) and isinstance(b, float) and math.isfinite(a) and math.isfinite(b):
             ok = abs(a - b) <= abs_ + rel * abs(a)
         else:
             ok = a == b
