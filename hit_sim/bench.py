@@ -216,7 +216,10 @@ def _without_part_mechanisms(spec: Any) -> None:
 
 def bench_fidelity(time_limit: float = 60.0, seed: int = 0,
                    systems: Sequence[str] = ("hit", "coexistence", "cooperation")) -> dict[str, Any]:
-    """What the physical-fidelity work of issue 15 costs a HIT trial, and actuator saturation.
+    """What the physical models cost a HIT trial, and actuator saturation.
+
+    The models: docs/models.md, "Forces, sensing and commands" (the parts': docs/models.md,
+    "Connectors and insertion").
 
     * ``contact_forces``: the HIT trial's wall time with the contact-force gating (single steps
       whenever a robot geom is near a part or the human) over its wall time without it;
@@ -382,7 +385,8 @@ def bench_sweep(trials: int = 18, time_limit: float = 20.0, repeats: int = 2) ->
 
 
 def bench_ssm(repeats: int = 3, time_limit: float = 60.0, seed: int = 0) -> dict[str, Any]:
-    """The cost of speed and separation monitoring (issue 18): ``hit`` against ``hit_ssm`` on the same seed.
+    """The cost of speed and separation monitoring (docs/ssm.md, "Cost"): ``hit`` against ``hit_ssm``
+    on the same seed.
 
     The monitor runs in every trial (its S_p and violation metrics are every system's); its own
     time is the timer's ``ssm`` part (the separation query, the Jacobians, S_p). Reported: that
@@ -480,7 +484,7 @@ def format_report(r: dict[str, Any]) -> str:
                      f"wall/own physics {ro['median']:.2f}; time: {share}")
     ss = r.get("ssm")
     if ss:
-        lines.append(f"speed and separation monitoring (issue 18): {100 * ss['ssm_share']['hit_ssm']['median']:.1f}% "
+        lines.append(f"speed and separation monitoring: {100 * ss['ssm_share']['hit_ssm']['median']:.1f}% "
                      f"of a hit_ssm trial's wall time ({100 * ss['ssm_share']['hit']['median']:.1f}% of hit's, "
                      f"which evaluates S_p too); wall hit_ssm / hit "
                      f"{ss['wall_ratio_hit_ssm_over_hit']['median']:.2f} on the same seed")
@@ -492,7 +496,7 @@ def format_report(r: dict[str, Any]) -> str:
     if fi:
         cost = ", ".join(f"{k} {100 * v:.1f}%" for k, v in fi["cost_share_of_hit_trial"].items())
         sat = ", ".join(f"{k} {v}" for k, v in fi["saturated_steps"].items())
-        lines.append(f"physical fidelity (issue 15): cost on a HIT trial {cost} (total "
+        lines.append(f"physical fidelity: cost on a HIT trial {cost} (total "
                      f"{100 * fi['total_cost']:.1f}%); saturated actuator steps per trial: {sat}")
     tr = r["trackers"]
     lines.append(f"tracker updates: low {tr['low_update_ms']:.3f} ms, high {tr['high_update_ms']:.3f} ms (median)")

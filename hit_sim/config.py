@@ -156,7 +156,7 @@ class ControlConfig:
 
 @dataclass(frozen=True)
 class InsertionConfig:
-    """Tolerances of the insertion model (``hit_sim.insertion``; DESIGN.md, "Insertion and failure")."""
+    """Tolerances of the insertion model (``hit_sim.insertion``; docs/models.md, "Connectors and insertion")."""
 
     insertion_force: float = _f(8.0, "the seal gives way above this push force on the part [N] (chosen)", 0.1, 100.0)
     capture_tolerance: float = _f(0.0015, "a part is seated within this lateral offset from its socket axis [m] "

@@ -1,7 +1,8 @@
 """MJCF names and physical constants shared across hit_sim, with their sources.
 
 Every string that names an element of the MuJoCo model lives here, so that
-code never scatters literals (DESIGN.md, "Contracts").
+code never scatters literals (docs/models.md, "Robot"). The names are public: users' scripts,
+the tests and outside evaluation scripts use them, so they are extended, never renamed.
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ ROBOT_XML = ROBOT_DIR / "ur5e_handE.xml"
 ROBOT_SCENE_XML = ROBOT_DIR / "scene.xml"
 CONNECTOR_DIR = ASSETS_DIR / "connectors"
 
-# --- Robot names (DESIGN.md contracts) ---------------------------------------
+# --- Robot names (public, see the module docstring) --------------------------
 ARM_JOINTS: tuple[str, ...] = (
     "shoulder_pan_joint",
     "shoulder_lift_joint",
@@ -71,8 +72,9 @@ HUMAN_DRIVE_PREFIX = "human_arm_drive_"  # + x, y, z, rx, ry, rz: the force-boun
 HUMAN_TARGET_SITE = "human_wrist_target"  # the mocap target's site, the drive's reference
 HUMAN_WRIST_SITE = "human_wrist_site"
 HUMAN_GRIP_SITE = "human_grip"  # the front of the fingers, where the hand holds a part or the gripper
-# The rest of the person (hit_sim.human.anthropometry; issue 18): a standing upper body whose parts
-# are dynamic bodies, each driven by force-bounded servos toward a mocap target the script poses.
+# The rest of the person (hit_sim.human.anthropometry; docs/models.md, "The person"): a standing upper
+# body whose parts are dynamic bodies, each driven by force-bounded servos toward a mocap target the
+# script poses.
 HUMAN_TORSO_BODY = "human_torso"  # trunk, head and the resting left arm; origin at the right hip
 HUMAN_TORSO_TARGET = "human_torso_target"  # its mocap target (the trunk's lean)
 HUMAN_UPPER_ARM_BODY = "human_upper_arm"  # right upper arm; origin at the right shoulder, +x to the elbow
@@ -255,6 +257,7 @@ HUMAN_CONTACT_LIMITS: tuple[float, ...] = (  # HUMAN_GEOMS order
     ISO_TS_15066_CHEST_FORCE, ISO_TS_15066_ABDOMEN_FORCE,
     ISO_TS_15066_UPPER_ARM_FORCE, ISO_TS_15066_FOREARM_FORCE, ISO_TS_15066_HAND_FORCE,
 )
-# A push presses a part with what the insertion needs: at most this (issue 15; the Hand-E's 185 N
-# grip, Robotiq Hand-E manual, is the part's order of magnitude).
+# A push presses a part with what the insertion needs: at most this (docs/models.md,
+# "Contact forces, measured on every physics step"; the Hand-E's 185 N grip, Robotiq Hand-E manual,
+# is the part's order of magnitude).
 MAX_PART_FORCE = 150.0  # [N]

@@ -343,7 +343,7 @@ def write_trial_figures(trace: Mapping[str, np.ndarray], metrics: Mapping[str, A
     """Write ``tracking.png``, ``trajectory_force.png`` and ``separation.png`` for one trial.
 
     Args:
-        trace: the ``trace.npz`` contents (DESIGN.md).
+        trace: the ``trace.npz`` contents (:mod:`hit_sim.trace`; README.md, "Scenarios and outputs").
         metrics: the ``metrics.json`` contents (used for titles).
         out_dir: folder to write into (created if missing).
 
@@ -354,7 +354,7 @@ def write_trial_figures(trace: Mapping[str, np.ndarray], metrics: Mapping[str, A
     out.mkdir(parents=True, exist_ok=True)
     paths = []
     makers = [("tracking.png", tracking_figure), ("trajectory_force.png", trajectory_force_figure)]
-    if all(k in trace for k in ("separation", "ssm_sp", "tcp_speed")):  # (traces written before issue 18 lack them)
+    if all(k in trace for k in ("separation", "ssm_sp", "tcp_speed")):  # (traces written before SSM lack them)
         makers.append(("separation.png", separation_figure))
     for name, make in makers:
         fig, _ = make(trace, metrics)

@@ -200,7 +200,7 @@ def states_from_trace(trace: Mapping[str, Any], fps: float = 30.0,
     """The frames' states of a saved trace, resampled by time to ``fps``.
 
     Args:
-        trace: the ``trace.npz`` contents (DESIGN.md): needs ``t``, ``qpos``
+        trace: the ``trace.npz`` contents (:mod:`hit_sim.trace`): needs ``t``, ``qpos``
             (n, nq), ``mocap_pos`` (n, nmocap, 3), ``mocap_quat`` (n, nmocap, 4);
             with ``overlay`` also ``mode``, ``gt_low``, ``gt_high``, ``p_low``, ``p_high``.
         fps: video frame rate [Hz].

@@ -69,7 +69,7 @@ __all__ = [
     "write_trace_npz",
 ]
 
-# metrics.json keys in DESIGN.md order; unknown extra keys follow, sorted.
+# metrics.json keys in a fixed order (results.csv's metric columns); unknown extra keys follow, sorted.
 METRIC_ORDER: tuple[str, ...] = (
     "system", "subject", "seed", "task_sequence", "completed", "completion_time",
     "automated_path", "guided_path", "human_force", "human_energy", "failures",
@@ -95,7 +95,8 @@ SYSTEM_LABELS: dict[str, str] = {
     "cooperation": "Cooperation Mode",
     "hit": "HIT System",
 }
-# Systems beyond the paper's three (issue 18): listed after them, under these labels.
+# Systems beyond the paper's three (speed and separation monitoring, docs/ssm.md): listed after them,
+# under these labels.
 EXTRA_SYSTEM_LABELS: dict[str, str] = {
     "coexistence_ssm": "Coexistence + SSM",
     "hit_ssm": "HIT + SSM",
@@ -472,10 +473,11 @@ STUDY_METRICS: tuple[tuple[str, str, int], ...] = (
 
 # The paired comparisons of the study: (system, baseline); each difference is system − baseline.
 PAIRED_COMPARISONS: tuple[tuple[str, str], ...] = (("hit", "coexistence"), ("hit", "cooperation"),
-                                                   # issue 18: does monitoring reach cooperation's time?
+                                                   # does speed and separation monitoring reach cooperation's time?
                                                    ("coexistence_ssm", "coexistence"), ("hit_ssm", "hit"),
                                                    ("coexistence_ssm", "cooperation"), ("hit_ssm", "cooperation"))
-# What pairs two trials of different systems: the same person, task order and draws (DESIGN.md).
+# What pairs two trials of different systems: the same person, task order and draws (README.md,
+# "What a trial is"; hit_sim.world.trial_seed_sequence).
 PAIR_KEYS: tuple[str, ...] = ("subject", "seed")
 # The metrics whose paired differences the summary gives.
 DIFFERENCE_METRICS: tuple[tuple[str, str, int], ...] = (*SUMMARY_METRICS, ("adjustments", "Adjustments", 1))

@@ -8,7 +8,7 @@ right wrist as a mocap target (``human_wrist``) driving, by six force-bounded
 servos (``human_arm_drive_*``), a dynamic hand and forearm (``human_arm``) that collide with
 the table, the parts and the robot, carry a part (weld ``carry_i``) and pull the
 gripper through a force-limited spring-damper (``hit_sim.coupling.HandCoupling``);
-and the rest of the person (issue 18): the trunk with head and resting left arm
+and the rest of the person (docs/models.md, "The person"): the trunk with head and resting left arm
 (``human_torso``) and the right upper arm (``human_upper_arm``), dynamic bodies
 driven likewise toward mocap targets posed from the wrist (``hit_sim.human.posture``).
 
@@ -60,7 +60,8 @@ STIFF_SOLIMP = [0.99, 0.9999, 0.0005, 0.5, 2]
 # parts) the priorities are equal and MuJoCo combines them as usual (friction the larger, solref and
 # solimp the average of equal values). Priority replaces the per-geom solmix that MuJoCo 4.1 removed;
 # with it the part's sliding friction (0.8) also holds against the fingers, the floor and the person
-# (under solmix the larger coefficient, 1.0, held there). docs/models.md, "Contact parameters".
+# (under solmix the larger coefficient, 1.0, held there). docs/models.md, "Work cell", its contact
+# parameters.
 PART_PRIORITY = 1
 
 # A contact sensor's intprm: data = force (bit 1 of mjtConDataField), reduce = netforce (3), one
@@ -203,8 +204,9 @@ def _add_drive(spec: mujoco.MjSpec, segment: tuple[str, str, str], mass: float, 
 
 
 def _add_person(spec: mujoco.MjSpec, lay: Layout, cfg: SceneConfig) -> None:
-    """The person (issue 18): trunk with head, both arms; every geom collides with the robot, the
-    table, the floor and the male parts (bit HUMAN_BITS), none with another of the person's.
+    """The person (docs/models.md, "The person"): trunk with head, both arms; every geom collides
+    with the robot, the table, the floor and the male parts (bit HUMAN_BITS), none with another of
+    the person's.
 
     The script moves the mocap target ``human_wrist``; the right hand and forearm are the dynamic
     body ``human_arm`` driven toward it by force-bounded servos. The trunk (with the left arm) and the

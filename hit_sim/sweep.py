@@ -392,9 +392,9 @@ def _finished(out: Path, trial: TrialSpec) -> dict[str, Any] | None:
 def results_rows(trials: Sequence[TrialSpec], out: Path) -> tuple[list[str], list[dict[str, Any]]]:
     """Columns and rows of ``results.csv`` from the trial files, in trial order.
 
-    Columns: ``trial_id``, the swept keys (``seed`` last), every metric (the
-    DESIGN.md order, then extras sorted), ``error``, ``wall_time_s``. A trial
-    without a valid record (:func:`record_problem`) is left out.
+    Columns: ``trial_id``, the swept keys (``seed`` last), every metric (in the
+    order of ``hit_sim.results.METRIC_ORDER``, then extras sorted), ``error``,
+    ``wall_time_s``. A trial without a valid record (:func:`record_problem`) is left out.
     """
     from hit_sim.results import METRIC_ORDER
 

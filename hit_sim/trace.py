@@ -1,4 +1,7 @@
-"""The ``trace.npz`` contract (DESIGN.md): one row per 30 Hz tick, recorded by :class:`TraceRecorder`."""
+"""The ``trace.npz`` contract: one row per 30 Hz tick, recorded by :class:`TraceRecorder`.
+
+Its arrays: README.md, "Scenarios and outputs", and docs/ssm.md, "Metrics and trace".
+"""
 
 from __future__ import annotations
 

@@ -136,7 +136,7 @@ control:
   contact_switch: true
   # running mean of joint velocities over this many ticks (paper §IV-E) [int; 1 <= value <= 100]
   smoothing_window: 5
-# Tolerances of the insertion model (``hit_sim.insertion``; DESIGN.md, "Insertion and failure").
+# Tolerances of the insertion model (``hit_sim.insertion``; docs/models.md, "Connectors and insertion").
 insertion:
   # the seal gives way above this push force on the part [N] (chosen) [float; 0.1 <= value <= 100.0]
   insertion_force: 8.0

@@ -1,4 +1,4 @@
-"""Tests for the whole person (issue 18): posture, collisions, contact sensors, keypoints."""
+"""Tests for the whole person (docs/models.md, "The person"): posture, collisions, contact sensors, keypoints."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
-"""Physical fidelity (issue 15): what the F/T filter, the forces, the hand, the parts and the arm do
-in the running loop."""
+"""Physical fidelity (docs/models.md, "Forces, sensing and commands"): what the F/T filter, the
+forces, the hand, the parts and the arm do in the running loop."""
 
 from __future__ import annotations
 
@@ -203,7 +203,8 @@ class _RampRecorder:
 def test_guided_set_points_ramp_and_no_joint_saturates_in_a_cooperation_trial() -> None:
     """Cooperation's first guided reach and press (20 s): the admittance, run every physics step,
     ramps the set points at most at the guided ramp's accelerations (2.5 m/s^2 at the TCP, 4 rad/s^2
-    on a joint), and no joint's torque reaches its limit on any step (issue 15, item 5)."""
+    on a joint), and no joint's torque reaches its limit on any step (docs/models.md,
+    "Joint-velocity commands that ramp")."""
     from hit_sim import constants as C
 
     env = CellEnv(Scenario(system="cooperation", seed=0, time_limit=20.0))
@@ -216,9 +217,10 @@ def test_guided_set_points_ramp_and_no_joint_saturates_in_a_cooperation_trial() 
     assert rec.saturated == 0
 
 
-# -- the hand: a dynamic body held to the script's mocap target (issue 15, item 3) -------------------
-HUMAN_STEP_BOUND = 0.005  # [m] no human body moves more than this in one 2 ms step (issue 15)
-PENETRATION_BOUND = 0.010  # [m] the hand and forearm sink at most this far into the robot (issue 15)
+# -- the hand: a dynamic body held to the script's mocap target -------------------------------------
+# (docs/models.md, "A hand that moves like a hand")
+HUMAN_STEP_BOUND = 0.005  # [m] no human body moves more than this in one 2 ms step
+PENETRATION_BOUND = 0.010  # [m] the hand and forearm sink at most this far into the robot
 
 
 class _HumanRecorder:
@@ -332,8 +334,9 @@ def test_the_hand_collides_with_the_table_and_the_parts_and_the_weld_holds_it_to
     np.testing.assert_array_equal(m.geom_conaffinity, contype[1])
 
 
-# -- parts moved by contact and guide welds, never by assignment (issue 15, item 4) ----------------
-PART_STEP_BOUND = 0.005  # [m] no part moves more than this in one 2 ms step (issue 15)
+# -- parts moved by contact and guide welds, never by assignment ------------------------------------
+# (docs/models.md, "Connectors and insertion")
+PART_STEP_BOUND = 0.005  # [m] no part moves more than this in one 2 ms step
 
 
 def _cell_with_part_placed(error_xy: tuple[float, float]):  # noqa: ANN202 - (World, part index)

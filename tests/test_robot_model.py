@@ -17,7 +17,7 @@ from hit_sim import constants as C
 from hit_sim.robot import ur5e_model
 
 # UR5e DH table, written out from Universal Robots' "DH parameters for
-# calculations of kinematics and dynamics" (DESIGN.md), independently of constants.py.
+# calculations of kinematics and dynamics" (docs/models.md, "Robot"), independently of constants.py.
 DH_A = (0.0, -0.425, -0.3922, 0.0, 0.0, 0.0)  # [m]
 DH_D = (0.1625, 0.0, 0.0, 0.1333, 0.0997, 0.0996)  # [m]
 DH_ALPHA = (math.pi / 2, 0.0, 0.0, math.pi / 2, -math.pi / 2, 0.0)  # [rad]

@@ -6,7 +6,8 @@ the hand-guiding to the controller's own loop (UR's controller runs at 500 Hz);
 :class:`hit_sim.env.substeps.AdmittanceHook` reads the wrist F/T, steps the law
 and ramps the joints' set points every step. At the 30 Hz tick rate the loop of
 the admittance, the hand's coupling spring (250-600 N/m) and a pose-tracking IK
-has little margin, and a set-point ramp's lag takes it past it (issue 15).
+has little margin, and a set-point ramp's lag takes it past it
+(docs/models.md, "Joint-velocity commands that ramp").
 
 The law is ``M dv/dt + D v = F_eff`` for the TCP's linear velocity ``v``, with
 ``F_eff`` the external force less a soft dead band, its sideways part scaled by

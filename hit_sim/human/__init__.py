@@ -1,4 +1,4 @@
-"""The simulated human (DESIGN.md, "human agent").
+"""The simulated human (docs/models.md, "Simulated human").
 
 - ``motion``: minimum-jerk reaches, holds, alignment dwells, tremor, the wrist's ``Trajectory``;
 - ``subjects``: the five subject profiles and their per-trial variation;

@@ -1,4 +1,4 @@
-"""The person's dimensions and segment masses, with their sources (issue 18).
+"""The person's dimensions and segment masses, with their sources (docs/models.md, "The person").
 
 One adult, height ``HEIGHT`` and mass ``MASS`` (chosen: a 50th-percentile man). Lengths are
 fractions of the height from Winter, "Biomechanics and Motor Control of Human Movement" (4th ed.,

@@ -5,7 +5,7 @@ answers "where is the wrist at time t" (world frame [m], time [s]), and a
 :class:`Trajectory` strings segments end to end so the agent can plan ahead,
 cut a plan short and change its mind.
 
-Models (DESIGN.md, "human reaching"):
+Models (docs/models.md, "Simulated human"):
 
 - point-to-point reaches follow the minimum-jerk profile of Flash & Hogan
   (1985), ``s(u) = 10u^3 - 15u^4 + 6u^5`` with ``u = (t - t0) / T``: straight
@@ -39,7 +39,7 @@ FloatArray = NDArray[np.float64]
 # Peak speed of a minimum-jerk reach is this times distance / duration.
 MIN_JERK_PEAK_FACTOR = 1.875
 # Chosen bounds of the reach-duration model: 0.5-1.5 s for 0.2-0.6 m reaches
-# (motor-control literature, DESIGN.md), peak speed never above 1.5 m/s.
+# (motor-control literature), peak speed never above 1.5 m/s.
 MAX_REACH_PEAK_SPEED = 1.5  # [m/s]
 MIN_REACH_DURATION = 0.25  # [s]
 REACH_BASE_DURATION = 0.5  # [s] duration of a vanishing reach before the speed factor

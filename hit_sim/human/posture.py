@@ -1,4 +1,4 @@
-"""The person's posture for a wrist position: trunk lean and two-link arm IK (issue 18).
+"""The person's posture for a wrist position: trunk lean and two-link arm IK (docs/models.md, "The person").
 
 Pure functions of positions [m], world frame; :class:`hit_sim.human.body.HumanBody` writes the
 result into the mocap targets that drive the person's dynamic bodies.

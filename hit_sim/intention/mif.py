@@ -1,8 +1,9 @@
 """Mutable Intention Filter (MIF) with the Intention-aware Linear Model (ILM), paper §IV-C.
 
 Follows the algorithm of the MIF authors' public code (mifwlstm; Huang et al. 2021) as
-summarised in DESIGN.md; the implementation is ours. An update is one numba-compiled pass over
-the particles (``hit_sim.intention._kernels``): no Python loop per particle.
+summarised below and in docs/models.md, "Intention tracking"; the implementation is ours. An
+update is one numba-compiled pass over the particles (``hit_sim.intention._kernels``): no Python
+loop per particle.
 
 One filter update (every ``update_every`` samples once ``window + 1`` samples are held):
 
@@ -37,7 +38,7 @@ from hit_sim.intention._checks import (
 from hit_sim.intention._kernels import mif_step, mutate_into
 from hit_sim.registry import LOW_TRACKERS
 
-#: Extra ILM steps U{2..9} added to floor(d / v̄) (authors' heuristic, DESIGN.md).
+#: Extra ILM steps U{2..9} added to floor(d / v̄) (the heuristic of the authors' mifwlstm code).
 ILM_EXTRA_STEPS = (2, 9)
 #: Below this mean step length [m/sample] the wrist is treated as still (avoids d / 0).
 MIN_STEP_M = 1e-9

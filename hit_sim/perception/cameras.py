@@ -1,5 +1,5 @@
 """Simulated skeleton detection from the ``top`` and ``side`` cameras: the right wrist, and every
-upper-body keypoint (issue 18).
+upper-body keypoint (docs/models.md, "The person").
 
 The real system runs OpenPose on two RealSense RGB-D views (paper §IV-B). Here
 each view, at each frame:

@@ -1,4 +1,4 @@
-"""The coexistence baseline with speed and separation monitoring instead of the fixed 30 % speed (issue 18)."""
+"""The coexistence baseline with speed and separation monitoring instead of the fixed 30 % speed (docs/ssm.md)."""
 
 from __future__ import annotations
 
