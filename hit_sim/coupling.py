@@ -1,7 +1,7 @@
 """The human's hand holding the gripper: a force-limited spring-damper on the robot.
 
-DESIGN.md, "Human force". While engaged, the force ``F = k (palm - hold) - d v_hold``,
-clipped to the subject's force limit, acts at the hold point on the gripper's side (via
+See docs/models.md, "Simulated human" (its guidance). While engaged, the force
+``F = k (palm - hold) - d v_hold``, clipped to the subject's force limit, acts at the hold point on the gripper's side (via
 ``xfrc_applied`` on the Hand-E body, with its moment), so the wrist F/T sensor measures
 it, and its reaction acts on the palm of the dynamic arm (``human_arm``); it is recomputed
 every 2 ms physics step. The hand keeps colliding with the gripper while it holds on (the

@@ -1,6 +1,6 @@
 """Insertion physics: when a push on a male part seats it, and when it knocks it out.
 
-The model (DESIGN.md, "Insertion and failure"). A placed male rests with its
+The model (docs/models.md, "Connectors and insertion"). A placed male rests with its
 plug tip ``lead_in`` deep in the socket mouth on the female's *seal* geom (the
 waterproof seal that resists insertion). Every physics step while the robot
 touches the part, the contacts between the gripper and the male are read from

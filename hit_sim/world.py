@@ -4,8 +4,8 @@
 nothing that acts: the robot's policy (a built-in system or a user's) is built
 separately from :meth:`World.system_context`.
 
-The random streams follow DESIGN.md's study protocol: a trial's streams derive
-from (seed, subject), :func:`trial_seed_sequence`. The system is not part of it,
+The random streams follow the study protocol (README.md, "What a trial is"): a
+trial's streams derive from (seed, subject), :func:`trial_seed_sequence`. The system is not part of it,
 so at a given (seed, subject) the three systems meet the same person (the same
 per-trial variant of the profile), the same task order and the same first draws
 of every stream, and the study compares them pair by pair; two subjects at one

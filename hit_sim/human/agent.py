@@ -130,9 +130,10 @@ class HumanState:
 # holds where it is for YIELD_PAUSE and then reaches again for where it was going
 # (Trajectory.rebase). Without it the wrist's target ran on up to 0.39 m ahead of a forearm
 # pressed against the stopped robot, and the forearm struck the robot at 1.3 m/s when it slipped
-# free (docs/models.md, "Impacts"). All chosen: 20 N is a firm touch, a seventh of the hand's
-# quasi-static limit; 5 cm twice the lag of an unobstructed reach at 0.8 m/s (the drive's 15 ms
-# servo); 0.3 s a tactile reaction (0.15-0.2 s) and the decision to go on.
+# free (docs/models.md, "Contact forces, measured on every physics step", its impacts). All
+# chosen: 20 N is a firm touch, a seventh of the hand's quasi-static limit; 5 cm twice the lag of
+# an unobstructed reach at 0.8 m/s (the drive's 15 ms servo); 0.3 s a tactile reaction (0.15-0.2
+# s) and the decision to go on.
 YIELD_FORCE = 20.0  # [N]
 YIELD_LAG = 0.05  # [m]
 YIELD_PAUSE = 0.3  # [s]
