@@ -248,7 +248,7 @@ def bench_fidelity(time_limit: float = 60.0, seed: int = 0,
     def hit_trial(gated: bool) -> tuple[float, Trial]:
         original = ContactForceHook.wants_fine_steps
         if not gated:
-            ContactForceHook.wants_fine_steps = lambda self, tcp: False  # type: ignore[method-assign]
+            ContactForceHook.wants_fine_steps = lambda self, model, data, tcp: False  # type: ignore[method-assign]
         try:
             trial = Trial(Scenario(system="hit", seed=seed, time_limit=time_limit))
             r = trial.run()
@@ -288,21 +288,20 @@ def bench_fidelity(time_limit: float = 60.0, seed: int = 0,
             "press_bound": (ft_s + ramp_s / 2) * env.press.reads / wall}
 
     class _Saturation(SubstepHook):
-        def __init__(self, world) -> None:  # noqa: ANN001 - a World
-            self.world, self.steps = world, 0
+        def __init__(self, actuators: np.ndarray) -> None:
+            self.actuators, self.steps = actuators, 0
 
-        def wants_fine_steps(self, tcp: np.ndarray) -> bool:
+        def wants_fine_steps(self, model: mujoco.MjModel, data: mujoco.MjData, tcp: np.ndarray) -> bool:
             return True
 
-        def after_substep(self) -> None:
-            a = self.world.arm.actuators
-            mm, dd = self.world.model, self.world.data
-            self.steps += int(np.any(np.abs(dd.actuator_force[a]) >= mm.actuator_forcerange[a, 1] - 1e-9))
+        def after_substep(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+            a = self.actuators
+            self.steps += int(np.any(np.abs(data.actuator_force[a]) >= model.actuator_forcerange[a, 1] - 1e-9))
 
     saturated = {}
     for system in systems:
         trial = Trial(Scenario(system=system, seed=seed, time_limit=time_limit))
-        hook = _Saturation(trial.world)
+        hook = _Saturation(trial.world.arm.actuators)
         trial.env.hooks = (*trial.env.hooks, hook)
         trial.run()
         saturated[system] = hook.steps

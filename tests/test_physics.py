@@ -83,7 +83,7 @@ def _cooperation_run(force_fine: bool, monkeypatch: pytest.MonkeyPatch) -> dict[
     from hit_sim.trial import run_trial
 
     if force_fine:
-        monkeypatch.setattr(ContactForceHook, "wants_fine_steps", lambda self, tcp: True)
+        monkeypatch.setattr(ContactForceHook, "wants_fine_steps", lambda self, model, data, tcp: True)
     r = run_trial(Scenario(system="cooperation", seed=0, time_limit=25.0))
     monkeypatch.undo()
     return {"trace": r.trace, "metrics": r.metrics}
@@ -168,26 +168,25 @@ class _RampRecorder:
         self._act = np.zeros(6)
         self._driven = False
 
-    def wants_fine_steps(self, tcp: np.ndarray) -> bool:
+    def wants_fine_steps(self, m, d, tcp: np.ndarray) -> bool:  # noqa: ANN001 - MjModel, MjData
         return True
 
     def begin_advance(self, t0: float, t1: float) -> None:
         pass
 
-    def before_substep(self) -> None:
+    def before_substep(self, m, d) -> None:  # noqa: ANN001 - MjModel, MjData
         import mujoco
 
+        from hit_sim.env.arbiter import Claim
+
         env, w = self.env, self.env.world
-        d = w.data
-        adm = env.admittance
-        self._driven = adm.active and not (env.press.stopped or env.contact.stopped(d.time))
+        self._driven = env.admittance.active and not env.arbiter.waits(Claim.GUIDED, d.time)
         if self._driven:
             self._act = d.act[w.arm.act].copy()
-            mujoco.mj_jacSite(w.model, d, self._jac, None, w.index.tcp_site)
+            mujoco.mj_jacSite(m, d, self._jac, None, w.index.tcp_site)
 
-    def after_substep(self) -> None:
+    def after_substep(self, m, d) -> None:  # noqa: ANN001 - MjModel, MjData
         w = self.env.world
-        m, d = w.model, w.data
         a = w.arm.actuators
         self.saturated += int(np.any(np.abs(d.actuator_force[a]) >= m.actuator_forcerange[a, 1] - 1e-9))
         if self._driven and not self.env.contact.stopped(d.time):
@@ -196,7 +195,7 @@ class _RampRecorder:
             self.joint_acc = max(self.joint_acc, float(np.max(np.abs(rate))))
             self.tool_acc = max(self.tool_acc, float(np.linalg.norm(self._jac[:, w.arm.qvel] @ rate)))
 
-    def after_coarse_advance(self) -> None:
+    def after_coarse_advance(self, m, d) -> None:  # noqa: ANN001 - MjModel, MjData
         pass
 
 
@@ -241,20 +240,20 @@ class _HumanRecorder:
         self.steps = 0
         self.robot_contact_steps = 0
 
-    def wants_fine_steps(self, tcp: np.ndarray) -> bool:
+    def wants_fine_steps(self, m, d, tcp: np.ndarray) -> bool:  # noqa: ANN001 - MjModel, MjData
         return True
 
     def begin_advance(self, t0: float, t1: float) -> None:
         pass
 
-    def before_substep(self) -> None:
+    def before_substep(self, m, d) -> None:  # noqa: ANN001 - MjModel, MjData
         pass
 
-    def after_coarse_advance(self) -> None:
+    def after_coarse_advance(self, m, d) -> None:  # noqa: ANN001 - MjModel, MjData
         raise AssertionError("every advance must be fine")
 
-    def after_substep(self) -> None:
-        d, idx = self.world.data, self.world.index
+    def after_substep(self, m, d) -> None:  # noqa: ANN001 - MjModel, MjData
+        idx = self.world.index
         self.steps += 1
         pos = d.geom_xpos[idx.human_geoms].copy()  # hand and forearm centres, after mj_step's kinematics
         corners = d.geom_xmat[idx.human_geoms].reshape(-1, 3, 3) @ np.array([0.1, 0.05, 0.0])
@@ -477,6 +476,7 @@ def test_the_protective_stop_holds_while_the_person_still_presses() -> None:
     while the person still presses with more than the release share, and resumes once the contact
     has stayed below it for the release time."""
     from hit_sim import constants as C
+    from hit_sim.env.arbiter import ArmArbiter, Claim
     from hit_sim.env.substeps import (
         PROTECTIVE_RELEASE_CLEAR,
         PROTECTIVE_RELEASE_SHARE,
@@ -487,16 +487,18 @@ def test_the_protective_stop_holds_while_the_person_still_presses() -> None:
     from hit_sim.world import build_world
 
     w = build_world(Scenario(system="hit", seed=0, time_limit=5.0))
-    hook = ContactForceHook(w)
-    d = w.data
+    arbiter = ArmArbiter(w.model, w.arm, w.index.tcp_site)
+    hook = ContactForceHook(arbiter, w.index)
+    m, d = w.model, w.data
     limit = C.ISO_TS_15066_HAND_FORCE
     adr = w.index.human_force_adr[0]
 
     def step(force: float) -> bool:
-        hook.before_substep()
+        hook.before_substep(m, d)
         d.time += C.PHYSICS_DT
         d.sensordata[adr] = (force, 0.0, 0.0)
-        hook.after_substep()
+        hook.after_substep(m, d)
+        assert arbiter.holds(Claim.PROTECTIVE_STOP, d.time) == hook.stopped(d.time)  # the arm is held as told
         return hook.stopped(d.time)
 
     assert not step(0.0)
@@ -553,7 +555,7 @@ def _pull_out_of_reach(env: CellEnv, seconds: float) -> float:
     away = d.site_xpos[w.index.tcp_site] - base
     away[2] = 0.0
     pull = 30.0 * away / np.linalg.norm(away)
-    env.admittance.external_force = lambda force_flange: pull.copy()
+    env.admittance.wrist_force = lambda m, d: pull.copy()
     elbow = int(w.arm.qpos[2])
     lowest = math.inf
     for _ in range(int(seconds * C.TRACKING_HZ)):

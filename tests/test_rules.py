@@ -17,6 +17,7 @@ from hit_sim.control.modules import (
     PushOutcome,
 )
 from hit_sim.env import CellEnv
+from hit_sim.env.arbiter import Claim
 from hit_sim.env.substeps import PUSH_TIMEOUT
 from hit_sim.systems import (
     COEXISTENCE_MODE,
@@ -248,12 +249,13 @@ def test_the_admittance_waits_while_a_protective_stop_holds_the_arm() -> None:
     env.reset()
     w = env.world
     adm = env.admittance
-    adm.begin_tick(TcpCommand(guided=True))
+    adm.begin_tick(w.data, TcpCommand(guided=True))
     adm.v = np.array([0.1, 0.0, 0.0])  # moving when the stop comes
-    env.contact.stopped_until = w.data.time + 0.5
+    env.arbiter.hold(Claim.PROTECTIVE_STOP, w.data.time + 0.5)
     ctrl = w.data.ctrl[w.arm.actuators].copy()
     for _ in range(5):
-        adm.before_substep()
+        adm.before_substep(w.model, w.data)
+        env.arbiter.commit(w.model, w.data)
         np.testing.assert_array_equal(adm.v, np.zeros(3))
         np.testing.assert_array_equal(adm.x_ref, w.data.site_xpos[w.index.tcp_site])
         np.testing.assert_array_equal(w.data.ctrl[w.arm.actuators], ctrl)  # the stop's set points stand

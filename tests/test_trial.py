@@ -179,4 +179,4 @@ def test_push_loop_force_is_the_external_force_z() -> None:
         mujoco.mj_step(m, d, nstep=5)
         f = rng.normal(0.0, 20.0, 3)
         full = env.external_force(f)
-        assert env.push.external_force_z(f) == pytest.approx(full[2], rel=1e-12, abs=1e-12)
+        assert env.payload.external_force_z(m, d, f) == pytest.approx(full[2], rel=1e-12, abs=1e-12)

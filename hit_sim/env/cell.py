@@ -17,7 +17,9 @@ loop reads the wrist F/T at 500 Hz, the hand coupling applies the human's force
 every 2 ms, and the insertion rules see every contact near a part. No hook
 reaches into a module's internals: the force loop only ever sees the command
 (`TcpCommand.pushing`, ``push_floor_z``) and reports a :class:`PushOutcome`
-in the next observation.
+in the next observation. The arm's actuators are written by one object, the
+:class:`~hit_sim.env.arbiter.ArmArbiter`, from what the tick and the hooks
+propose, in the precedence written there (``docs/environment.md``).
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ import numpy as np
 from hit_sim import constants as C
 from hit_sim.config import Scenario
 from hit_sim.control.modules import Observation, PushOutcome, RobotAction, TcpCommand
+from hit_sim.env.arbiter import ArmArbiter, Claim
 from hit_sim.env.substeps import (
     AdmittanceHook,
     ContactForceHook,
@@ -48,7 +51,8 @@ from hit_sim.errors import HitSimError
 from hit_sim.human.agent import RobotView
 from hit_sim.metrics import MetricsAccumulator
 from hit_sim.monitors import human_robot_contact
-from hit_sim.robot.controller import apply_joint_velocities, ramp_rates
+from hit_sim.perception.ft import PayloadCompensation
+from hit_sim.robot.controller import ramp_rates
 from hit_sim.ssm import (
     MonitorState,
     SeparationQuery,
@@ -125,11 +129,17 @@ class CellEnv:
         self.metrics_acc = MetricsAccumulator(has_coexistence=cls.has_coexistence,
                                               has_cooperation=cls.has_cooperation, dt_physics=w.model.opt.timestep)
         self.recorder = TraceRecorder()
-        self.push = PushHook(w, self.scenario.control.push_force)
-        self.guidance = GuidanceHook(w, self.metrics_acc)
-        self.insertion_rules = InsertionHook(w)
-        self.contact = ContactForceHook(w)
-        self.press = PressHook(w, self.push)
+        m, idx = w.model, w.index
+        # The one writer of the arm's actuators, and the F/T's payload compensation, shared by the
+        # tick and the hooks (each hook gets what it needs; none holds another).
+        self.arbiter = ArmArbiter(m, w.arm, idx.tcp_site)
+        self.payload = PayloadCompensation(idx.flange_site, idx.gripper_body, idx.gripper_mass)
+        read_ft = w.perception.read_ft
+        self.push = PushHook(self.arbiter, read_ft, self.payload, idx.tcp_site, self.scenario.control.push_force)
+        self.guidance = GuidanceHook(w.human, self.metrics_acc)
+        self.insertion_rules = InsertionHook(w.insertion)
+        self.contact = ContactForceHook(self.arbiter, idx)
+        self.press = PressHook(self.arbiter, read_ft, self.payload, w.part_tops)
         # Speed and separation monitoring: evaluated every tick for every system (its metrics), in
         # charge of the automated motion's speed where the system or the scenario asks for it.
         self.ssm = SpeedSeparationMonitor(self.scenario.ssm)
@@ -137,12 +147,13 @@ class CellEnv:
         self.ssm_active = bool(self.scenario.ssm.enabled or getattr(cls, "speed_monitoring", False))
         self._jac_point = np.zeros((3, w.model.nv))
         self._jac_tcp = np.zeros((3, w.model.nv))
-        self.admittance = AdmittanceHook(w, self.scenario.control, self.push, self.press, self.contact)
-        # Order matters. Before each substep: the hand's force, then the guided admittance's set
-        # points (which wait while the press's bound or the protective stop holds the arm). After
-        # it: the guidance's work, then the insertion rules (which may latch a part), then the
-        # push's force test, the guided press's bound, then the contact forces (whose protective
-        # stop overrides any set point).
+        self.admittance = AdmittanceHook(m, self.scenario.control, self.arbiter, w.arm, idx.tcp_site, read_ft,
+                                         self.payload)
+        # The order is the order of the hooks' work (the arm's command goes by the arbiter's
+        # precedence, whatever the order). Before each substep: the hand's force, then the guided
+        # admittance's rates. After it: the guidance's work, then the insertion rules (which may
+        # latch a part), then the push's force test, the guided press's bound (which waits while a
+        # push runs), then the contact forces. The F/T reads follow this order (its noise stream).
         self.hooks: tuple[SubstepHook, ...] = (self.guidance, self.admittance, self.insertion_rules, self.push,
                                                self.press, self.contact)
         self._substep_calls: tuple[tuple[SubstepHook, ...], list, list] | None = None
@@ -152,7 +163,6 @@ class CellEnv:
         self._last_mode: int | None = None
         self._switch_tick = -10**9
         self._qdot_hist: list[np.ndarray] = []
-        self._acc = np.zeros(6)
         self._prev_tcp = w.data.site_xpos[w.index.tcp_site].copy()
         self.timer.lap("setup")
         self.wall0 = self.timer.last  # the loop's laps start here: they add up to the wall time
@@ -224,25 +234,21 @@ class CellEnv:
         return dataclasses.replace(self._observation(outcome), t=float(d.time))
 
     def external_force(self, force_flange: np.ndarray) -> np.ndarray:
-        """External force on the gripper, world frame [N], from an F/T reading in the flange frame.
-
-        The sensor reads the force the flange exerts on the gripper, ``m (a - g) - F_ext``
-        (world frame, ``R`` the flange rotation). The gripper's weight and inertia are
-        compensated, as the UR controller's payload model does: ``F_ext = m (a - g) - R f``,
-        with ``a`` the gripper's acceleration from the robot's own state (MuJoCo's
-        ``mj_objectAcceleration`` reports ``a - g`` directly: its accelerations include gravity).
-        """
-        m, d, idx = self.world.model, self.world.data, self.world.index
-        R = d.site_xmat[idx.flange_site].reshape(3, 3)
-        mujoco.mj_objectAcceleration(m, d, mujoco.mjtObj.mjOBJ_BODY, idx.gripper_body, self._acc, 0)
-        return idx.gripper_mass * self._acc[3:] - R @ force_flange
+        """External force on the gripper, world frame [N], from an F/T reading in the flange frame
+        (the gripper's weight and inertia compensated: :class:`hit_sim.perception.ft.PayloadCompensation`)."""
+        return self.payload.external_force(self.world.model, self.world.data, force_flange)
 
     # -- act -------------------------------------------------------------------------
     def _act(self, action: RobotAction) -> None:
-        """mink's IK turns the TCP command into joint velocities, the actuators' set points."""
+        """mink's IK turns the TCP command into joint velocities, the actuators' set points; the
+        arbiter writes them (or a stop that outranks them)."""
         w = self.world
-        d = w.data
+        m, d = w.model, w.data
         cmd = action.command
+        # The hooks take the tick's command first (they hold or release their claims on the arm).
+        self.push.begin_tick(cmd, self.tick * self.dt_tick)
+        self.press.begin_tick(action.mode, self._tcp)
+        self.admittance.begin_tick(d, cmd)
         q = d.qpos[w.arm.qpos]
         t_ssm = time.perf_counter()
         law = self.ssm_active and action.mode != C.COOPERATION_MODE and cmd.speed_scale is None
@@ -270,20 +276,18 @@ class CellEnv:
             self._switch_tick = self.tick
         if self.tick - self._switch_tick < window:
             qdot = np.mean(self._qdot_hist, axis=0)
-        if self.contact.stopped(d.time) or (law and st.stopped):
-            # A protective stop (a contact force, or the separation monitor): the set points zeroed.
-            apply_joint_velocities(d, w.arm, np.zeros(6))
-        elif cmd.guided:
-            d.ctrl[w.arm.actuators] = 0.0  # until the admittance's first step sets the rates
+        arbiter = self.arbiter
+        if cmd.guided:
+            arbiter.rates(Claim.GUIDED, np.zeros(6))  # until the admittance's first step sets the rates
         else:
             # The set points ramp toward qdot over the tick inside mj_step (the actuators integrate
             # their rates), at URScript's default accelerations (the TCP Jacobian: the monitor's, of
-            # this tick's state).
-            d.ctrl[w.arm.actuators] = ramp_rates(qdot, d.act[w.arm.act], self._jac_tcp[:, w.arm.qvel],
-                                                 self.dt_tick)
-        self.push.begin_tick(cmd, self.tick * self.dt_tick)
-        self.press.begin_tick(action.mode, self._tcp)
-        self.admittance.begin_tick(cmd)
+            # this tick's state). A push's motion is the push's claim.
+            arbiter.rates(Claim.PUSH if cmd.pushing else Claim.IK,
+                          ramp_rates(qdot, d.act[w.arm.act], self._jac_tcp[:, w.arm.qvel], self.dt_tick))
+        if law and st.stopped:
+            arbiter.stop(Claim.SSM_STOP)  # the separation monitor's protective stop
+        arbiter.commit(m, d)  # (a contact's protective stop that holds replaces either)
         self.timer.lap("control")
         self.timer.move(ssm_elapsed, "control", "ssm")
 
@@ -369,8 +373,9 @@ class CellEnv:
         t0 = self.tick * self.dt_tick
         t_next = (self.tick + 1) * self.dt_tick
         self.contact.begin_tick()
-        fine = any(h.wants_fine_steps(self._tcp) for h in self.hooks)
+        fine = any(h.wants_fine_steps(m, d, self._tcp) for h in self.hooks)
         step_time = 0.0
+        commit = self.arbiter.commit
         # The same number of physics steps either way (the tick's end rounded to the nearest step).
         nstep = int(round((t_next - d.time) / m.opt.timestep))
         if fine:
@@ -379,18 +384,21 @@ class CellEnv:
             before, after = self._per_step_calls()
             for _ in range(nstep):
                 for f in before:
-                    f()
+                    f(m, d)
+                commit(m, d)
                 t_step = time.perf_counter()
                 mujoco.mj_step(m, d)
                 step_time += time.perf_counter() - t_step
                 for f in after:
-                    f()
+                    f(m, d)
+                commit(m, d)
         else:
             t_step = time.perf_counter()
             mujoco.mj_step(m, d, nstep=nstep)
             step_time = time.perf_counter() - t_step
             for h in self.hooks:
-                h.after_coarse_advance()
+                h.after_coarse_advance(m, d)
+            commit(m, d)
         self._step_time = step_time
         return self.push.take_outcome()
 

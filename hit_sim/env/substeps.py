@@ -2,11 +2,23 @@
 
 Between ticks the cell steps the physics in one ``mj_step`` call unless a hook
 asks for single 2 ms steps (:meth:`SubstepHook.wants_fine_steps`); then each
-step runs every hook's ``before_substep``, ``mj_step`` and every hook's
-``after_substep``, in the cell's order (guidance, admittance, insertion, push, press, contact).
+step runs every hook's ``before_substep``, the arbiter's commit, ``mj_step``,
+every hook's ``after_substep`` and the arbiter's commit again, in the cell's
+order (guidance, admittance, insertion, push, press, contact).
+
+Each hook receives ``(model, data)`` and is built with what it needs (ids, the
+F/T sensor's read, the payload compensation, the arbiter); none holds another.
+A hook that wants the arm proposes its command to the
+:class:`~hit_sim.env.arbiter.ArmArbiter`, which alone writes the actuators,
+and asks it whether a claim of higher precedence holds the arm
+(:meth:`~hit_sim.env.arbiter.ArmArbiter.waits`). ``docs/environment.md``,
+"Between two ticks", describes every hook.
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -22,13 +34,17 @@ from hit_sim.control.admittance import (
     Admittance,
 )
 from hit_sim.control.modules import PUSH_TIMEOUT, PushOutcome, TcpCommand, over_part
+from hit_sim.env.arbiter import ArmArbiter, Claim
 from hit_sim.errors import ModelError
-from hit_sim.insertion import PartState
+from hit_sim.insertion import InsertionModel, PartState
 from hit_sim.metrics import MetricsAccumulator
 from hit_sim.monitors import human_contact_forces, part_contact_force, robot_contact_possible
-from hit_sim.robot.controller import TOOL_DOWN_QUAT, apply_joint_velocities, ramp_rates
+from hit_sim.perception.ft import FTReading, PayloadCompensation
+from hit_sim.robot.controller import TOOL_DOWN_QUAT, ArmIndices
 from hit_sim.vec import norm
-from hit_sim.world import World
+from hit_sim.world import CellIndex
+
+ReadFT = Callable[[mujoco.MjData], FTReading]  # samples the wrist F/T at data.time
 
 # Single steps near a part: the TCP within this horizontal distance of a placed part's top ...
 NEAR_PART_XY = 0.04  # [m] (chosen)
@@ -75,96 +91,99 @@ GUIDED_LIMIT_RETURN = 0.1  # [s] time constant of the return from past the limit
 class SubstepHook:
     """Base: a hook that does nothing. Subclasses override what they need."""
 
-    def wants_fine_steps(self, tcp: np.ndarray) -> bool:
+    def wants_fine_steps(self, model: mujoco.MjModel, data: mujoco.MjData, tcp: np.ndarray) -> bool:
         """Whether the coming advance needs single physics steps (``tcp`` (3,) [m] as sensed)."""
         return False
 
     def begin_advance(self, t0: float, t1: float) -> None:
         """A fine advance from tick time ``t0`` to ``t1`` [s] begins."""
 
-    def before_substep(self) -> None:
+    def before_substep(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         """Before each ``mj_step`` of a fine advance."""
 
-    def after_substep(self) -> None:
+    def after_substep(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         """After each ``mj_step`` of a fine advance."""
 
-    def after_coarse_advance(self) -> None:
+    def after_coarse_advance(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         """After the one multi-step ``mj_step`` of a coarse advance."""
 
 
 class GuidanceHook(SubstepHook):
     """The human's hand on the gripper: the coupling spring every physics step, its force and work measured."""
 
-    def __init__(self, world: World, metrics: MetricsAccumulator) -> None:
-        self.world = world
+    def __init__(self, human: Any, metrics: MetricsAccumulator) -> None:
+        self.human = human
         self.metrics = metrics
         self._span = (0.0, 0.0)
         self._active = False
         self._force = np.zeros(3)
 
-    def wants_fine_steps(self, tcp: np.ndarray) -> bool:
-        return self.world.human.guiding
+    def wants_fine_steps(self, model: mujoco.MjModel, data: mujoco.MjData, tcp: np.ndarray) -> bool:
+        return self.human.guiding
 
     def begin_advance(self, t0: float, t1: float) -> None:
         self._span = (t0, t1)
 
-    def before_substep(self) -> None:
-        human, d = self.world.human, self.world.data
+    def before_substep(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        human = self.human
         self._active = human.guiding
         if self._active:
-            human.apply_between(d, d.time, *self._span)
-            self._force = human.coupling.apply(d)
+            human.apply_between(data, data.time, *self._span)
+            self._force = human.coupling.apply(data)
 
-    def after_substep(self) -> None:
+    def after_substep(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         if self._active:
-            coupling = self.world.human.coupling
-            self.metrics.add_guidance(self._force, coupling.hold_velocity(self.world.data))
+            self.metrics.add_guidance(self._force, self.human.coupling.hold_velocity(data))
 
 
 class InsertionHook(SubstepHook):
     """The insertion rules (:class:`hit_sim.insertion.InsertionModel`) after every step near a part."""
 
-    def __init__(self, world: World) -> None:
-        self.world = world
+    def __init__(self, insertion: InsertionModel) -> None:
+        self.insertion = insertion
 
-    def wants_fine_steps(self, tcp: np.ndarray) -> bool:
+    def wants_fine_steps(self, model: mujoco.MjModel, data: mujoco.MjData, tcp: np.ndarray) -> bool:
         """The TCP is close above a placed (or inserting) part: every contact must be seen; or a guide
         weld moves a part (it lets go on the step it got there)."""
-        ins, d = self.world.insertion, self.world.data
+        ins = self.insertion
         if ins.guiding:
             return True
         for i, s in enumerate(ins.state):
             if s in (PartState.PLACED, PartState.INSERTING):
-                top = ins.part_top(d, i)
+                top = ins.part_top(data, i)
                 if norm(tcp[:2] - top[:2]) < NEAR_PART_XY and tcp[2] - top[2] < NEAR_PART_Z:
                     return True
         return False
 
-    def after_substep(self) -> None:
-        self.world.insertion.step(self.world.data)
+    def after_substep(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        self.insertion.step(data)
 
-    def after_coarse_advance(self) -> None:
-        self.world.insertion.step(self.world.data)
+    def after_coarse_advance(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        self.insertion.step(data)
 
 
 class PushHook(SubstepHook):
     """The force-controlled push: reads the wrist F/T every physics step and stops the arm.
 
-    A push runs while the command says ``pushing``; it starts at the first such tick. It ends
-    when the vertical external force exceeds ``push_force`` [N], when the TCP sinks below the
-    command's ``push_floor_z`` [m], or ``PUSH_TIMEOUT`` s after it started; then the arm's
-    velocity set points are zeroed for the rest of the tick and the outcome is reported.
+    A push runs while the command says ``pushing``; it starts at the first such tick, and holds
+    the arm (:attr:`Claim.PUSH`) while it runs. It ends when the vertical external force exceeds
+    ``push_force`` [N], when the TCP sinks below the command's ``push_floor_z`` [m], or
+    ``PUSH_TIMEOUT`` s after it started; then it proposes a stop at once (the arm holds still
+    for the rest of the tick) and reports the outcome.
     """
 
-    def __init__(self, world: World, push_force: float) -> None:
-        self.world = world
+    def __init__(self, arbiter: ArmArbiter, read_ft: ReadFT, payload: PayloadCompensation, tcp_site: int,
+                 push_force: float) -> None:
+        self.arbiter = arbiter
+        self.read_ft = read_ft
+        self.payload = payload
+        self.tcp_site = tcp_site
         self.push_force = push_force
         self.active = False
         self._was_pushing = False
         self._t_start = 0.0
         self._floor_z: float | None = None
         self._outcome: PushOutcome | None = None
-        self._acc = np.zeros(6)
 
     def begin_tick(self, cmd: TcpCommand, t: float) -> None:
         """The tick's command at tick time ``t`` [s]."""
@@ -172,39 +191,32 @@ class PushHook(SubstepHook):
             self._t_start = t
         self.active = self._was_pushing = cmd.pushing
         self._floor_z = cmd.push_floor_z
+        if self.active:
+            self.arbiter.hold(Claim.PUSH)
+        else:
+            self.arbiter.release(Claim.PUSH)
 
-    def wants_fine_steps(self, tcp: np.ndarray) -> bool:
+    def wants_fine_steps(self, model: mujoco.MjModel, data: mujoco.MjData, tcp: np.ndarray) -> bool:
         return self.active
 
-    def after_substep(self) -> None:
+    def after_substep(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         if not self.active:
             return
-        w = self.world
-        d = w.data
-        ft = w.perception.read_ft(d)
-        tcp_z = float(d.site_xpos[w.index.tcp_site][2])
-        reached = self.external_force_z(ft.force_filtered) > self.push_force
+        ft = self.read_ft(data)
+        tcp_z = float(data.site_xpos[self.tcp_site][2])
+        reached = self.payload.external_force_z(model, data, ft.force_filtered) > self.push_force
         floor = self._floor_z
-        overrun = (floor is not None and tcp_z < floor) or d.time - self._t_start > PUSH_TIMEOUT
+        overrun = (floor is not None and tcp_z < floor) or data.time - self._t_start > PUSH_TIMEOUT
         if reached or overrun:
-            apply_joint_velocities(d, w.arm, np.zeros(6))
-            self._outcome = PushOutcome(t=d.time, tcp_z=tcp_z, force_reached=reached)
+            self.arbiter.stop(Claim.PUSH)
+            self.arbiter.release(Claim.PUSH)
+            self._outcome = PushOutcome(t=data.time, tcp_z=tcp_z, force_reached=reached)
             self.active = self._was_pushing = False
 
     def take_outcome(self) -> PushOutcome | None:
         """The push that ended during this advance, if any (reported once)."""
         out, self._outcome = self._outcome, None
         return out
-
-    def external_force_z(self, force_flange: np.ndarray) -> float:
-        """The vertical component of :meth:`CellEnv.external_force` [N] (every physics step of a
-        push), in floats."""
-        w = self.world
-        m, d, idx = w.model, w.data, w.index
-        R = d.site_xmat[idx.flange_site]
-        mujoco.mj_objectAcceleration(m, d, mujoco.mjtObj.mjOBJ_BODY, idx.gripper_body, self._acc, 0)
-        f0, f1, f2 = force_flange.tolist()
-        return idx.gripper_mass * float(self._acc[5]) - (float(R[6]) * f0 + float(R[7]) * f1 + float(R[8]) * f2)
 
 
 class AdmittanceHook(SubstepHook):
@@ -218,31 +230,35 @@ class AdmittanceHook(SubstepHook):
     the set points ramp toward them at ``GUIDED_TOOL_ACCEL`` / ``GUIDED_JOINT_ACCEL``
     (:func:`hit_sim.robot.controller.ramp_rates` over one step), the elbow held by its safety limit
     (``GUIDED_ELBOW_MIN``). The arithmetic is one compiled call,
-    :func:`hit_sim.control._kernels.guided_rates`. While the press's bound or the protective stop
-    holds the arm, the admittance waits (``v`` zero, the reference at the TCP).
+    :func:`hit_sim.control._kernels.guided_rates`; the rates are proposed as :attr:`Claim.GUIDED`.
+    While a higher claim holds the arm (the press's bound, a push, the protective stop), the
+    admittance waits (``v`` zero, the reference at the TCP, no F/T read).
     """
 
-    def __init__(self, world: World, cfg: ControlConfig, push: PushHook, press: PressHook,
-                 contact: ContactForceHook) -> None:
-        self.world = world
+    def __init__(self, model: mujoco.MjModel, cfg: ControlConfig, arbiter: ArmArbiter, arm: ArmIndices,
+                 tcp_site: int, read_ft: ReadFT, payload: PayloadCompensation) -> None:
         self.admittance = Admittance(cfg)
-        self.push, self.press, self.contact = push, press, contact
+        self.arbiter = arbiter
+        self.arm = arm
+        self.tcp_site = tcp_site
+        self.read_ft = read_ft
+        self.payload = payload
+        self.dt = model.opt.timestep
         self.active = False
         self.v = np.zeros(3)  # [m/s] the admittance's TCP velocity
         self.x_ref = np.zeros(3)  # [m] the reference it moves
         self._min_vz = -np.inf
         self._speed_scale = 1.0
-        nv = world.model.nv
+        nv = model.nv
         self._jacp = np.zeros((3, nv))
         self._jacr = np.zeros((3, nv))
         self._jac = np.zeros((6, 6))
-        self._acc = np.zeros(6)
         self._rates = np.zeros(6)
         R_down = np.zeros(9)
         mujoco.mju_quat2Mat(R_down, TOOL_DOWN_QUAT)
         if not np.allclose(R_down, [1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0]):
             raise ModelError("guided_rates holds the tool pointing down as diag(1, -1, -1)")
-        self._elbow_qpos = int(world.arm.qpos[ELBOW])
+        self._elbow_qpos = int(arm.qpos[ELBOW])
         self._params = self._make_params()
 
     def _make_params(self) -> np.ndarray:
@@ -250,103 +266,92 @@ class AdmittanceHook(SubstepHook):
         return guided_params(
             mass=adm.mass, damping=adm.damping, deadband=adm.deadband, press_force=adm.press_force,
             lateral_gain=PRESS_LATERAL_GAIN, max_accel=adm.max_accel, max_speed=adm.max_speed,
-            dt=self.world.model.opt.timestep, min_vz=min_vz, descent_lead=min_vz / C.TRACKING_HZ, leash=REF_LEASH,
+            dt=self.dt, min_vz=min_vz, descent_lead=min_vz / C.TRACKING_HZ, leash=REF_LEASH,
             pose_gain=GUIDED_POSE_GAIN, rot_gain=GUIDED_ROT_GAIN, dls_damping=GUIDED_DLS_DAMPING,
             vmax=C.UR5E_MAX_JOINT_SPEED * self._speed_scale, joint_accel=GUIDED_JOINT_ACCEL,
             tool_accel=GUIDED_TOOL_ACCEL, elbow_min=GUIDED_ELBOW_MIN, limit_return=GUIDED_LIMIT_RETURN)
 
-    def begin_tick(self, cmd: TcpCommand) -> None:
+    def begin_tick(self, data: mujoco.MjData, cmd: TcpCommand) -> None:
         """The tick's command: start (from rest, the reference at the TCP), go on or end."""
-        w = self.world
         if cmd.guided and not self.active:
             self.v = np.zeros(3)
-            self.x_ref = w.data.site_xpos[w.index.tcp_site].copy()
+            self.x_ref = data.site_xpos[self.tcp_site].copy()
         self.active = cmd.guided
         if cmd.guided:
             self._min_vz = -cmd.guided_max_descent if cmd.guided_max_descent is not None else -np.inf
             self._speed_scale = cmd.speed_scale or 1.0
             self._params = self._make_params()
 
-    def wants_fine_steps(self, tcp: np.ndarray) -> bool:
+    def wants_fine_steps(self, model: mujoco.MjModel, data: mujoco.MjData, tcp: np.ndarray) -> bool:
         return self.active
 
-    def before_substep(self) -> None:
+    def wrist_force(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+        """The external force on the gripper (3,) [N], world frame, from the F/T read now."""
+        return self.payload.external_force(model, data, self.read_ft(data).force_filtered)
+
+    def before_substep(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         if not self.active:
             return
-        w = self.world
-        m, d, idx = w.model, w.data, w.index
-        tcp = d.site_xpos[idx.tcp_site]
-        if self.press.stopped or self.contact.stopped(d.time) or self.push.active:
+        tcp = data.site_xpos[self.tcp_site]
+        if self.arbiter.waits(Claim.GUIDED, data.time):
             self.v = np.zeros(3)
             self.x_ref = tcp.copy()
             return
-        force = self.external_force(w.perception.read_ft(d).force_filtered)
-        mujoco.mj_jacSite(m, d, self._jacp, self._jacr, idx.tcp_site)
-        qv, jac = w.arm.qvel, self._jac
-        jac[:3] = self._jacp[:, qv]
-        jac[3:] = self._jacr[:, qv]
-        guided_rates(force, self.v, self.x_ref, tcp, d.site_xmat[idx.tcp_site], jac, d.act[w.arm.act],
-                     float(d.qpos[self._elbow_qpos]), ELBOW, self._params, self._rates)
-        d.ctrl[w.arm.actuators] = self._rates
-
-    def external_force(self, force_flange: np.ndarray) -> np.ndarray:
-        """:meth:`CellEnv.external_force` (3,) [N], world frame, for the F/T's force (3,) [N]."""
-        w = self.world
-        m, d, idx = w.model, w.data, w.index
-        R = d.site_xmat[idx.flange_site].reshape(3, 3)
-        mujoco.mj_objectAcceleration(m, d, mujoco.mjtObj.mjOBJ_BODY, idx.gripper_body, self._acc, 0)
-        return idx.gripper_mass * self._acc[3:] - R @ force_flange
+        force = self.wrist_force(model, data)
+        mujoco.mj_jacSite(model, data, self._jacp, self._jacr, self.tcp_site)
+        arm, jac = self.arm, self._jac
+        jac[:3] = self._jacp[:, arm.qvel]
+        jac[3:] = self._jacr[:, arm.qvel]
+        guided_rates(force, self.v, self.x_ref, tcp, data.site_xmat[self.tcp_site], jac, data.act[arm.act],
+                     float(data.qpos[self._elbow_qpos]), ELBOW, self._params, self._rates)
+        self.arbiter.rates(Claim.GUIDED, self._rates)
 
 
 class PressHook(SubstepHook):
     """The guided press's force bound: while the cooperation module drives the arm with the TCP close
     above a part (:func:`hit_sim.control.modules.over_part`, at the tick), the wrist F/T is read
     every physics step, and once the part pushes back (the vertical external force, net of the
-    hand's own push, above ``PRESS_REACTION``) the arm's velocity set points ramp to zero for the
-    rest of the tick (:meth:`_brake`), and the admittance (:class:`AdmittanceHook`) waits until the
-    next tick. Between, the admittance itself balances the part's force against the hand's every
-    step; the bound catches what its 2 kg and the ramp let through.
+    hand's own push, above ``PRESS_REACTION``) the hook proposes a brake (:attr:`Claim.PRESS_BRAKE`:
+    the set points ramp to zero at ``GUIDED_JOINT_ACCEL`` / ``GUIDED_TOOL_ACCEL``, as URScript's
+    ``stopl(a)``) every step for the rest of the tick, and holds the arm: the admittance
+    (:class:`AdmittanceHook`) waits until the next tick. Between, the admittance itself balances
+    the part's force against the hand's every step; the bound catches what its 2 kg and the ramp
+    let through. While a push runs, its own force test watches the F/T and the bound waits.
     """
 
-    def __init__(self, world: World, push: PushHook) -> None:
-        self.world = world
-        self.push = push
+    def __init__(self, arbiter: ArmArbiter, read_ft: ReadFT, payload: PayloadCompensation,
+                 part_tops: np.ndarray) -> None:
+        self.arbiter = arbiter
+        self.read_ft = read_ft
+        self.payload = payload
+        self.part_tops = part_tops
         self.active = False
         self.stopped = False
         self.stops = 0  # ticks in which the bound stopped the arm
         self.reads = 0  # F/T reads it made (for the benchmark)
-        self._jac = np.zeros((3, world.model.nv))
 
     def begin_tick(self, mode: int, tcp: np.ndarray) -> None:
         """The tick's module (``mode``) and the TCP (3,) [m] as sensed."""
-        self.active = mode == C.COOPERATION_MODE and over_part(self.world.part_tops, tcp)
+        self.active = mode == C.COOPERATION_MODE and over_part(self.part_tops, tcp)
         self.stopped = False
+        self.arbiter.release(Claim.PRESS_BRAKE)
 
-    def wants_fine_steps(self, tcp: np.ndarray) -> bool:
+    def wants_fine_steps(self, model: mujoco.MjModel, data: mujoco.MjData, tcp: np.ndarray) -> bool:
         return self.active
 
-    def after_substep(self) -> None:
-        if not self.active or self.push.active:
+    def after_substep(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        if not self.active or self.arbiter.holds(Claim.PUSH, data.time):
             return
-        w = self.world
         if self.stopped:
-            self._brake()
+            self.arbiter.brake(Claim.PRESS_BRAKE, GUIDED_JOINT_ACCEL, GUIDED_TOOL_ACCEL)
             return
-        ft = w.perception.read_ft(w.data)
+        ft = self.read_ft(data)
         self.reads += 1
-        if self.push.external_force_z(ft.force_filtered) > PRESS_REACTION:
-            self._brake()
+        if self.payload.external_force_z(model, data, ft.force_filtered) > PRESS_REACTION:
+            self.arbiter.brake(Claim.PRESS_BRAKE, GUIDED_JOINT_ACCEL, GUIDED_TOOL_ACCEL)
+            self.arbiter.hold(Claim.PRESS_BRAKE)
             self.stopped = True
             self.stops += 1
-
-    def _brake(self) -> None:
-        """Ramp the set points to zero at the guided ramp's accelerations (``GUIDED_JOINT_ACCEL``,
-        ``GUIDED_TOOL_ACCEL``), as URScript's ``stopl(a)``."""
-        w = self.world
-        m, d = w.model, w.data
-        mujoco.mj_jacSite(m, d, self._jac, None, w.index.tcp_site)
-        d.ctrl[w.arm.actuators] = ramp_rates(np.zeros(6), d.act[w.arm.act], self._jac[:, w.arm.qvel],
-                                             m.opt.timestep, GUIDED_JOINT_ACCEL, GUIDED_TOOL_ACCEL)
 
 
 class ContactForceHook(SubstepHook):
@@ -356,13 +361,14 @@ class ContactForceHook(SubstepHook):
     so the advance runs single steps whenever a robot geom is within ``CONTACT_HORIZON`` of a
     part or the human; the forces come from MuJoCo's contact sensors (evaluated inside
     ``mj_step``), one per region of the person. A robot-human force above ``PROTECTIVE_STOP_SHARE``
-    of its body region's ISO/TS 15066 limit stops the arm (its velocity set points zeroed) for
-    ``PROTECTIVE_STOP_HOLD``, and for as long after as the person still presses with more than
-    ``PROTECTIVE_RELEASE_SHARE`` of a region's limit.
+    of its body region's ISO/TS 15066 limit stops the arm (:attr:`Claim.PROTECTIVE_STOP`: the
+    set points zeroed) and holds it for ``PROTECTIVE_STOP_HOLD``, and for as long after as the
+    person still presses with more than ``PROTECTIVE_RELEASE_SHARE`` of a region's limit.
     """
 
-    def __init__(self, world: World) -> None:
-        self.world = world
+    def __init__(self, arbiter: ArmArbiter, index: CellIndex) -> None:
+        self.arbiter = arbiter
+        self.index = index
         self.part_force = 0.0  # [N] the tick's largest robot-part force
         self.human_force = 0.0  # [N] the tick's largest robot-human force
         self.human_share = 0.0  # the tick's largest robot-human force as a share of its region's limit
@@ -370,7 +376,7 @@ class ContactForceHook(SubstepHook):
         self.protective_stops = 0
         self._held = False
         # The contact sensors' span of ``sensordata`` (the scene compiles them next to each other).
-        adr = np.concatenate([world.index.part_force_adr.ravel(), world.index.human_force_adr.ravel()])
+        adr = np.concatenate([index.part_force_adr.ravel(), index.human_force_adr.ravel()])
         lo, hi = int(adr.min()), int(adr.max()) + 1
         if hi - lo != len(np.unique(adr)):
             raise ModelError("the robot-part and robot-person contact sensors must be contiguous in sensordata")
@@ -379,40 +385,40 @@ class ContactForceHook(SubstepHook):
     def begin_tick(self) -> None:
         self.part_force = self.human_force = self.human_share = 0.0
 
-    def wants_fine_steps(self, tcp: np.ndarray) -> bool:
-        w = self.world
-        return robot_contact_possible(w.model, w.data, w.index, CONTACT_HORIZON)
+    def wants_fine_steps(self, model: mujoco.MjModel, data: mujoco.MjData, tcp: np.ndarray) -> bool:
+        return robot_contact_possible(model, data, self.index, CONTACT_HORIZON)
 
     def stopped(self, t: float) -> bool:
         """Whether the protective stop holds the arm at physics time ``t`` [s]."""
         return t < self.stopped_until
 
-    def before_substep(self) -> None:
-        self._held = self.stopped(self.world.data.time)  # the stop holds over the coming step
+    def before_substep(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        self._held = self.stopped(data.time)  # the stop holds over the coming step
 
-    def after_substep(self) -> None:
-        w = self.world
+    def after_substep(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         lo, hi = self._sensor_span
-        if not w.data.sensordata[lo:hi].any():
+        if not data.sensordata[lo:hi].any():
             return  # no robot contact with a part or the person this step: nothing to record or stop
-        self.part_force = max(self.part_force, part_contact_force(w.data, w.index))
-        human = human_contact_forces(w.data, w.index)
+        idx = self.index
+        self.part_force = max(self.part_force, part_contact_force(data, idx))
+        human = human_contact_forces(data, idx)
         self.human_force = max(self.human_force, float(human.max()))
         # The largest force as a share of its body region's limit decides the stop and its release.
-        share = float((human / w.index.human_force_limits).max())
+        share = float((human / idx.human_force_limits).max())
         self.human_share = max(self.human_share, share)
-        d = w.data
         if share > PROTECTIVE_STOP_SHARE:
-            if not self.stopped(d.time):
+            if not self.stopped(data.time):
                 self.protective_stops += 1
-            self.stopped_until = d.time + PROTECTIVE_STOP_HOLD
-            apply_joint_velocities(d, w.arm, np.zeros(6))
+            self.stopped_until = data.time + PROTECTIVE_STOP_HOLD
+            self.arbiter.hold(Claim.PROTECTIVE_STOP, self.stopped_until)
+            self.arbiter.stop(Claim.PROTECTIVE_STOP)
         elif self._held and share > PROTECTIVE_RELEASE_SHARE:
-            self.stopped_until = max(self.stopped_until, d.time + PROTECTIVE_RELEASE_CLEAR)  # still pressed
+            self.stopped_until = max(self.stopped_until, data.time + PROTECTIVE_RELEASE_CLEAR)  # still pressed
+            self.arbiter.hold(Claim.PROTECTIVE_STOP, self.stopped_until)
 
-    def after_coarse_advance(self) -> None:
-        self._held = self.stopped(self.world.data.time - C.PHYSICS_DT)
-        self.after_substep()
+    def after_coarse_advance(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        self._held = self.stopped(data.time - C.PHYSICS_DT)
+        self.after_substep(model, data)
 
 
 __all__ = ["AdmittanceHook", "ContactForceHook", "GuidanceHook", "InsertionHook", "PressHook", "PushHook", "SubstepHook"]

@@ -15,6 +15,10 @@ filtered noise is the 500 Hz-filtered white noise as the first-order
 (Ornstein-Uhlenbeck) process it is, advanced exactly over ``h``. A reader at
 30 Hz and one at 500 Hz so see the same time constant and the same filtered
 noise.
+
+The reading includes the gripper's own weight and inertia; :class:`PayloadCompensation`
+takes them out, as the UR controller's payload model does, and gives the external force on
+the gripper that the control code acts on.
 """
 
 from __future__ import annotations
@@ -213,3 +217,39 @@ class FTSensor:
         self._y = None
         self._n = [0.0] * 6
         self._t = None
+
+
+class PayloadCompensation:
+    """The external force on the gripper from an F/T reading: its weight and inertia compensated.
+
+    The sensor reads the force the flange exerts on the gripper, ``m (a - g) - F_ext``, in the
+    flange frame (``R`` the flange's rotation): the gripper's weight and inertia are compensated
+    as the UR controller's payload model does, ``F_ext = m (a - g) - R f``, with ``a`` the
+    gripper's acceleration from the robot's own state (MuJoCo's ``mj_objectAcceleration``
+    reports ``a - g`` directly: its accelerations include gravity).
+
+    Args:
+        flange_site: the flange site's id (the sensor's frame).
+        body: the gripper's body id.
+        mass: the gripper subtree's mass [kg], as the payload model knows it.
+    """
+
+    def __init__(self, flange_site: int, body: int, mass: float) -> None:
+        self.flange_site = flange_site
+        self.body = body
+        self.mass = mass
+        self._acc = np.zeros(6)
+
+    def external_force(self, model: mujoco.MjModel, data: mujoco.MjData, force_flange: FloatArray) -> FloatArray:
+        """External force (3,) [N] on the gripper, world frame, for the F/T's force (3,) [N]."""
+        R = data.site_xmat[self.flange_site].reshape(3, 3)
+        mujoco.mj_objectAcceleration(model, data, mujoco.mjtObj.mjOBJ_BODY, self.body, self._acc, 0)
+        return self.mass * self._acc[3:] - R @ force_flange
+
+    def external_force_z(self, model: mujoco.MjModel, data: mujoco.MjData, force_flange: FloatArray) -> float:
+        """The vertical component of :meth:`external_force` [N], in Python floats (it runs every
+        physics step of a push and of the guided press)."""
+        R = data.site_xmat[self.flange_site]
+        mujoco.mj_objectAcceleration(model, data, mujoco.mjtObj.mjOBJ_BODY, self.body, self._acc, 0)
+        f0, f1, f2 = force_flange.tolist()
+        return self.mass * float(self._acc[5]) - (float(R[6]) * f0 + float(R[7]) * f1 + float(R[8]) * f2)

@@ -1,0 +1,130 @@
+"""The arm's one writer: the arbiter's precedence, its holds, and that nothing else in the loop
+writes the arm's actuators."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from hit_sim import constants as C
+from hit_sim.config import Scenario
+from hit_sim.control.modules import RobotAction, TcpCommand
+from hit_sim.env import CellEnv
+from hit_sim.env.arbiter import ArmArbiter, Claim
+from hit_sim.robot.controller import ramp_rates
+from hit_sim.world import build_world
+
+
+@pytest.fixture(scope="module")
+def world():  # noqa: ANN201 - World
+    return build_world(Scenario(system="hit", seed=0, time_limit=1.0))
+
+
+def _arm(world):  # noqa: ANN001, ANN202
+    d, arm = world.data, world.arm
+    d.act[arm.act] = np.linspace(0.1, 0.6, 6)
+    d.ctrl[arm.actuators] = 0.3
+    return ArmArbiter(world.model, arm, world.index.tcp_site)
+
+
+def test_the_highest_claim_wins_whatever_the_order_of_proposals(world) -> None:  # noqa: ANN001
+    m, d, arm = world.model, world.data, world.arm
+    for order in ((Claim.IK, Claim.GUIDED), (Claim.GUIDED, Claim.IK)):
+        arbiter = _arm(world)
+        for claim in order:
+            arbiter.rates(claim, np.full(6, float(claim)))
+        arbiter.commit(m, d)
+        np.testing.assert_array_equal(d.ctrl[arm.actuators], np.full(6, float(Claim.GUIDED)))
+        assert arbiter.last == Claim.GUIDED and arbiter.writes == 1
+    arbiter = _arm(world)
+    arbiter.rates(Claim.IK, np.ones(6))
+    arbiter.stop(Claim.PUSH)  # a push that ended: the set points and rates zeroed at once
+    arbiter.commit(m, d)
+    np.testing.assert_array_equal(d.act[arm.act], np.zeros(6))
+    np.testing.assert_array_equal(d.ctrl[arm.actuators], np.zeros(6))
+
+
+def test_a_stop_at_once_outranks_the_press_brake_and_the_brake_ramps_from_the_set_points(world) -> None:  # noqa: ANN001
+    m, d, arm = world.model, world.data, world.arm
+    arbiter = _arm(world)
+    act = d.act[arm.act].copy()
+    arbiter.brake(Claim.PRESS_BRAKE, C.GUIDED_JOINT_ACCEL, C.GUIDED_TOOL_ACCEL)
+    arbiter.commit(m, d)
+    jac = np.zeros((3, m.nv))
+    mujoco.mj_jacSite(m, d, jac, None, world.index.tcp_site)
+    expected = ramp_rates(np.zeros(6), act, jac[:, arm.qvel], m.opt.timestep, C.GUIDED_JOINT_ACCEL,
+                          C.GUIDED_TOOL_ACCEL)
+    np.testing.assert_array_equal(d.ctrl[arm.actuators], expected)
+    np.testing.assert_array_equal(d.act[arm.act], act)  # a ramp: the set points are left to integrate it
+    assert np.max(np.abs(expected)) == pytest.approx(C.GUIDED_JOINT_ACCEL)  # at the joint limit
+    arbiter.brake(Claim.PRESS_BRAKE, C.GUIDED_JOINT_ACCEL, C.GUIDED_TOOL_ACCEL)
+    arbiter.stop(Claim.PUSH)
+    arbiter.commit(m, d)
+    assert arbiter.last == Claim.PUSH
+    np.testing.assert_array_equal(d.act[arm.act], np.zeros(6))
+
+
+def test_a_protective_stop_that_holds_replaces_every_lower_command_until_it_ends(world) -> None:  # noqa: ANN001
+    m, d, arm = world.model, world.data, world.arm
+    arbiter = _arm(world)
+    t = float(d.time)
+    arbiter.hold(Claim.PROTECTIVE_STOP, t + 0.1)
+    assert arbiter.waits(Claim.GUIDED, t) and arbiter.waits(Claim.IK, t)
+    assert not arbiter.waits(Claim.PROTECTIVE_STOP, t)
+    arbiter.rates(Claim.IK, np.ones(6))
+    arbiter.commit(m, d)
+    assert arbiter.last == Claim.PROTECTIVE_STOP
+    np.testing.assert_array_equal(d.act[arm.act], np.zeros(6))
+    np.testing.assert_array_equal(d.ctrl[arm.actuators], np.zeros(6))
+    d.time = t + 0.1  # the hold is over
+    assert not arbiter.waits(Claim.IK, float(d.time))
+    arbiter.rates(Claim.IK, np.ones(6))
+    arbiter.commit(m, d)
+    np.testing.assert_array_equal(d.ctrl[arm.actuators], np.ones(6))
+    d.time = t
+
+
+def test_a_hold_that_is_not_a_stop_makes_lower_claims_wait_but_writes_nothing(world) -> None:  # noqa: ANN001
+    m, d, arm = world.model, world.data, world.arm
+    arbiter = _arm(world)
+    arbiter.hold(Claim.PUSH)
+    assert arbiter.waits(Claim.PRESS_BRAKE, 0.0) and arbiter.waits(Claim.GUIDED, 0.0)
+    assert not arbiter.waits(Claim.PUSH, 0.0) and not arbiter.waits(Claim.SSM_STOP, 0.0)
+    ctrl = d.ctrl[arm.actuators].copy()
+    arbiter.commit(m, d)  # nothing proposed: nothing written
+    assert arbiter.writes == 0
+    np.testing.assert_array_equal(d.ctrl[arm.actuators], ctrl)
+    arbiter.release(Claim.PUSH)
+    assert not arbiter.waits(Claim.GUIDED, 0.0)
+
+
+def test_a_guided_command_that_also_pushes_waits_for_the_push_to_end() -> None:
+    """The push holds the arm: the admittance waits (no rates of its own) until the push's test ends
+    the push (here at once: the floor lies above the TCP), and then drives for the rest of the tick."""
+    env = CellEnv(Scenario(system="cooperation", seed=0, time_limit=2.0))
+    env.reset()
+    step = env.step(RobotAction(TcpCommand(guided=True, pushing=True, push_floor_z=10.0), mode=C.COOPERATION_MODE))
+    assert step.observation.push is not None and not step.observation.push.force_reached  # ended by the floor
+    assert not env.arbiter.holds(Claim.PUSH, env.world.data.time)
+    assert env.arbiter.last == Claim.GUIDED  # the admittance drove after the push's stop
+
+
+def test_only_the_arbiter_writes_the_arm_in_the_trial_loop() -> None:
+    """No module of the stepped environment, the control or the systems assigns the arm's ``ctrl`` or
+    ``act`` but the arbiter (the SSM module's stopping-distance measurement and the benchmark drive an
+    arm of their own, outside the loop)."""
+    root = Path(__file__).resolve().parents[1] / "hit_sim"
+    write = re.compile(r"\b(?:ctrl|act)\[[^\]]*\]\s*=(?!=)|apply_joint_velocities\(")
+    offenders = []
+    for path in sorted([*root.glob("env/*.py"), *root.glob("control/*.py"), *root.glob("systems/*.py"),
+                        *root.glob("human/*.py"), root / "trial.py", root / "world.py"]):
+        if path.name == "arbiter.py":
+            continue
+        for k, line in enumerate(path.read_text().splitlines(), 1):
+            if write.search(line.split("#")[0]):
+                offenders.append(f"{path.relative_to(root)}:{k}: {line.strip()}")
+    assert not offenders, offenders
