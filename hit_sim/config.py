@@ -58,11 +58,16 @@ class HumanConfig:
     align_error_scale: float = _f(1.0, "multiplies the subject's alignment error (align_error_std), clipped to its "
                                        "range: the paper gives no placement error of its people (1.0 = the profiles)",
                                   0.0, 10.0)
+    guidance: str | None = _f(None, "how the person uses the robot: none (re-aligns a failed part and waits for "
+                                    "the robot), recovery (guides the robot to a failed part), always (guides it to "
+                                    "every part and presses it home through it); null: the system's (coexistence "
+                                    "none, hit recovery, cooperation always)", choices=("none", "recovery", "always"))
     react_to_robot: bool = _f(True, "slow down / wait when the robot is in the way")
-    max_adjustments: int = _f(2, "re-alignments of one part before the human gives up on it (chosen: with the "
-                                 "push failure rate this gives the paper's 4.6 adjustments per trial)", 0, 100)
-    max_guided_adjustments: int = _f(4, "the same where the human can guide the robot to the part itself "
-                                        "(hit, cooperation): it keeps at it longer (chosen)", 0, 100)
+    max_adjustments: int = _f(2, "re-alignments of one part before the human gives up on it, guidance none "
+                                 "(chosen: with the push failure rate this gives the paper's 4.6 adjustments per "
+                                 "trial)", 0, 100)
+    max_guided_adjustments: int = _f(4, "the same where the human guides the robot to the part itself (guidance "
+                                        "recovery or always): it keeps at it longer (chosen)", 0, 100)
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,19 @@ HOLD_OFFSET = 0.06  # [m] hold point on the gripper's side, from the handle site
 # the Hand-E is 31 mm half wide there; 29 mm more leave the dynamic hand's box clear of it at the yaws
 # the shoulder gives, so holding is the spring, and the hand meets the gripper only when pushed into it)
 
-__all__ = ["HOLD_OFFSET", "HandCoupling"]
+__all__ = ["HOLD_OFFSET", "HandCoupling", "hold_point"]
+
+
+def hold_point(data: mujoco.MjData, grasp_site: int) -> tuple[float, float, float]:
+    """World hold point (x, y, z) [m] on the gripper: ``HOLD_OFFSET`` from the handle site
+    ``grasp_site`` along its -y axis, the side that faces the human when the tool points down.
+
+    Python floats: it is needed every physics step while guiding.
+    """
+    R = data.site_xmat[grasp_site].tolist()
+    g = data.site_xpos[grasp_site].tolist()
+    hy = -HOLD_OFFSET
+    return (g[0] + R[1] * hy, g[1] + R[4] * hy, g[2] + R[7] * hy)
 
 
 class HandCoupling:
@@ -53,14 +65,8 @@ class HandCoupling:
         self._vel = np.zeros(6)
 
     def hold_point(self, data: mujoco.MjData) -> tuple[float, float, float]:
-        """World hold point (x, y, z) [m]: on the handle frame's y axis (``hold_local``).
-
-        Python floats: it is needed every physics step while guiding.
-        """
-        R = data.site_xmat[self.grasp_site].tolist()
-        g = data.site_xpos[self.grasp_site].tolist()
-        hy = float(self.hold_local[1])
-        return (g[0] + R[1] * hy, g[1] + R[4] * hy, g[2] + R[7] * hy)
+        """World hold point (x, y, z) [m] (:func:`hold_point`)."""
+        return hold_point(data, self.grasp_site)
 
     def hold_velocity(self, data: mujoco.MjData) -> np.ndarray:
         """Linear velocity (3,) [m/s] of the handle site, world frame."""

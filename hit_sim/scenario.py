@@ -365,7 +365,7 @@ def _build(cls: type, data: Any, prefix: str, source: str) -> Any:
         f = fields[name]
         converted = _convert(value, hints[name], key, source, f.metadata)
         choices = f.metadata.get("choices")
-        if choices is not None and converted not in choices:
+        if choices is not None and converted is not None and converted not in choices:
             raise _error(source, key, "not an allowed value", converted,
                          "one of " + ", ".join(map(str, choices)))
         kwargs[name] = converted

@@ -213,12 +213,15 @@ def build_world(scenario: Scenario) -> World:
     controller = ArmController(layout.base_pos, speed_scale=share)
     home_tcp = data.site(C.TCP_SITE).xpos.copy()
     hc = scenario.human
-    human = HumanAgent(model, insertion, subject, task_sequence, human_rng,
-                       guidance=system_cls.guidance, react_to_robot=hc.react_to_robot,
-                       max_adjustments=(hc.max_adjustments if system_cls.guidance == "none"
-                                        else hc.max_guided_adjustments),
+    guidance = hc.guidance if hc.guidance is not None else system_cls.guidance
+    # The person starts at rest where the keyframe puts the wrist, every body of it at its target.
+    start = data.mocap_pos[model.body(C.HUMAN_WRIST_BODY).mocapid[0]].copy()
+    human = HumanAgent(model, insertion, subject, task_sequence, human_rng, start=start, guidance=guidance,
+                       react_to_robot=hc.react_to_robot,
+                       max_adjustments=hc.max_adjustments if guidance == "none" else hc.max_guided_adjustments,
                        shoulder=scenario.scene.human_shoulder)
-    human.reset(data)
+    human.body.set_wrist(data, start)
+    human.body.place_arm(data)
     perception = Perception(model, scenario.perception, np.random.default_rng(perc_ss))
     goals, halfs = tracker_goals(layout)
     if scenario.tracking.low.goal_half_size is not None:  # one box size for every intention's goal samples

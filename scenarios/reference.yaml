@@ -35,11 +35,13 @@ human:
   variation: 0.1
   # multiplies the subject's alignment error (align_error_std), clipped to its range: the paper gives no placement error of its people (1.0 = the profiles) [float; 0.0 <= value <= 10.0]
   align_error_scale: 1.0
+  # how the person uses the robot: none (re-aligns a failed part and waits for the robot), recovery (guides the robot to a failed part), always (guides it to every part and presses it home through it); null: the system's (coexistence none, hit recovery, cooperation always) [string or null; one of none, recovery, always]
+  guidance: null
   # slow down / wait when the robot is in the way [true/false]
   react_to_robot: true
-  # re-alignments of one part before the human gives up on it (chosen: with the push failure rate this gives the paper's 4.6 adjustments per trial) [int; 0 <= value <= 100]
+  # re-alignments of one part before the human gives up on it, guidance none (chosen: with the push failure rate this gives the paper's 4.6 adjustments per trial) [int; 0 <= value <= 100]
   max_adjustments: 2
-  # the same where the human can guide the robot to the part itself (hit, cooperation): it keeps at it longer (chosen) [int; 0 <= value <= 100]
+  # the same where the human guides the robot to the part itself (guidance recovery or always): it keeps at it longer (chosen) [int; 0 <= value <= 100]
   max_guided_adjustments: 4
 # Skeleton detection from the two cameras, fused and Kalman-filtered (paper §IV-B).
 perception:

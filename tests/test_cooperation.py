@@ -46,7 +46,7 @@ def test_the_hand_stays_with_the_gripper_it_holds(coop_trial: tuple[Trial, dict,
     # faster than the robot), and the dynamic palm follows it within the weld's lag.
     trial, _, trace = coop_trial
     model, data = trial.model, mujoco.MjData(trial.model)
-    coupling, palm_site, body = trial.human.coupling, trial.human.palm_site, trial.human.body
+    coupling, palm_site, body = trial.env.person.coupling, trial.human.palm_site, trial.human.body
     limit = coupling.force_limit / coupling.stiffness
     holding = np.flatnonzero(np.linalg.norm(trace["human_force"], axis=1) > 0.0)
     assert holding.size > 100

@@ -11,10 +11,25 @@ import pytest
 
 from hit_sim import constants as C
 from hit_sim.config import PerceptionConfig
-from hit_sim.human.agent import COEXISTENCE, PREP, HumanAgent, RobotView
+from hit_sim.coupling import hold_point
+from hit_sim.env.substeps import HumanHook
+from hit_sim.human.agent import (
+    COEXISTENCE,
+    COOPERATION,
+    FAILURE_RECOVERY,
+    PREP,
+    CarryPart,
+    GripPart,
+    HoldGripper,
+    HumanAgent,
+    LetGo,
+    PlacePart,
+    RobotView,
+)
 from hit_sim.human.body import HumanBody
 from hit_sim.human.subjects import draw_task_sequence, get_subject, sample_trial_subject
 from hit_sim.insertion import InsertionModel, PartState
+from hit_sim.metrics import MetricsAccumulator
 from hit_sim.perception import Perception
 from hit_sim.scene import build_model
 
@@ -45,8 +60,16 @@ def episode(seed: int, duration: float = 40.0, subject: str = "s1") -> Episode:
     rng = np.random.default_rng(seed)
     insertion = InsertionModel(model)
     profile = sample_trial_subject(get_subject(subject), 0.1, rng)
-    agent = HumanAgent(model, insertion, profile, draw_task_sequence(rng), rng, guidance="none")
-    agent.reset(data)
+    body = HumanBody(model)
+    start = data.mocap_pos[body.mocap].copy()
+    agent = HumanAgent(model, insertion, profile, draw_task_sequence(rng), rng, start=start, guidance="none")
+    body.set_wrist(data, start)
+    body.place_arm(data)
+    # The cell's person hook applies what the person does; the wrist's target is set every step.
+    hook = HumanHook(model, agent, insertion, MetricsAccumulator(has_coexistence=True, has_cooperation=False,
+                                                                 dt_physics=model.opt.timestep),
+                     shoulder=tuple(body.shoulder), stiffness=profile.guide_stiffness,
+                     damping=profile.guide_damping, force_limit=profile.guide_force_limit)
     perception = Perception(model, PerceptionConfig(), np.random.default_rng(seed + 1000))
     tcp = data.site(C.TCP_SITE).xpos.copy()
     view = RobotView(tcp=tcp, grasp=data.site(C.GRASP_SITE).xpos.copy(), busy=False)
@@ -55,9 +78,9 @@ def episode(seed: int, duration: float = 40.0, subject: str = "s1") -> Episode:
     n_sub = round(DT_TICK / model.opt.timestep)
     for k in range(int(duration * C.TRACKING_HZ)):
         t = k * DT_TICK
-        agent.tick(t, data, view)
+        hook.apply(model, data, t, agent.tick(t, data, view))
         for j in range(n_sub):
-            agent.apply(data, t + j * model.opt.timestep)
+            body.set_wrist(data, agent.wrist_position(t + j * model.opt.timestep))
             mujoco.mj_step(model, data)
             insertion.step(data)
             steps.append(data.mocap_pos[agent.mocap].copy())
@@ -164,3 +187,125 @@ def test_robot_between_side_camera_and_wrist_drops_that_view() -> None:
     mujoco.mj_forward(model, data)
     clear = perception.detector.detect(data)
     assert clear.visible.all() and clear.detected.all()
+
+
+# -- the script on synthetic states: no physics steps, the state set by hand -----------------------
+
+@cache
+def _cell() -> tuple[mujoco.MjModel, mujoco.MjData]:
+    model = build_model()
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key(C.HOME_KEY).id)
+    mujoco.mj_forward(model, data)
+    return model, data
+
+
+def _agent(guidance: str, seed: int = 0) -> tuple[HumanAgent, InsertionModel, mujoco.MjData]:
+    model, home = _cell()
+    data = mujoco.MjData(model)
+    mujoco.mj_copyData(data, model, home)
+    insertion = InsertionModel(model)
+    rng = np.random.default_rng(seed)
+    profile = sample_trial_subject(get_subject("s1"), 0.1, rng)
+    start = data.mocap_pos[model.body(C.HUMAN_WRIST_BODY).mocapid[0]].copy()
+    agent = HumanAgent(model, insertion, profile, (2, 4, 1, 3), rng, start=start, guidance=guidance)
+    return agent, insertion, data
+
+
+def _view(data: mujoco.MjData, *, busy: bool = False) -> RobotView:
+    return RobotView(tcp=data.site(C.TCP_SITE).xpos.copy(), grasp=data.site(C.GRASP_SITE).xpos.copy(), busy=busy)
+
+
+def _play(agent: HumanAgent, data: mujoco.MjData, t0: float, t1: float, until=None):  # noqa: ANN001, ANN202
+    """Tick the agent from ``t0`` to ``t1`` [s] on ``data`` as it stands; returns [(t, action)] and the
+    time it stopped (at the first action ``until`` accepts, if given)."""
+    done = []
+    k = round(t0 * C.TRACKING_HZ)
+    while k * DT_TICK < t1:
+        t = k * DT_TICK
+        for a in agent.tick(t, data, _view(data)):
+            done.append((t, a))
+            if until is not None and until(a):
+                return done, t
+        k += 1
+    return done, t1
+
+
+def test_the_script_fetches_and_places_the_parts_in_its_order_and_writes_nothing() -> None:
+    """On a state that never changes (the person's actions not applied), the script still says what
+    it does, in the hidden order: grip a part, carry it every tick, place it with the error it drew."""
+    agent, insertion, data = _agent("none")
+    model = insertion.model
+    before = {k: getattr(data, k).copy() for k in ("qpos", "qvel", "mocap_pos", "mocap_quat", "eq_active",
+                                                  "xfrc_applied", "ctrl", "act")}
+    eq_data = model.eq_data.copy()
+    done, _ = _play(agent, data, 0.0, 40.0)
+    for k, v in before.items():
+        np.testing.assert_array_equal(getattr(data, k), v, err_msg=k)  # the agent only reads the physics
+    np.testing.assert_array_equal(model.eq_data, eq_data)
+    firsts = [a for _, a in done if isinstance(a, (GripPart, PlacePart))][:8]
+    assert [(type(a).__name__, a.part + 1) for a in firsts] == [
+        (kind, part) for part in (2, 4, 1, 3) for kind in ("GripPart", "PlacePart")]
+    for (t_grip, grip), (t_place, place) in zip(
+            [(t, a) for t, a in done if isinstance(a, GripPart)], [(t, a) for t, a in done if isinstance(a, PlacePart)],
+            strict=False):
+        carried = [a for t, a in done if isinstance(a, CarryPart) and t_grip <= t < t_place]
+        assert len(carried) == round((t_place - t_grip) * C.TRACKING_HZ)  # every tick in between
+        assert all(a.part == grip.part for a in carried)
+        assert np.linalg.norm(place.error) < 0.02 and abs(place.yaw) < np.deg2rad(5.0)
+    placed = [e for e in agent.events if e.kind == "place"]
+    for e, (_, a) in zip(placed, [(t, a) for t, a in done if isinstance(a, PlacePart)], strict=False):
+        np.testing.assert_array_equal(e.error, a.error)  # the record says what the person did
+    assert not any(isinstance(a, (HoldGripper, LetGo)) for _, a in done)  # guidance "none"
+
+
+def test_the_script_waits_for_the_robot_where_it_works() -> None:
+    """A busy robot whose TCP sits where the hand must go holds the person back (react_to_robot)."""
+    agent, insertion, data = _agent("none")
+    first = agent.sequence[0] - 1
+    free, t_free = _play(agent, data, 0.0, 30.0, until=lambda a: isinstance(a, PlacePart))
+    agent2, _, data2 = _agent("none")
+    region = insertion.aligned_pose(data2, first)
+
+    def busy_view(d: mujoco.MjData) -> RobotView:
+        return RobotView(tcp=region + [0.0, 0.0, 0.05], grasp=region + [0.0, 0.0, 0.1], busy=True)
+
+    k, t_busy = 0, None
+    while k * DT_TICK < 30.0 + agent2.subject.patience and t_busy is None:
+        for a in agent2.tick(k * DT_TICK, data2, busy_view(data2)):
+            if isinstance(a, PlacePart):
+                t_busy = k * DT_TICK
+        k += 1
+    # It waited for the robot as long as its patience lasts, then went on.
+    assert t_busy is not None and t_free + 0.9 * agent2.subject.patience < t_busy < t_free + 1.5 * agent2.subject.patience
+
+
+def test_guidance_always_takes_hold_of_the_gripper_within_reach_and_guides_the_robot() -> None:
+    """After placing a part, guidance "always" reaches for the gripper: it takes hold (HoldGripper)
+    on the tick its palm is within reach of the hold point, labelled failure recovery / cooperation."""
+    agent, insertion, data = _agent("always")
+    done, t_place = _play(agent, data, 0.0, 30.0, until=lambda a: isinstance(a, PlacePart))
+    part = done[-1][1].part
+    later, _ = _play(agent, data, t_place + DT_TICK, t_place + 3.0)
+    assert not any(isinstance(a, HoldGripper) for _, a in later)  # the palm never came near the gripper
+    assert agent.gt_low == FAILURE_RECOVERY and agent.gt_high == COOPERATION
+    # Put the palm at the hold point (as if the hand had got there) and tick once more.
+    palm = agent.palm_site
+    data.site_xpos[palm] = hold_point(data, agent.grasp_site)
+    t = round((t_place + 3.0) * C.TRACKING_HZ) * DT_TICK
+    actions = agent.tick(t, data, _view(data))
+    assert HoldGripper(part) in actions and agent.guiding
+    assert agent.events[-1].kind == "grip"
+
+
+def test_a_person_who_never_comes_near_the_gripper_gives_up_guiding() -> None:
+    """guidance "recovery" only after a failure; "always" gives up the reach after GRIP_PATIENCE times
+    the subject's patience and goes on with the next part."""
+    from hit_sim.human.agent import GRIP_PATIENCE
+
+    agent, _, data = _agent("always")
+    done, t_place = _play(agent, data, 0.0, 30.0, until=lambda a: isinstance(a, PlacePart))
+    rest, _ = _play(agent, data, t_place + DT_TICK, t_place + GRIP_PATIENCE * agent.subject.patience + 6.0)
+    assert not any(isinstance(a, HoldGripper) for _, a in rest)
+    assert any(isinstance(a, GripPart) and a.part == agent.sequence[1] - 1 for _, a in rest)  # the next part
+    assert agent.gt_high == COEXISTENCE

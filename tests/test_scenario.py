@@ -128,7 +128,10 @@ def _msg(data: object) -> str:
 BAD_DICTS = [
     ({"human": {"subjekt": "s1"}},
      "f.yaml: human.subjekt: unknown key; did you mean 'subject'? (got 'subjekt'; expected one of "
-     "subject, task_sequence, variation, align_error_scale, react_to_robot, max_adjustments, max_guided_adjustments)"),
+     "subject, task_sequence, variation, align_error_scale, guidance, react_to_robot, max_adjustments, "
+     "max_guided_adjustments)"),
+    ({"human": {"guidance": "sometimes"}},
+     "f.yaml: human.guidance: not an allowed value (got 'sometimes'; expected one of none, recovery, always)"),
     ({"seed": True}, "f.yaml: seed: wrong type (got true; expected an integer)"),
     ({"seed": 1.5}, "f.yaml: seed: wrong type (got 1.5; expected an integer)"),
     ({"time_limit": -3}, "f.yaml: time_limit: out of range (got -3.0; expected 0.1 <= value <= 3600.0)"),

@@ -91,3 +91,19 @@ def test_alignment_error_scale() -> None:
     huge = build_world(dataclasses.replace(_scenario("hit", "s5", 3),
                                            human=HumanConfig(subject="s5", align_error_scale=10.0)))
     assert huge.subject.align_error_std == 0.003  # clipped to the profile field's range
+
+
+def test_the_persons_guidance_defaults_to_the_systems_and_the_scenario_can_name_another() -> None:
+    """``human.guidance``: null gives the system's (coexistence none, hit recovery, cooperation always),
+    with the re-alignment budget that goes with it; a scenario may put any person beside any robot."""
+    from hit_sim.config import HumanConfig
+
+    hc = HumanConfig()
+    for system, expected in (("coexistence", "none"), ("hit", "recovery"), ("cooperation", "always")):
+        human = build_world(Scenario(system=system, seed=0)).human
+        assert human.guidance == expected
+        assert human.max_adjustments == (hc.max_adjustments if expected == "none" else hc.max_guided_adjustments)
+    human = build_world(Scenario(system="coexistence", seed=0, human=HumanConfig(guidance="always"))).human
+    assert human.guidance == "always" and human.max_adjustments == hc.max_guided_adjustments
+    human = build_world(Scenario(system="cooperation", seed=0, human=HumanConfig(guidance="none"))).human
+    assert human.guidance == "none" and human.max_adjustments == hc.max_adjustments

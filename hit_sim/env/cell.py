@@ -41,7 +41,7 @@ from hit_sim.env.arbiter import ArmArbiter, Claim
 from hit_sim.env.substeps import (
     AdmittanceHook,
     ContactForceHook,
-    GuidanceHook,
+    HumanHook,
     InsertionHook,
     PressHook,
     PushHook,
@@ -136,7 +136,10 @@ class CellEnv:
         self.payload = PayloadCompensation(idx.flange_site, idx.gripper_body, idx.gripper_mass)
         read_ft = w.perception.read_ft
         self.push = PushHook(self.arbiter, read_ft, self.payload, idx.tcp_site, self.scenario.control.push_force)
-        self.guidance = GuidanceHook(w.human, self.metrics_acc)
+        subject = w.subject
+        self.person = HumanHook(m, w.human, w.insertion, self.metrics_acc, shoulder=self.scenario.scene.human_shoulder,
+                                stiffness=subject.guide_stiffness, damping=subject.guide_damping,
+                                force_limit=subject.guide_force_limit)
         self.insertion_rules = InsertionHook(w.insertion)
         self.contact = ContactForceHook(self.arbiter, idx)
         self.press = PressHook(self.arbiter, read_ft, self.payload, w.part_tops)
@@ -151,10 +154,10 @@ class CellEnv:
                                          self.payload)
         # The order is the order of the hooks' work (the arm's command goes by the arbiter's
         # precedence, whatever the order). Before each substep: the hand's force, then the guided
-        # admittance's rates. After it: the guidance's work, then the insertion rules (which may
+        # admittance's rates. After it: the hand's work, then the insertion rules (which may
         # latch a part), then the push's force test, the guided press's bound (which waits while a
         # push runs), then the contact forces. The F/T reads follow this order (its noise stream).
-        self.hooks: tuple[SubstepHook, ...] = (self.guidance, self.admittance, self.insertion_rules, self.push,
+        self.hooks: tuple[SubstepHook, ...] = (self.person, self.admittance, self.insertion_rules, self.push,
                                                self.press, self.contact)
         self._substep_calls: tuple[tuple[SubstepHook, ...], list, list] | None = None
         self.tick = 0
@@ -199,8 +202,7 @@ class CellEnv:
         tcp = d.site_xpos[idx.tcp_site].copy()
         view = RobotView(tcp=tcp, grasp=d.site_xpos[idx.grasp_site].copy(), busy=self._busy,
                          touch=self.contact.human_force)
-        w.human.tick(t, d, view)
-        w.human.apply(d, t)
+        self.person.apply(m, d, t, w.human.tick(t, d, view))  # what the person does, and the wrist's target
         mujoco.mj_kinematics(m, d)
         timer.lap("human")
         # A camera frame on the ticks nearest each 1/rate_hz (every tick at 30 Hz); held between.
@@ -351,7 +353,7 @@ class CellEnv:
         d = w.data
         human = w.human
         contact = self.contact
-        self.recorder.record(human_force=human.coupling.force.copy() if human.guiding else np.zeros(3),
+        self.recorder.record(human_force=self.person.coupling.force.copy() if human.guiding else np.zeros(3),
                              part_force=contact.part_force, human_contact_force=contact.human_force)
         self.metrics_acc.add_contact_forces(contact.part_force, contact.human_force, contact.human_share)
         elapsed = self.timer.lap("physics")

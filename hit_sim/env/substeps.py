@@ -4,7 +4,7 @@ Between ticks the cell steps the physics in one ``mj_step`` call unless a hook
 asks for single 2 ms steps (:meth:`SubstepHook.wants_fine_steps`); then each
 step runs every hook's ``before_substep``, the arbiter's commit, ``mj_step``,
 every hook's ``after_substep`` and the arbiter's commit again, in the cell's
-order (guidance, admittance, insertion, push, press, contact).
+order (person, admittance, insertion, push, press, contact).
 
 Each hook receives ``(model, data)`` and is built with what it needs (ids, the
 F/T sensor's read, the payload compensation, the arbiter); none holds another.
@@ -17,7 +17,7 @@ and asks it whether a claim of higher precedence holds the arm
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import mujoco
@@ -34,8 +34,11 @@ from hit_sim.control.admittance import (
     Admittance,
 )
 from hit_sim.control.modules import PUSH_TIMEOUT, PushOutcome, TcpCommand, over_part
+from hit_sim.coupling import HandCoupling
 from hit_sim.env.arbiter import ArmArbiter, Claim
 from hit_sim.errors import ModelError
+from hit_sim.human.agent import CarryPart, GripPart, HoldGripper, LetGo, PlacePart
+from hit_sim.human.body import HumanBody
 from hit_sim.insertion import InsertionModel, PartState
 from hit_sim.metrics import MetricsAccumulator
 from hit_sim.monitors import human_contact_forces, part_contact_force, robot_contact_possible
@@ -108,15 +111,65 @@ class SubstepHook:
         """After the one multi-step ``mj_step`` of a coarse advance."""
 
 
-class GuidanceHook(SubstepHook):
-    """The human's hand on the gripper: the coupling spring every physics step, its force and work measured."""
+class HumanHook(SubstepHook):
+    """The person's physics: what the person does applied to the cell, the wrist, the hand on the gripper.
 
-    def __init__(self, human: Any, metrics: MetricsAccumulator) -> None:
+    Each tick, :meth:`apply` applies the person's actions (:data:`hit_sim.human.agent.HumanAction`):
+    a part taken hold of is welded to the hand (``InsertionModel.pick``), carried square beneath
+    the palm (``hold_square``) and let go of over its female (``place``); the gripper taken hold
+    of engages the hand coupling (:class:`hit_sim.coupling.HandCoupling`), let go of disengages
+    it. Then it sets the wrist's mocap target to the person's planned wrist
+    (``wrist_position``), held back while the hand holds the gripper (a hand cannot run ahead
+    of what it holds: :meth:`hit_sim.human.body.HumanBody.held_back`). While the hand holds the
+    gripper the advance runs single steps: before each, the wrist follows the plan
+    (``wrist_between``) and the coupling spring pushes the gripper; after it, the force and its
+    work are integrated for ``human_force`` and ``human_energy``.
+
+    Args:
+        model: the work cell.
+        human: the person (a :class:`~hit_sim.human.agent.HumanAgent`, or an object with its
+            ``guiding``, ``wrist_position`` and ``wrist_between``).
+        insertion: the parts' rules (the welds the person's hand works).
+        metrics: the trial's accumulator.
+        shoulder: (3,) the person's right shoulder [m] (the posture the wrist's targets take).
+        stiffness, damping, force_limit: the hand coupling's (the subject's ``guide_*``).
+    """
+
+    def __init__(self, model: mujoco.MjModel, human: Any, insertion: InsertionModel, metrics: MetricsAccumulator,
+                 *, shoulder: tuple[float, float, float], stiffness: float, damping: float,
+                 force_limit: float) -> None:
         self.human = human
+        self.insertion = insertion
         self.metrics = metrics
+        self.body = HumanBody(model, shoulder)
+        self.coupling = HandCoupling(model, stiffness=stiffness, damping=damping, force_limit=force_limit)
         self._span = (0.0, 0.0)
         self._active = False
         self._force = np.zeros(3)
+
+    def apply(self, model: mujoco.MjModel, data: mujoco.MjData, t: float, actions: Sequence[Any]) -> None:
+        """The tick's actions at tick time ``t`` [s], in order, then the wrist's target."""
+        hand = self.body.hand_body
+        for a in actions:
+            if isinstance(a, CarryPart):
+                self.insertion.hold_square(data, a.part, hand, a.position)
+            elif isinstance(a, GripPart):
+                self.insertion.pick(data, a.part, hand)
+            elif isinstance(a, PlacePart):
+                self.insertion.place(data, a.part, a.error, a.yaw)
+            elif isinstance(a, HoldGripper):
+                self.coupling.engage(data)
+            elif isinstance(a, LetGo):
+                self.coupling.disengage(data)
+            else:
+                raise TypeError(f"the person did {a!r}; expected a GripPart, CarryPart, PlacePart, HoldGripper "
+                                f"or LetGo (hit_sim.human.agent)")
+        self._set_wrist(data, self.human.wrist_position(t))
+
+    def _set_wrist(self, data: mujoco.MjData, pos: np.ndarray) -> None:
+        if self.coupling.engaged:
+            pos = self.body.held_back(data, pos, self.coupling)
+        self.body.set_wrist(data, pos)
 
     def wants_fine_steps(self, model: mujoco.MjModel, data: mujoco.MjData, tcp: np.ndarray) -> bool:
         return self.human.guiding
@@ -125,15 +178,14 @@ class GuidanceHook(SubstepHook):
         self._span = (t0, t1)
 
     def before_substep(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
-        human = self.human
-        self._active = human.guiding
+        self._active = self.human.guiding
         if self._active:
-            human.apply_between(data, data.time, *self._span)
-            self._force = human.coupling.apply(data)
+            self._set_wrist(data, self.human.wrist_between(data.time, *self._span))
+            self._force = self.coupling.apply(data)
 
     def after_substep(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         if self._active:
-            self.metrics.add_guidance(self._force, self.human.coupling.hold_velocity(data))
+            self.metrics.add_guidance(self._force, self.coupling.hold_velocity(data))
 
 
 class InsertionHook(SubstepHook):
@@ -421,4 +473,4 @@ class ContactForceHook(SubstepHook):
         self.after_substep(model, data)
 
 
-__all__ = ["AdmittanceHook", "ContactForceHook", "GuidanceHook", "InsertionHook", "PressHook", "PushHook", "SubstepHook"]
+__all__ = ["AdmittanceHook", "ContactForceHook", "HumanHook", "InsertionHook", "PressHook", "PushHook", "SubstepHook"]

@@ -18,9 +18,21 @@ alignment, is re-aligned; then, depending on the system,
 
 The ground truth (low level: parts 1–4, preparation area, failure recovery;
 high level: coexistence, cooperation) is the state of this script, so every
-tick has an exact label. Guiding uses :class:`hit_sim.coupling.HandCoupling`: a
-force-limited spring-damper between the palm and a hold point on the gripper,
-applied to the robot every physics step (the wrist F/T sensor sees it).
+tick has an exact label.
+
+The agent plans; it does not move the physics. :meth:`HumanAgent.tick` reads the
+tick's physics state (an argument) and the robot as the person sees it, advances
+the script and returns what the person does, as :data:`HumanAction` values: take
+hold of a part (:class:`GripPart`), carry it square beneath the palm
+(:class:`CarryPart`), let go of it over its female with this error
+(:class:`PlacePart`), take hold of the gripper (:class:`HoldGripper`), let go of it
+(:class:`LetGo`). Its wrist follows :meth:`HumanAgent.wrist_position`. The cell's
+person hook (:class:`hit_sim.env.substeps.HumanHook`) applies the actions to the
+physics (the carry and guide welds, the hand coupling: a force-limited
+spring-damper between the palm and a hold point on the gripper, applied to the
+robot every physics step, which the wrist F/T sensor sees) and sets the wrist's
+mocap target. The press through the robot is the wrist's plan while the hand
+holds the gripper: the coupling carries its force.
 
 The agent is the script; it delegates the arm's geometry to
 :class:`~hit_sim.human.body.HumanBody`, what it sees of the robot to
@@ -44,7 +56,7 @@ from hit_sim.constants import COEXISTENCE_MODE as COEXISTENCE
 from hit_sim.constants import COOPERATION_MODE as COOPERATION
 from hit_sim.constants import FAILURE_RECOVERY_LABEL as FAILURE_RECOVERY
 from hit_sim.constants import PREP_LABEL as PREP
-from hit_sim.coupling import HandCoupling
+from hit_sim.coupling import HandCoupling, hold_point
 from hit_sim.errors import ConfigError
 from hit_sim.human.body import HumanBody
 from hit_sim.human.events import EventLog
@@ -54,10 +66,55 @@ from hit_sim.human.subjects import SubjectProfile
 from hit_sim.insertion import InsertionModel, PartState
 from hit_sim.vec import norm
 
-__all__ = ["COEXISTENCE", "COOPERATION", "FAILURE_RECOVERY", "PREP", "Guidance", "HandCoupling",
-           "HumanAgent", "HumanState", "RobotView"]
+__all__ = ["COEXISTENCE", "COOPERATION", "FAILURE_RECOVERY", "GUIDANCE", "PREP", "CarryPart", "GripPart",
+           "Guidance", "HandCoupling", "HoldGripper", "HumanAction", "HumanAgent", "HumanState", "LetGo",
+           "PlacePart", "RobotView"]
 
 Guidance = Literal["none", "recovery", "always"]
+GUIDANCE: tuple[Guidance, ...] = ("none", "recovery", "always")
+
+
+# -- what the person does (HumanAgent.tick returns these; the cell's person hook applies them) --
+@dataclass(frozen=True)
+class GripPart:
+    """Take hold of male ``part`` (0-based) where it lies: it is welded to the hand as it is."""
+
+    part: int
+
+
+@dataclass(frozen=True)
+class CarryPart:
+    """Carry male ``part`` with its frame at ``position`` (3,) [m], square to its female (every tick)."""
+
+    part: int
+    position: np.ndarray
+
+
+@dataclass(frozen=True)
+class PlacePart:
+    """Let go of male ``part`` over its female, ``error`` (2,) [m] off its aligned pose and turned by
+    ``yaw`` [rad]."""
+
+    part: int
+    error: np.ndarray
+    yaw: float
+
+
+@dataclass(frozen=True)
+class HoldGripper:
+    """Take hold of the gripper (to guide the robot to ``part``): the hand coupling engages."""
+
+    part: int
+
+
+@dataclass(frozen=True)
+class LetGo:
+    """Let go of the gripper (after guiding the robot to ``part``)."""
+
+    part: int
+
+
+HumanAction = GripPart | CarryPart | PlacePart | HoldGripper | LetGo
 
 # -- the script's geometry and timing (all chosen) ----------------------------------------------
 START_DELAY = (0.3, 1.0)  # [s] the first move starts after a uniform draw from this range
@@ -140,14 +197,16 @@ YIELD_PAUSE = 0.3  # [s]
 
 
 class HumanAgent:
-    """Scripted human for one trial.
+    """Scripted human for one trial, ready to play from its first :meth:`tick`.
 
     Args:
-        model: the work cell.
-        insertion: the parts' state (the human sees which parts are assembled).
+        model: the work cell (the ids the person's geometry uses).
+        insertion: the parts' state as the person sees it (which parts are placed, assembled, and
+            the pushes that landed); the agent only reads it.
         subject: this trial's subject profile (already varied per trial).
         task_sequence: permutation of (1, 2, 3, 4).
         rng: the human's generator.
+        start: (3,) the wrist's position at time 0 [m] (where the person rests).
         guidance: how the human uses the robot (see module docstring).
         react_to_robot: wait while the robot works where the human wants to go.
         max_adjustments: re-alignments of one part before the human gives up on it; default
@@ -157,12 +216,12 @@ class HumanAgent:
     """
 
     def __init__(self, model: mujoco.MjModel, insertion: InsertionModel, subject: SubjectProfile,
-                 task_sequence: tuple[int, ...], rng: np.random.Generator, *, guidance: Guidance = "recovery",
-                 react_to_robot: bool = True, max_adjustments: int | None = None,
+                 task_sequence: tuple[int, ...], rng: np.random.Generator, *, start: np.ndarray,
+                 guidance: Guidance = "recovery", react_to_robot: bool = True, max_adjustments: int | None = None,
                  shoulder: tuple[float, float, float] = SceneConfig().human_shoulder) -> None:
         if sorted(task_sequence) != list(range(1, C.NUM_PARTS + 1)):
             raise ConfigError(f"task_sequence must be a permutation of 1..{C.NUM_PARTS}, got {task_sequence}")
-        if guidance not in ("none", "recovery", "always"):
+        if guidance not in GUIDANCE:
             raise ConfigError(f"guidance must be 'none', 'recovery' or 'always', got {guidance!r}")
         if max_adjustments is None:
             max_adjustments = (_HUMAN_DEFAULTS.max_adjustments if guidance == "none"
@@ -176,8 +235,7 @@ class HumanAgent:
         self.react_to_robot = react_to_robot
         self.max_adjustments = max_adjustments
         self.body = HumanBody(model, shoulder)
-        self.coupling = HandCoupling(model, stiffness=subject.guide_stiffness, damping=subject.guide_damping,
-                                     force_limit=subject.guide_force_limit)
+        self.grasp_site = model.site(C.GRASP_SITE).id  # the gripper's handle, where the hand takes hold
         self.robot = RobotWatcher()
         self.events = EventLog()
         self.tremor = subject.make_tremor(rng)
@@ -186,12 +244,18 @@ class HumanAgent:
         self.yields = 0  # times the hand gave way to the robot (YIELD_FORCE)
         self.pushes_seen = [0] * C.NUM_PARTS
         self.placed_at = [np.inf] * C.NUM_PARTS  # when each part was last aligned [s]
-        self.traj: Trajectory | None = None
-        self._script: Generator[None, None, None] | None = None
+        self.carrying: int | None = None  # the part in the hand
+        start = np.array(start, dtype=float)
+        self.traj = Trajectory(start, 0.0, tremor=self.tremor)
+        self.rest = start.copy()
+        self._script: Generator[None, None, None] = self._main()
         self._t = 0.0
         self._interp_span: tuple[float, float] | None = None
-        self._interp: tuple[np.ndarray, np.ndarray] | None = None
-        self._data: mujoco.MjData | None = None
+        self._interp: tuple[np.ndarray, np.ndarray] = (start, np.zeros(3))
+        # The tick's physics state, as the person sees it: set by each tick() for its script to read
+        # (the agent never writes it); and what the person does in that tick.
+        self._seen: mujoco.MjData | None = None
+        self._actions: list[HumanAction] = []
 
     # -- the body's names, as the trial and the tests use them ------------------------------------
     @property
@@ -214,62 +278,51 @@ class HumanAgent:
         return self.body.shoulder
 
     # -- public ------------------------------------------------------------------
-    def reset(self, data: mujoco.MjData) -> None:
-        start = data.mocap_pos[self.body.mocap].copy()
-        self.traj = Trajectory(start, 0.0, tremor=self.tremor)
-        self.rest = start.copy()
-        self._data = data
-        self._script = self._main()
-        self.coupling.disengage(data)
-        self.body.set_wrist(data, start)
-        self.body.place_arm(data)
-
-    def tick(self, t: float, data: mujoco.MjData, view: RobotView) -> None:
-        """Advance the script to time ``t`` [s] (30 Hz)."""
+    def tick(self, t: float, data: mujoco.MjData, view: RobotView) -> list[HumanAction]:
+        """Advance the script to time ``t`` [s] (30 Hz) on the physics state ``data`` (read only) and the
+        robot as seen (``view``); returns what the person does this tick, in order."""
         self.robot.see(t, view)
-        self._t, self._data = t, data
-        if self.traj is not None and not self.coupling.engaged and view.touch > YIELD_FORCE:
+        self._t, self._seen = t, data
+        self._actions = []
+        if not self.state.guiding and view.touch > YIELD_FORCE:
             wrist = data.xpos[self.body.hand_body].copy()
             if float(np.linalg.norm(self.traj.position(t) - wrist)) > YIELD_LAG:  # held back: give way
                 self.traj.rebase(t, wrist, YIELD_PAUSE,
                                  self.subject.reach_time(float(np.linalg.norm(self.traj.end_position - wrist))))
                 self.yields += 1
-        if self._script is not None and not self.state.done:
+        if not self.state.done:
             try:
                 next(self._script)
             except StopIteration:
                 self.state.done = True
-        for i, state in enumerate(self.insertion.state):
-            if state == PartState.CARRIED:  # the wrist holds the part square to its female, beneath the palm
-                below = PALM_ABOVE_PART + self.insertion.geometry.male_height
-                self.insertion.hold_square(data, i, self.body.hand_body, self.body.palm(data) - [0.0, 0.0, below])
-        if self.traj is not None:
-            self.traj.prune(t - PLAN_HORIZON)
+        if self.carrying is not None:  # the wrist holds the part square to its female, beneath the palm
+            below = PALM_ABOVE_PART + self.insertion.geometry.male_height
+            self._actions.append(CarryPart(self.carrying, self.body.palm(data) - [0.0, 0.0, below]))
+        self.traj.prune(t - PLAN_HORIZON)
+        self._seen = None
+        return self._actions
 
     def wrist_position(self, t: float) -> np.ndarray:
-        """Commanded wrist position (3,) [m] at time ``t`` (plan + tremor)."""
-        assert self.traj is not None
+        """Planned wrist position (3,) [m] at time ``t`` (plan + tremor)."""
         return self.traj.position(t)
 
-    def apply(self, data: mujoco.MjData, t: float) -> None:
-        """Set the mocap wrist pose for time ``t``."""
-        self._set_mocap(data, self.wrist_position(t))
-
-    def apply_between(self, data: mujoco.MjData, t: float, t0: float, t1: float) -> None:
-        """Mocap pose at ``t`` in [t0, t1], interpolated linearly between the plan's poses at the
-        two ticks (for every physics step while guiding: the plan is smooth at 30 Hz)."""
+    def wrist_between(self, t: float, t0: float, t1: float) -> np.ndarray:
+        """Wrist position (3,) [m] at ``t`` in [t0, t1], interpolated linearly between the plan's poses
+        at the two ticks (for every physics step while guiding: the plan is smooth at 30 Hz)."""
         if self._interp_span != (t0, t1):
             self._interp_span = (t0, t1)
             p0 = self.wrist_position(t0)
             self._interp = (p0, self.wrist_position(t1) - p0)
         a = (t - t0) / (t1 - t0)
         p0, dp = self._interp
-        self._set_mocap(data, p0 + a * dp)
+        return p0 + a * dp
 
-    def _set_mocap(self, data: mujoco.MjData, pos: np.ndarray) -> None:
-        if self.coupling.engaged:
-            pos = self.body.held_back(data, pos, self.coupling)
-        self.body.set_wrist(data, pos)
+    @property
+    def _data(self) -> mujoco.MjData:
+        """The physics state of the tick being played (only inside :meth:`tick`)."""
+        if self._seen is None:
+            raise RuntimeError("the script reads the physics state only inside tick()")
+        return self._seen
 
     @property
     def gt_low(self) -> int:
@@ -291,7 +344,6 @@ class HumanAgent:
     def _reach(self, goal: np.ndarray, low: int, *,
                allow_change_of_mind: bool = False) -> Generator[None, None, None]:
         """Reach ``goal`` [m] with label ``low``; maybe start toward another region first."""
-        assert self.traj is not None
         self.state.low = low
         self._sync()
         t0 = self.traj.end_time
@@ -322,35 +374,29 @@ class HumanAgent:
         yield from self._wait_until(self.traj.end_time)
 
     def _hold(self, duration: float) -> Generator[None, None, None]:
-        assert self.traj is not None
         self._sync()
         self.traj.hold(duration)
         yield from self._wait_until(self.traj.end_time)
 
     def _move(self, goal: np.ndarray, duration: float) -> Generator[None, None, None]:
         """A plain minimum-jerk reach of the wrist to ``goal`` [m] in ``duration`` [s], to its end."""
-        assert self.traj is not None
         self.traj.reach(goal, duration)
         yield from self._wait_until(self.traj.end_time)
 
     def _sync(self) -> None:
         """Make the plan reach the present (pad with a hold)."""
-        assert self.traj is not None
         if self._t > self.traj.end_time + 1e-9:
             self.traj.hold(self._t - self.traj.end_time)
 
     def _region_hover(self, i: int) -> np.ndarray:
-        assert self._data is not None
         top = self.insertion.aligned_pose(self._data, i) + [0, 0, self.insertion.geometry.male_height]
         return self.body.wrist_for_palm(top + [0, 0, PALM_ABOVE_PART + HOVER_HEIGHT])
 
     def _part_grip_pose(self, i: int) -> np.ndarray:
-        assert self._data is not None
         top = self.insertion.part_top(self._data, i)
         return self.body.wrist_for_palm(top + [0, 0, PALM_ABOVE_PART])
 
     def _aligned_grip_pose(self, i: int) -> np.ndarray:
-        assert self._data is not None
         top = self.insertion.aligned_pose(self._data, i) + [0, 0, self.insertion.geometry.male_height]
         return self.body.wrist_for_palm(top + [0, 0, PALM_ABOVE_PART + PLACE_CLEARANCE])
 
@@ -378,19 +424,17 @@ class HumanAgent:
         yield from self._supervise()
 
     def _fetch(self, i: int) -> Generator[None, None, None]:
-        assert self._data is not None and self.traj is not None
         above = self._part_grip_pose(i) + [0, 0, FETCH_ABOVE]
         yield from self._reach(above, PREP)
         yield from self._move(self._part_grip_pose(i), GRASP_REACH_TIME)
         yield from self._hold(GRASP_TIME)
-        self.insertion.pick(self._data, i, self.body.hand_body)
+        self._grip_part(i)
         self.events.record(self._t, "pick", i)
         yield from self._move(self.traj.end_position + [0, 0, PICK_LIFT], PICK_LIFT_TIME)
 
     def _align(self, i: int, *, carried: bool) -> Generator[None, None, bool]:
         """Reach region ``i``, align the part there (dwell), let go. Returns False when a
         re-alignment found the part already going home (the robot pushed it meanwhile)."""
-        assert self._data is not None and self.traj is not None
         hover = self._region_hover(i)
         yield from self._wait_for_robot_clear(hover)
         yield from self._reach(hover + np.append(self.subject.draw_approach_error(self.rng)[:2], 0.0), i,
@@ -400,7 +444,7 @@ class HumanAgent:
                 return False  # pushed home meanwhile: a person does not pull the pair apart
             self._sync()
             yield from self._move(self._part_grip_pose(i), REGRIP_REACH_TIME)
-            self.insertion.pick(self._data, i, self.body.hand_body)
+            self._grip_part(i)
         final = self._aligned_grip_pose(i)
         self._sync()
         self.state.low = i
@@ -409,7 +453,8 @@ class HumanAgent:
         yield from self._wait_until(self.traj.end_time)
         error = self.subject.draw_alignment_error(self.rng)[:2]
         yaw = float(self.rng.normal(0.0, PLACE_YAW_STD))
-        self.insertion.place(self._data, i, error, yaw)
+        self._actions.append(PlacePart(i, error, yaw))
+        self.carrying = None
         self.placed_at[i] = self._t
         self.events.record(self._t, "place" if carried else "realign", i, error.copy())
         yield from self._move(self.traj.end_position + [0, 0, RELEASE_LIFT], RELEASE_LIFT_TIME)
@@ -431,15 +476,14 @@ class HumanAgent:
         error until the TCP is within ``READY_TOLERANCE`` of the part's axis.
         With ``push`` the human then presses the part home through the robot.
         """
-        assert self._data is not None and self.traj is not None and self.robot.view is not None
-        data = self._data
+        assert self.robot.view is not None
         body = self.body
         self.state.low, self.state.high = FAILURE_RECOVERY, COOPERATION
         self._sync()
         t_limit = self._t + GRIP_PATIENCE * self.subject.patience
         while self._t < t_limit:
-            hold = self.coupling.hold_point(data)
-            if norm(body.palm(data) - hold) < GRIP_DISTANCE:
+            hold = hold_point(self._data, self.grasp_site)
+            if norm(body.palm(self._data) - hold) < GRIP_DISTANCE:
                 break
             target = body.wrist_for_palm(np.array(hold))
             if (self._t >= self.traj.end_time - GRIP_RETARGET_LEAD
@@ -452,9 +496,9 @@ class HumanAgent:
             self.state.low, self.state.high = PREP, COEXISTENCE
             return  # the robot never came within reach: the human gives up on guiding
         self._sync()
-        self._grip(data, i)
-        ready_tcp = self.insertion.part_top(data, i) + [0, 0, READY_HEIGHT]
-        hold_minus_tcp = np.array(self.coupling.hold_point(data)) - self.robot.view.tcp
+        self._grip(i)
+        ready_tcp = self.insertion.part_top(self._data, i) + [0, 0, READY_HEIGHT]
+        hold_minus_tcp = np.array(hold_point(self._data, self.grasp_site)) - self.robot.view.tcp
         palm_goal = ready_tcp + hold_minus_tcp
         dist = norm(palm_goal - self.traj.end_position)
         yield from self._move(body.wrist_for_palm(palm_goal),
@@ -479,20 +523,24 @@ class HumanAgent:
             yield from self._move(body.wrist_for_palm(palm_goal), GUIDE_CORRECTION_TIME)
         if push:
             yield from self._push_through_robot(i, palm_goal)
-        self._release(data, i)
+        self._release(i)
         u = body.toward_human(self.robot.view.grasp)
         yield from self._move(self.traj.end_position + LET_GO_BACK * np.append(u, 0.0) + [0, 0, LET_GO_UP],
                               LET_GO_TIME)
         self.state.low, self.state.high = PREP, COEXISTENCE
 
-    def _grip(self, data: mujoco.MjData, i: int) -> None:
-        self.coupling.engage(data)
+    def _grip_part(self, i: int) -> None:
+        self._actions.append(GripPart(i))
+        self.carrying = i
+
+    def _grip(self, i: int) -> None:
+        self._actions.append(HoldGripper(i))
         self.state.guiding = True
         self.events.record(self._t, "grip", i)
 
-    def _release(self, data: mujoco.MjData, i: int) -> None:
+    def _release(self, i: int) -> None:
         self._sync()
-        self.coupling.disengage(data)
+        self._actions.append(LetGo(i))
         self.state.guiding = False
         self.events.record(self._t, "release", i)
 
@@ -506,12 +554,10 @@ class HumanAgent:
         part is in (or knocked out, or ``PUSH_TIME_LIMIT``), then raises the TCP
         by ``LIFT_HEIGHT``.
         """
-        assert self._data is not None and self.traj is not None
-        data = self._data
         stretch = PUSH_EFFORT * self.subject.guide_force_limit / self.subject.guide_stiffness
         # Press straight down over where the hand holds the gripper now, so the sideways stretch
         # left over from positioning does not steer the TCP off the part's axis on the way down.
-        hold = self.coupling.hold_point(data)
+        hold = hold_point(self._data, self.grasp_site)
         over = np.array([hold[0], hold[1], palm_ready[2]])
         down = np.array([hold[0], hold[1], palm_ready[2] - READY_HEIGHT - stretch])
         self._sync()
@@ -522,7 +568,7 @@ class HumanAgent:
             state = self.insertion.state[i]
             if state == PartState.ASSEMBLED:
                 break
-            if state == PartState.PLACED and not self.insertion.is_seated(data, i):
+            if state == PartState.PLACED and not self.insertion.is_seated(self._data, i):
                 break  # knocked out of alignment: the push failed
             yield
         self._sync()
@@ -544,7 +590,6 @@ class HumanAgent:
 
     def _needs_attention(self) -> int | None:
         """A part the human should fix: pushed but not assembled, or knocked off its seat."""
-        assert self._data is not None
         ins = self.insertion
         pushes = self._push_counts()
         for part in self.sequence:
@@ -561,7 +606,6 @@ class HumanAgent:
 
     def _supervise(self) -> Generator[None, None, None]:
         """After the last placement: fix failed parts until all are assembled or the human gives up."""
-        assert self._data is not None
         idle_since = self._t
         while True:
             ins = self.insertion

@@ -58,8 +58,9 @@ class PuppetHuman:
         """Where the wrist should go (3,) [m] (the mouse's point)."""
         self.target = np.array(position, dtype=float)
 
-    def tick(self, t: float, data: mujoco.MjData, view: RobotView) -> None:
-        """Move the wrist toward the target, at most ``max_speed`` since the last tick."""
+    def tick(self, t: float, data: mujoco.MjData, view: RobotView) -> list:
+        """Move the wrist toward the target, at most ``max_speed`` since the last tick; a person at
+        the mouse does nothing else (no actions)."""
         if self._pos is None:
             self._pos = data.mocap_pos[self.mocap].copy()
         if self.target is not None:
@@ -68,15 +69,17 @@ class PuppetHuman:
             reach = self.max_speed * max(t - self._t, 0.0)
             self._pos = self.target.copy() if dist <= reach else self._pos + step * (reach / dist)
         self._t = t
+        return []
 
-    def apply(self, data: mujoco.MjData, t: float) -> None:
-        """Set the mocap wrist pose: at the wrist's position, the forearm pointing away from the shoulder."""
+    def wrist_position(self, t: float) -> np.ndarray:
+        """The wrist (3,) [m]: where the last tick moved it (the forearm then points away from the
+        shoulder)."""
         if self._pos is None:
-            return
-        self.body.set_wrist(data, self._pos)
+            raise RuntimeError("wrist_position() needs a tick() first")
+        return self._pos
 
-    def apply_between(self, data: mujoco.MjData, t: float, t0: float, t1: float) -> None:
-        self.apply(data, t)
+    def wrist_between(self, t: float, t0: float, t1: float) -> np.ndarray:
+        return self.wrist_position(t)
 
 
 __all__ = ["MAX_WRIST_SPEED", "UNKNOWN", "PuppetHuman"]
