@@ -6,13 +6,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from hit_sim._kernels import seen_approach, sphere_gaps_into
 from hit_sim.control._kernels import guided_params, guided_rates
 from hit_sim.intention.gilm import GaussianILM
 from hit_sim.intention.mif import MutableIntentionFilter
 from hit_sim.perception._kernels import N_VIEW_PARAMS, drop_undetected, view_geometry_into
 from hit_sim.perception.cameras import fuse_detections
 from hit_sim.perception.kalman import ConstantVelocityKF, FilterBank
+from hit_sim.safety._kernels import seen_approach, sphere_gaps_into
 
 
 def warm_up() -> None:

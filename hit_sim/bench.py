@@ -47,8 +47,8 @@ class _BarePhysics:
         import mujoco
 
         from hit_sim import constants as C
+        from hit_sim.cell.scene import build_model
         from hit_sim.robot.controller import ArmIndices
-        from hit_sim.scene import build_model
 
         self.mujoco = mujoco
         self.model = build_model()
@@ -167,7 +167,7 @@ def _step_cost(strip: Callable[[Any], None], n: int = 3000) -> float:
     of five each (a shared machine's load hits both alike)."""
     import mujoco
 
-    from hit_sim.scene import build_spec
+    from hit_sim.cell.scene import build_spec
 
     bare = build_spec()
     strip(bare)
@@ -316,9 +316,9 @@ def bench_trackers() -> dict[str, Any]:
 
 
 def bench_render(frames: int = 60) -> dict[str, Any]:
+    from hit_sim.cell.scene import build_model
     from hit_sim.config import OutputConfig
     from hit_sim.render import benchmark_render, ensure_gl_backend
-    from hit_sim.scene import build_model
 
     try:
         backend = ensure_gl_backend()

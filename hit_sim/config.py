@@ -161,7 +161,7 @@ class ControlConfig:
 
 @dataclass(frozen=True)
 class InsertionConfig:
-    """Tolerances of the insertion model (``hit_sim.insertion``; docs/models.md, "Connectors and insertion")."""
+    """Tolerances of the insertion model (``hit_sim.cell.insertion``; docs/models.md, "Connectors and insertion")."""
 
     insertion_force: float = _f(8.0, "the seal gives way above this push force on the part [N] (chosen)", 0.1, 100.0)
     capture_tolerance: float = _f(0.0015, "a part is seated within this lateral offset from its socket axis [m] "
@@ -211,7 +211,7 @@ class RewardConfig:
 
 @dataclass(frozen=True)
 class SSMConfig:
-    """Speed and separation monitoring (ISO/TS 15066:2016 §5.5.4; :mod:`hit_sim.ssm`, docs/ssm.md).
+    """Speed and separation monitoring (ISO/TS 15066:2016 §5.5.4; :mod:`hit_sim.safety.ssm`, docs/ssm.md).
 
     With ``enabled`` (or a system that monitors by itself: ``coexistence_ssm``, ``hit_ssm``) the
     coexistence module's speed is the largest that keeps the separation at or above the

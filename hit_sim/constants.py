@@ -124,7 +124,7 @@ HUMAN_KEYPOINT_OWN_GEOMS: tuple[tuple[str, ...], ...] = (
     ("human_left_upper_arm", "human_left_forearm"),  # left elbow
     ("human_left_forearm", "human_left_hand"),  # left wrist
 )
-# The person as the robot's perception knows it (speed and separation monitoring, hit_sim.ssm):
+# The person as the robot's perception knows it (speed and separation monitoring, hit_sim.safety.ssm):
 # capsules between tracked keypoints (HUMAN_KEYPOINTS names), each a non-colliding geom on its own
 # mocap body that the monitor poses every tick. (name, from keypoint, to keypoint).
 TRACKED_SEGMENTS: tuple[tuple[str, str, str], ...] = (
@@ -166,7 +166,7 @@ COEXISTENCE_MODE = HIGH_LABELS.index("coexistence")  # 0: the coexistence module
 COOPERATION_MODE = HIGH_LABELS.index("cooperation")  # 1: the cooperation module (the human guides) drives it
 
 # --- Collision bits (contype / conaffinity masks; a pair collides when the contype of one
-# meets the conaffinity of the other). hit_sim.scene's docstring tabulates who meets whom.
+# meets the conaffinity of the other). hit_sim.cell.scene's docstring tabulates who meets whom.
 WORLD_BITS = 1  # table, floor
 ROBOT_BITS = 2
 MALE_BITS = 4

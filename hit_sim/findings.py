@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from hit_sim.results import (
+from hit_sim.study.results import (
     SUMMARY_METRICS,
     SYSTEM_LABELS,
     MetricStats,

@@ -48,9 +48,9 @@ def _check_system(path: str) -> None:
 
 
 def _check_tracker(path: str, scenario: Scenario) -> None:
+    from hit_sim.cell.scene import Layout
     from hit_sim.intention.two_level import low_tracker_params
     from hit_sim.registry import LOW_TRACKERS
-    from hit_sim.scene import Layout
 
     cls = LOW_TRACKERS.get(path)
     expected = ("expected a class taking (goal_centers, goal_half_sizes, *, rng, **params) with reset() "

@@ -200,7 +200,7 @@ def states_from_trace(trace: Mapping[str, Any], fps: float = 30.0,
     """The frames' states of a saved trace, resampled by time to ``fps``.
 
     Args:
-        trace: the ``trace.npz`` contents (:mod:`hit_sim.trace`): needs ``t``, ``qpos``
+        trace: the ``trace.npz`` contents (:mod:`hit_sim.study.trace`): needs ``t``, ``qpos``
             (n, nq), ``mocap_pos`` (n, nmocap, 3), ``mocap_quat`` (n, nmocap, 4);
             with ``overlay`` also ``mode``, ``gt_low``, ``gt_high``, ``p_low``, ``p_high``.
         fps: video frame rate [Hz].
@@ -434,7 +434,7 @@ def _resolve_model(model_or_scenario: mujoco.MjModel | Scenario) -> mujoco.MjMod
 
     if isinstance(model_or_scenario, mujoco.MjModel):
         return model_or_scenario
-    from hit_sim import scene  # imported lazily: the scene module is built elsewhere
+    from hit_sim.cell import scene  # imported lazily: the scene module is built elsewhere
 
     return scene.build_model(model_or_scenario.scene)
 
@@ -446,7 +446,7 @@ def write_video(model_or_scenario: mujoco.MjModel | Scenario,
 
     Args:
         model_or_scenario: the compiled scene, or a Scenario whose scene is
-            built with ``hit_sim.scene.build_model``.
+            built with ``hit_sim.cell.scene.build_model``.
         trace: trace contents or a ``trace.npz`` path (needs ``t``, ``qpos``,
             ``mocap_pos``, ``mocap_quat``; the overlay also reads ``mode``,
             ``gt_*``, ``p_*`` and the labels).

@@ -109,7 +109,7 @@ def is_run_folder(folder: Path) -> bool:
 
 def _check_out_dir(out: Path) -> None:
     """An output folder may be new, empty, or a previous run's folder (then it is replaced)."""
-    from hit_sim.results import check_out_path
+    from hit_sim.study.results import check_out_path
 
     final = check_out_path(out)
     if final.is_dir() and not is_run_folder(final):
@@ -199,11 +199,16 @@ def run_scenario(
             holds everything else (the message says what is missing).
     """
     from hit_sim.plugins import check_plugins
-    from hit_sim.results import StagedFolder, atomic_write_json, atomic_write_text, write_trace_npz
     from hit_sim.scenario import dump_scenario
+    from hit_sim.study.results import (
+        StagedFolder,
+        atomic_write_json,
+        atomic_write_text,
+        write_trace_npz,
+    )
 
     write_figures = (
-        _optional("hit_sim.figures", "write_trial_figures", "figures", "output.figures")
+        _optional("hit_sim.study.figures", "write_trial_figures", "figures", "output.figures")
         if scenario.output.figures else None
     )
     write_video = (
@@ -236,7 +241,7 @@ def run_scenario(
                 failed.append(("the figures", _describe(exc), ""))
         if write_video is not None:
             try:
-                from hit_sim.scene import build_model
+                from hit_sim.cell.scene import build_model
 
                 write_video(build_model(scenario.scene), result.trace, tmp / "video.mp4", cfg=scenario.output)
             except Exception as exc:

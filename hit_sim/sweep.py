@@ -304,8 +304,8 @@ def execute_trial(scenario_dict: Mapping[str, Any], runner: str = DEFAULT_RUNNER
         metrics say it diverged gets its termination reason as ``error``.
     """
     from hit_sim.registry import import_object
-    from hit_sim.results import to_jsonable
     from hit_sim.scenario import scenario_from_dict
+    from hit_sim.study.results import to_jsonable
 
     t0 = time.perf_counter()
     metrics: dict[str, Any] | None = None
@@ -393,10 +393,10 @@ def results_rows(trials: Sequence[TrialSpec], out: Path) -> tuple[list[str], lis
     """Columns and rows of ``results.csv`` from the trial files, in trial order.
 
     Columns: ``trial_id``, the swept keys (``seed`` last), every metric (in the
-    order of ``hit_sim.results.METRIC_ORDER``, then extras sorted), ``error``,
+    order of ``hit_sim.study.results.METRIC_ORDER``, then extras sorted), ``error``,
     ``wall_time_s``. A trial without a valid record (:func:`record_problem`) is left out.
     """
-    from hit_sim.results import METRIC_ORDER
+    from hit_sim.study.results import METRIC_ORDER
 
     records = [r for t in trials if (r := _finished(out, t)) is not None]
     swept: list[str] = []
@@ -424,7 +424,7 @@ def results_rows(trials: Sequence[TrialSpec], out: Path) -> tuple[list[str], lis
 
 def write_reports(spec: SweepSpec, trials: Sequence[TrialSpec], out: Path) -> list[dict[str, Any]]:
     """Rebuild results.csv, summary.md, summary.tex and summary.png from the trial files."""
-    from hit_sim.results import (
+    from hit_sim.study.results import (
         atomic_write_text,
         study_markdown,
         summarize,
@@ -441,9 +441,9 @@ def write_reports(spec: SweepSpec, trials: Sequence[TrialSpec], out: Path) -> li
     atomic_write_text(out / "summary.md", study_markdown(rows, title=f"Sweep {spec.name}", setting_keys=settings))
     atomic_write_text(out / "summary.tex", summary_latex(summary))
     try:
-        from hit_sim.figures import write_sweep_figure
+        from hit_sim.study.figures import write_sweep_figure
     except ImportError as exc:
-        print(f"{PROG}: warning: summary figure skipped (hit_sim.figures unavailable: {exc})", file=sys.stderr)
+        print(f"{PROG}: warning: summary figure skipped (hit_sim.study.figures unavailable: {exc})", file=sys.stderr)
     else:
         try:
             write_sweep_figure(rows, out / "summary.png")
@@ -453,7 +453,7 @@ def write_reports(spec: SweepSpec, trials: Sequence[TrialSpec], out: Path) -> li
 
 
 def _check_out(out: Path, resume: bool) -> None:
-    from hit_sim.results import check_out_path
+    from hit_sim.study.results import check_out_path
 
     check_out_path(out)
     if out.is_dir() and any(out.iterdir()) and not resume:
@@ -512,8 +512,8 @@ def run_sweep(
     """
     from hit_sim.executors import WorkerLost, make_executor
     from hit_sim.plugins import check_plugins
-    from hit_sim.results import atomic_write_json
     from hit_sim.scenario import scenario_from_dict
+    from hit_sim.study.results import atomic_write_json
 
     out = Path(out)
     _check_out(out, resume)

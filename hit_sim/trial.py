@@ -29,8 +29,8 @@ from hit_sim.systems import System, SystemPolicy
 
 @dataclass(frozen=True)
 class TrialResult:
-    """``metrics`` (JSON-serialisable, the metrics.json record, :mod:`hit_sim.metrics`) and ``trace``
-    (trace.npz arrays, :mod:`hit_sim.trace`)."""
+    """``metrics`` (JSON-serialisable, the metrics.json record, :mod:`hit_sim.study.metrics`) and ``trace``
+    (trace.npz arrays, :mod:`hit_sim.study.trace`)."""
 
     metrics: dict[str, Any]
     trace: dict[str, np.ndarray]

@@ -108,7 +108,7 @@ def run_viewer(scenario: Any, *, drive: bool = False, speed: float = 1.0,
 
     from hit_sim.env import CellEnv
     from hit_sim.human.puppet import PuppetHuman
-    from hit_sim.metrics import STOPPED
+    from hit_sim.study.metrics import STOPPED
     from hit_sim.systems import SystemPolicy
 
     human = (lambda w: PuppetHuman(w.model, w.scenario.scene.human_shoulder)) if drive else None
@@ -155,7 +155,7 @@ def run_viewer(scenario: Any, *, drive: bool = False, speed: float = 1.0,
     trace = cell.trace()
     metrics = cell.metrics(trace)
     if out is not None:
-        from hit_sim.results import atomic_write_json, staged_dir, write_trace_npz
+        from hit_sim.study.results import atomic_write_json, staged_dir, write_trace_npz
 
         with staged_dir(out) as tmp:
             atomic_write_json(tmp / "metrics.json", metrics)

@@ -27,6 +27,8 @@ import mujoco
 import numpy as np
 
 from hit_sim import constants as C
+from hit_sim.cell.insertion import InsertionModel
+from hit_sim.cell.scene import Layout, build_model
 from hit_sim.config import Scenario
 from hit_sim.human.agent import HumanAgent
 from hit_sim.human.subjects import (
@@ -35,12 +37,10 @@ from hit_sim.human.subjects import (
     get_subject,
     sample_trial_subject,
 )
-from hit_sim.insertion import InsertionModel
 from hit_sim.intention.two_level import TwoLevelTracker
 from hit_sim.perception import Perception
 from hit_sim.registry import LOW_TRACKERS, SUBJECTS, SYSTEMS
 from hit_sim.robot.controller import ArmController, ArmIndices
-from hit_sim.scene import Layout, build_model
 from hit_sim.systems import System, SystemContext
 
 # Height of the tracker's goals above the table: the hand works a few cm above it (chosen).

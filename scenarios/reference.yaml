@@ -138,7 +138,7 @@ control:
   contact_switch: true
   # running mean of joint velocities over this many ticks (paper §IV-E) [int; 1 <= value <= 100]
   smoothing_window: 5
-# Tolerances of the insertion model (``hit_sim.insertion``; docs/models.md, "Connectors and insertion").
+# Tolerances of the insertion model (``hit_sim.cell.insertion``; docs/models.md, "Connectors and insertion").
 insertion:
   # the seal gives way above this push force on the part [N] (chosen) [float; 0.1 <= value <= 100.0]
   insertion_force: 8.0
@@ -180,7 +180,7 @@ reward:
   separation: 1.0
   # separation below which the separation cost applies [m] (chosen) [float; 0.0 <= value <= 2.0]
   separation_margin: 0.1
-# Speed and separation monitoring (ISO/TS 15066:2016 §5.5.4; :mod:`hit_sim.ssm`, docs/ssm.md).
+# Speed and separation monitoring (ISO/TS 15066:2016 §5.5.4; :mod:`hit_sim.safety.ssm`, docs/ssm.md).
 ssm:
   # the speed law sets the automated motion's speed for any system (the systems coexistence_ssm and hit_ssm monitor regardless) [true/false]
   enabled: false

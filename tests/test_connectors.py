@@ -1,4 +1,4 @@
-"""Tests for hit_sim.connectors: meshes, collision boxes, fit and determinism."""
+"""Tests for hit_sim.cell.connectors: meshes, collision boxes, fit and determinism."""
 
 from __future__ import annotations
 
@@ -10,9 +10,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from hit_sim import connectors
-from hit_sim.config import InsertionConfig
-from hit_sim.connectors import (
+from hit_sim.cell import connectors
+from hit_sim.cell.connectors import (
     DEFAULT_GEOMETRY,
     Box,
     ConnectorGeometry,
@@ -22,6 +21,7 @@ from hit_sim.connectors import (
     male_collision_boxes,
     seated_offset,
 )
+from hit_sim.config import InsertionConfig
 from hit_sim.errors import ConfigError
 
 G = DEFAULT_GEOMETRY
@@ -119,7 +119,7 @@ def test_regeneration_is_deterministic_and_matches_committed(tmp_path: Path) -> 
     for name in ("male", "female"):
         assert first[name].read_bytes() == second[name].read_bytes()
         assert first[name].read_bytes() == committed[name].read_bytes(), \
-            f"{committed[name]} is stale: run python -m hit_sim.connectors"
+            f"{committed[name]} is stale: run python -m hit_sim.cell.connectors"
 
 
 def test_box_union_of_touching_boxes_is_one_closed_box() -> None:

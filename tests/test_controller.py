@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from hit_sim import constants as C
-from hit_sim import scene
+from hit_sim.cell import scene
 from hit_sim.errors import ConfigError
 from hit_sim.robot.controller import (
     TOOL_DOWN_QUAT,

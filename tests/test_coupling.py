@@ -1,4 +1,4 @@
-"""hit_sim.coupling: the hand-gripper spring-damper, its float path against its numpy twin."""
+"""hit_sim.cell.coupling: the hand-gripper spring-damper, its float path against its numpy twin."""
 
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ import mujoco
 import numpy as np
 
 from hit_sim import constants as C
-from hit_sim.coupling import HandCoupling
-from hit_sim.scene import build_model
+from hit_sim.cell.coupling import HandCoupling
+from hit_sim.cell.scene import build_model
 
 
 def test_apply_agrees_with_its_numpy_twin_and_respects_the_limit() -> None:

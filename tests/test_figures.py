@@ -1,4 +1,4 @@
-"""Tests for hit_sim.figures: the plotted data matches the trace, files are written."""
+"""Tests for hit_sim.study.figures: the plotted data matches the trace, files are written."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
-from hit_sim.figures import (
+from hit_sim.study.figures import (
     most_likely,
     sweep_figure,
     tracking_figure,
@@ -137,7 +137,7 @@ def test_figures_leave_the_matplotlib_backend_alone(tmp_path: Path) -> None:
         "import sys, matplotlib\n"
         "matplotlib.use('svg')\n"
         "import numpy as np\n"
-        "from hit_sim.figures import write_sweep_figure\n"
+        "from hit_sim.study.figures import write_sweep_figure\n"
         f"write_sweep_figure([{{'system': 'hit', 'completion_time': 1.0}}], {str(tmp_path / 'a.png')!r})\n"
         "print(matplotlib.get_backend(), 'matplotlib.pyplot' in sys.modules)\n"
     )

@@ -10,8 +10,10 @@ import numpy as np
 import pytest
 
 from hit_sim import constants as C
+from hit_sim.cell.coupling import hold_point
+from hit_sim.cell.insertion import InsertionModel, PartState
+from hit_sim.cell.scene import build_model
 from hit_sim.config import PerceptionConfig
-from hit_sim.coupling import hold_point
 from hit_sim.env.substeps import HumanHook
 from hit_sim.human.agent import (
     COEXISTENCE,
@@ -28,10 +30,8 @@ from hit_sim.human.agent import (
 )
 from hit_sim.human.body import HumanBody
 from hit_sim.human.subjects import draw_task_sequence, get_subject, sample_trial_subject
-from hit_sim.insertion import InsertionModel, PartState
-from hit_sim.metrics import MetricsAccumulator
 from hit_sim.perception import Perception
-from hit_sim.scene import build_model
+from hit_sim.study.metrics import MetricsAccumulator
 
 DT_TICK = 1.0 / C.TRACKING_HZ
 

@@ -1,4 +1,4 @@
-"""hit_sim.insertion: its tolerances come from the scenario's insertion section."""
+"""hit_sim.cell.insertion: its tolerances come from the scenario's insertion section."""
 
 from __future__ import annotations
 
@@ -23,8 +23,8 @@ def test_a_part_asleep_under_a_guide_wakes_when_the_guide_is_re_aimed() -> None:
     asleep when the seating guide took over, and the push counted as wedged)."""
     import mujoco
 
+    from hit_sim.cell.insertion import GuidePhase
     from hit_sim.config import Scenario
-    from hit_sim.insertion import GuidePhase
     from hit_sim.world import build_world
 
     w = build_world(Scenario(system="hit", seed=0, time_limit=5.0))

@@ -1,11 +1,16 @@
-"""hit_sim.metrics: the metrics.json record, computed exactly on small synthetic cases."""
+"""hit_sim.study.metrics: the metrics.json record, computed exactly on small synthetic cases."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from hit_sim.metrics import MetricsAccumulator, majority_share, tracking_delay, tracking_metrics
+from hit_sim.study.metrics import (
+    MetricsAccumulator,
+    majority_share,
+    tracking_delay,
+    tracking_metrics,
+)
 
 
 def _trace(n: int = 4) -> dict[str, np.ndarray]:

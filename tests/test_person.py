@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 
 from hit_sim import constants as C
+from hit_sim.cell.scene import build_model
 from hit_sim.config import PerceptionConfig, Scenario
 from hit_sim.human import anthropometry as A
 from hit_sim.human.body import HumanBody
 from hit_sim.human.posture import Skeleton, elbow_ik, mat_to_quat, swivel_direction
 from hit_sim.perception import Perception, SkeletonDetector
-from hit_sim.scene import build_model
 from hit_sim.world import CellIndex
 
 SHOULDER = np.array([0.0, 1.0, 1.30])

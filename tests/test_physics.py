@@ -385,7 +385,7 @@ def _step_recording(w, i: int, n: int, force_z: float = 0.0) -> tuple[float, int
 def test_a_part_is_let_go_over_its_female_and_seated_through_the_walls_at_a_bounded_speed() -> None:
     """Placing moves the part from the hand onto the seal (no assignment); a push's opened seal lets the
     chamfer centre a plug 1 mm off the axis and the walls take it home, latched; never 5 mm a step."""
-    from hit_sim.insertion import GuidePhase, PartState
+    from hit_sim.cell.insertion import GuidePhase, PartState
 
     w, moved, _ = _cell_with_part_placed((0.001, 0.0))
     ins, d = w.insertion, w.data
@@ -422,7 +422,7 @@ def test_a_plug_pushed_2_mm_off_its_axis_meets_the_walls_and_jams() -> None:
 
 
 def test_a_jam_moves_the_part_aside_at_a_bounded_speed() -> None:
-    from hit_sim.insertion import GuidePhase
+    from hit_sim.cell.insertion import GuidePhase
 
     w, _, _ = _cell_with_part_placed((0.0, 0.0))
     ins, d = w.insertion, w.data
@@ -442,9 +442,9 @@ def test_a_hand_driven_into_the_still_robot_presses_it_with_at_most_the_drive_bo
     import mujoco
 
     from hit_sim import constants as C
-    from hit_sim.monitors import contact_forces
+    from hit_sim.cell.scene import ARM_DRIVE_FORCE
     from hit_sim.robot.controller import apply_joint_velocities
-    from hit_sim.scene import ARM_DRIVE_FORCE
+    from hit_sim.safety.monitors import contact_forces
     from hit_sim.world import build_world
 
     w = build_world(Scenario(system="hit", seed=0, time_limit=5.0))

@@ -15,6 +15,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from hit_sim.cell.scene import build_model
 from hit_sim.config import OutputConfig
 from hit_sim.errors import ConfigError, HitSimError, ModelError
 from hit_sim.render import (
@@ -28,7 +29,6 @@ from hit_sim.render import (
     states_from_trace,
     write_video,
 )
-from hit_sim.scene import build_model
 
 # Another test module may have imported mujoco before MUJOCO_GL was set; mujoco
 # reads it once, so switch its GL backend explicitly (as the CLI does).
@@ -229,7 +229,7 @@ def test_unusable_backend_is_one_line_hit_sim_error() -> None:
 
 @pytest.mark.slow
 def test_real_scene_video(tmp_path: Path) -> None:
-    """The work cell from hit_sim.scene renders through both contract cameras."""
+    """The work cell from hit_sim.cell.scene renders through both contract cameras."""
     model = build_model()
     n = 6
     data = mujoco.MjData(model)

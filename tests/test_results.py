@@ -1,4 +1,4 @@
-"""hit_sim.results: the study statistics, exactly on small synthetic sweeps."""
+"""hit_sim.study.results: the study statistics, exactly on small synthetic sweeps."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from hit_sim.results import (
+from hit_sim.study.results import (
     group_rows,
     mean_std,
     paired_differences,

@@ -224,7 +224,7 @@ def test_a_legal_long_name_is_written(tmp_path: Path, fake_trial: list[Any]) -> 
 
 def test_a_second_writer_of_the_same_folder_is_refused(tmp_path: Path, fake_trial: list[Any],
                                                        capsys: pytest.CaptureFixture[str]) -> None:
-    from hit_sim.results import StagedFolder
+    from hit_sim.study.results import StagedFolder
 
     out = tmp_path / "run"
     first = StagedFolder(out)  # a run in progress into the same folder
@@ -343,7 +343,7 @@ def test_real_trial_cli_and_rerun(tmp_path: Path) -> None:
     with np.load(out / "trace.npz") as trace:
         assert trace["t"].ndim == 1 and trace["qpos"].shape[0] == trace["t"].shape[0]
 
-    from hit_sim.results import to_jsonable
+    from hit_sim.study.results import to_jsonable
     from hit_sim.trial import run_trial
 
     again = run_trial(load_scenario(out / "scenario.resolved.yaml"))

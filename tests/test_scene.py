@@ -1,4 +1,4 @@
-"""Tests for hit_sim.scene: the composed work cell's contracts, stability, reachability and XML export."""
+"""Tests for hit_sim.cell.scene: the composed work cell's contracts, stability, reachability and XML export."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from hit_sim import constants as C
-from hit_sim import scene
+from hit_sim.cell import scene
 from hit_sim.config import SceneConfig
 from hit_sim.errors import ModelError
 from hit_sim.robot.controller import ArmController

@@ -1,4 +1,4 @@
-"""Tests for hit_sim.ssm: S_p, the speed law, the protective stop, the arm's measured stop, the metrics."""
+"""Tests for hit_sim.safety.ssm: S_p, the speed law, the protective stop, the arm's measured stop, the metrics."""
 
 from __future__ import annotations
 
@@ -11,8 +11,7 @@ import pytest
 from hit_sim import constants as C
 from hit_sim.config import SSMConfig
 from hit_sim.errors import ConfigError
-from hit_sim.scenario import load_scenario, scenario_from_dict
-from hit_sim.ssm import (
+from hit_sim.safety.ssm import (
     ISO_HUMAN_SPEED,
     RAMP_STOP,
     STOP_SPEEDS,
@@ -29,6 +28,7 @@ from hit_sim.ssm import (
     stopping_table,
     tcp_stop,
 )
+from hit_sim.scenario import load_scenario, scenario_from_dict
 from hit_sim.trial import run_trial
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
@@ -45,7 +45,7 @@ def test_protective_separation_by_hand() -> None:
 
 
 def test_z_d_is_k_sigma_of_the_largest_std() -> None:
-    from hit_sim.ssm import position_uncertainty
+    from hit_sim.safety.ssm import position_uncertainty
 
     kp = keypoints_from_wrist(np.zeros(3), np.zeros(3), np.diag([1e-4, 4e-4, 1e-4]), True)
     assert position_uncertainty(kp, 3.0) == pytest.approx(0.06)
@@ -54,7 +54,7 @@ def test_z_d_is_k_sigma_of_the_largest_std() -> None:
 
 def test_human_terms_equal_their_readable_forms_to_the_bit() -> None:
     """The monitor's compiled v_h and Z_d against human_approach_speed and position_uncertainty."""
-    from hit_sim.ssm import (
+    from hit_sim.safety.ssm import (
         Keypoints,
         human_approach_speed,
         human_terms,
@@ -160,7 +160,7 @@ def test_tcp_stops_no_faster_than_the_tool_accel_and_the_fit_holds() -> None:
         assert m.time >= m.speed / C.URSCRIPT_TOOL_ACCEL - 1e-9  # the ramp bounds the deceleration
     fit = fit_stopping(table)
     assert fit.decel == pytest.approx(RAMP_STOP.decel, rel=0.02)
-    for m in table:  # the constants in hit_sim.ssm describe the measurement within a band
+    for m in table:  # the constants in hit_sim.safety.ssm describe the measurement within a band
         assert RAMP_STOP.time(m.speed) == pytest.approx(m.time, rel=0.05, abs=0.01)
         # S_s errs on the long side, short of the measurement by at most 5 % (at 1 m/s), long by < 25 mm.
         assert 0.95 * m.tcp_distance <= RAMP_STOP.distance(m.speed) <= m.tcp_distance + 0.025
@@ -224,7 +224,7 @@ def test_the_tracked_body_is_posed_in_floats_as_in_numpy_to_the_bit() -> None:
 
     from hit_sim.config import Scenario
     from hit_sim.env.cell import CellEnv
-    from hit_sim.ssm import Keypoints
+    from hit_sim.safety.ssm import Keypoints
 
     env = CellEnv(Scenario(system="hit_ssm", seed=0, time_limit=1.0))
     env.reset()

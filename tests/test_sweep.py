@@ -16,7 +16,7 @@ from typing import Any
 import pytest
 
 from hit_sim.errors import ConfigError
-from hit_sim.results import SUMMARY_METRICS, SYSTEM_LABELS
+from hit_sim.study.results import SUMMARY_METRICS, SYSTEM_LABELS
 from hit_sim.sweep import expand, load_sweep, run_sweep, sweep_from_dict
 
 REPO = Path(__file__).resolve().parents[1]

@@ -49,11 +49,10 @@ from hit_sim.env.substeps import (
 )
 from hit_sim.errors import HitSimError
 from hit_sim.human.agent import RobotView
-from hit_sim.metrics import MetricsAccumulator
-from hit_sim.monitors import human_robot_contact
 from hit_sim.perception.ft import PayloadCompensation
 from hit_sim.robot.controller import ramp_rates
-from hit_sim.ssm import (
+from hit_sim.safety.monitors import human_robot_contact
+from hit_sim.safety.ssm import (
     MonitorState,
     SeparationQuery,
     SpeedSeparationMonitor,
@@ -62,7 +61,8 @@ from hit_sim.ssm import (
     keypoints_from_estimate,
     speed_share,
 )
-from hit_sim.trace import TraceRecorder
+from hit_sim.study.metrics import MetricsAccumulator
+from hit_sim.study.trace import TraceRecorder
 from hit_sim.vec import norm
 from hit_sim.world import World, build_world
 
@@ -295,7 +295,7 @@ class CellEnv:
 
     def _monitor(self, in_charge: bool) -> MonitorState:
         """The separation monitor at the tick's state: the closest pair of the robot's geoms and the
-        person as perception tracks it (:class:`hit_sim.ssm.TrackedBody`, posed from the tracked
+        person as perception tracks it (:class:`hit_sim.safety.ssm.TrackedBody`, posed from the tracked
         keypoints), the velocity of the robot's closest point and of the TCP. Beside it, the ground
         truth for the metrics: the simulated person's own separation and whether it is below S_p."""
         w = self.world

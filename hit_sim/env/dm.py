@@ -107,7 +107,7 @@ class HitDmEnv(dm_env.Environment):
 
     @property
     def termination(self) -> str | None:
-        """Why the last episode ended (``hit_sim.metrics.TERMINATIONS``), None while it runs."""
+        """Why the last episode ended (``hit_sim.study.metrics.TERMINATIONS``), None while it runs."""
         return self.cell.termination
 
     def metrics(self) -> dict[str, Any]:

@@ -5,7 +5,7 @@ from __future__ import annotations
 from hit_sim import constants as C
 from hit_sim.config import RewardConfig
 from hit_sim.env.cell import CellEnv
-from hit_sim.monitors import separation
+from hit_sim.safety.monitors import separation
 
 
 class RewardTracker:

@@ -24,6 +24,8 @@ import mujoco
 import numpy as np
 
 from hit_sim import constants as C
+from hit_sim.cell.coupling import HandCoupling
+from hit_sim.cell.insertion import InsertionModel, PartState
 from hit_sim.config import ControlConfig
 from hit_sim.control._kernels import guided_params, guided_rates
 from hit_sim.control.admittance import (
@@ -34,16 +36,14 @@ from hit_sim.control.admittance import (
     Admittance,
 )
 from hit_sim.control.modules import PUSH_TIMEOUT, PushOutcome, TcpCommand, over_part
-from hit_sim.coupling import HandCoupling
 from hit_sim.env.arbiter import ArmArbiter, Claim
 from hit_sim.errors import ModelError
 from hit_sim.human.agent import CarryPart, GripPart, HoldGripper, LetGo, PlacePart
 from hit_sim.human.body import HumanBody
-from hit_sim.insertion import InsertionModel, PartState
-from hit_sim.metrics import MetricsAccumulator
-from hit_sim.monitors import human_contact_forces, part_contact_force, robot_contact_possible
 from hit_sim.perception.ft import FTReading, PayloadCompensation
 from hit_sim.robot.controller import TOOL_DOWN_QUAT, ArmIndices
+from hit_sim.safety.monitors import human_contact_forces, part_contact_force, robot_contact_possible
+from hit_sim.study.metrics import MetricsAccumulator
 from hit_sim.vec import norm
 from hit_sim.world import CellIndex
 
@@ -117,7 +117,7 @@ class HumanHook(SubstepHook):
     Each tick, :meth:`apply` applies the person's actions (:data:`hit_sim.human.agent.HumanAction`):
     a part taken hold of is welded to the hand (``InsertionModel.pick``), carried square beneath
     the palm (``hold_square``) and let go of over its female (``place``); the gripper taken hold
-    of engages the hand coupling (:class:`hit_sim.coupling.HandCoupling`), let go of disengages
+    of engages the hand coupling (:class:`hit_sim.cell.coupling.HandCoupling`), let go of disengages
     it. Then it sets the wrist's mocap target to the person's planned wrist
     (``wrist_position``), held back while the hand holds the gripper (a hand cannot run ahead
     of what it holds: :meth:`hit_sim.human.body.HumanBody.held_back`). While the hand holds the
@@ -189,7 +189,7 @@ class HumanHook(SubstepHook):
 
 
 class InsertionHook(SubstepHook):
-    """The insertion rules (:class:`hit_sim.insertion.InsertionModel`) after every step near a part."""
+    """The insertion rules (:class:`hit_sim.cell.insertion.InsertionModel`) after every step near a part."""
 
     def __init__(self, insertion: InsertionModel) -> None:
         self.insertion = insertion

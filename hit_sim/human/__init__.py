@@ -5,7 +5,7 @@
 - ``agent``: ``HumanAgent``, the task script, built on
 - ``body`` (the arm's geometry), ``robot_view`` (what it sees of the robot) and ``events`` (its log).
 
-The hand's coupling to the gripper is ``hit_sim.coupling.HandCoupling``.
+The hand's coupling to the gripper is ``hit_sim.cell.coupling.HandCoupling``.
 """
 
 from __future__ import annotations

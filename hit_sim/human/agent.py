@@ -51,19 +51,19 @@ import mujoco
 import numpy as np
 
 from hit_sim import constants as C
+from hit_sim.cell.coupling import HandCoupling, hold_point
+from hit_sim.cell.insertion import InsertionModel, PartState
 from hit_sim.config import HumanConfig, SceneConfig
 from hit_sim.constants import COEXISTENCE_MODE as COEXISTENCE
 from hit_sim.constants import COOPERATION_MODE as COOPERATION
 from hit_sim.constants import FAILURE_RECOVERY_LABEL as FAILURE_RECOVERY
 from hit_sim.constants import PREP_LABEL as PREP
-from hit_sim.coupling import HandCoupling, hold_point
 from hit_sim.errors import ConfigError
 from hit_sim.human.body import HumanBody
 from hit_sim.human.events import EventLog
 from hit_sim.human.motion import Hold, Trajectory
 from hit_sim.human.robot_view import RobotView, RobotWatcher
 from hit_sim.human.subjects import SubjectProfile
-from hit_sim.insertion import InsertionModel, PartState
 from hit_sim.vec import norm
 
 __all__ = ["COEXISTENCE", "COOPERATION", "FAILURE_RECOVERY", "GUIDANCE", "PREP", "CarryPart", "GripPart",

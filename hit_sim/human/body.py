@@ -18,8 +18,8 @@ import mujoco
 import numpy as np
 
 from hit_sim import constants as C
+from hit_sim.cell.coupling import HandCoupling
 from hit_sim.config import SceneConfig
-from hit_sim.coupling import HandCoupling
 from hit_sim.human.posture import PersonPose, Skeleton
 from hit_sim.vec import norm
 

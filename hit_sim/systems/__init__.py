@@ -3,7 +3,7 @@
 One module per system (``coexistence``, ``cooperation``, ``hit``), the interface in
 ``base`` and :class:`SystemPolicy`, which runs any system on the environment.
 Importing the package registers the three, and ``coexistence_ssm`` and ``hit_ssm``
-(the same with speed and separation monitoring, :mod:`hit_sim.ssm`), under their names in
+(the same with speed and separation monitoring, :mod:`hit_sim.safety.ssm`), under their names in
 ``hit_sim.registry.SYSTEMS``.
 """
 

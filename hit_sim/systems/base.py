@@ -43,7 +43,7 @@ class System:
     guidance = "none"  # how the human may use the robot: none | recovery | always
     has_coexistence = True
     has_cooperation = False
-    # Speed and separation monitoring sets the coexistence module's speed (hit_sim.ssm), instead of
+    # Speed and separation monitoring sets the coexistence module's speed (hit_sim.safety.ssm), instead of
     # the fixed 30 % slider; a scenario's ssm.enabled turns it on for any system.
     speed_monitoring = False
 

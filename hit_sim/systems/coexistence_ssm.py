@@ -8,7 +8,7 @@ from hit_sim.systems.coexistence import CoexistenceSystem
 
 @SYSTEMS.register("coexistence_ssm")
 class CoexistenceSsmSystem(CoexistenceSystem):
-    """Coexistence baseline whose automated motion runs at the speed S_p allows (:mod:`hit_sim.ssm`)."""
+    """Coexistence baseline whose automated motion runs at the speed S_p allows (:mod:`hit_sim.safety.ssm`)."""
 
     name = "coexistence_ssm"
     speed_monitoring = True

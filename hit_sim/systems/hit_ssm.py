@@ -8,7 +8,7 @@ from hit_sim.systems.hit import HitSystem
 
 @SYSTEMS.register("hit_ssm")
 class HitSsmSystem(HitSystem):
-    """HIT whose coexistence module runs at the speed S_p allows (:mod:`hit_sim.ssm`); guidance unchanged."""
+    """HIT whose coexistence module runs at the speed S_p allows (:mod:`hit_sim.safety.ssm`); guidance unchanged."""
 
     name = "hit_ssm"
     speed_monitoring = True

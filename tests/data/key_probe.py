@@ -12,8 +12,8 @@ import numpy as np
 
 def fingerprint(payload: tuple[Mapping[str, Any], str]) -> str:
     """Run the resolved scenario ``payload[0]`` and hash what it produced (``payload[1]`` is a label)."""
-    from hit_sim.results import to_jsonable
     from hit_sim.scenario import scenario_from_dict
+    from hit_sim.study.results import to_jsonable
     from hit_sim.trial import run_trial
 
     result = run_trial(scenario_from_dict(payload[0], payload[1]))

@@ -1,10 +1,10 @@
-"""hit_sim._kernels: the trial's compiled helpers against their numpy twins."""
+"""hit_sim.safety._kernels: the trial's compiled helpers against their numpy twins."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from hit_sim._kernels import sphere_gaps_into, sphere_gaps_reference
+from hit_sim.safety._kernels import sphere_gaps_into, sphere_gaps_reference
 
 
 def test_sphere_gaps_agree_with_their_numpy_twin() -> None:

@@ -19,7 +19,7 @@ Frames (both z up, metres):
 Collision geometry is made of boxes only (MuJoCo collides convex shapes; the
 socket is concave, so it is a floor, four walls and a thinned wall behind the
 key slot). The visual meshes are the exact union of the same boxes, written
-as watertight OBJ files by ``python -m hit_sim.connectors``.
+as watertight OBJ files by ``python -m hit_sim.cell.connectors``.
 
 Insertion model (what the scene and push logic build on): the human leaves
 the male *aligned*, its plug tip ``lead_in`` deep in the socket mouth
@@ -345,8 +345,8 @@ def generate(out_dir: Path | str = CONNECTOR_DIR,
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Regenerate the connector meshes (``python -m hit_sim.connectors [--out DIR]``)."""
-    parser = argparse.ArgumentParser(prog="python -m hit_sim.connectors",
+    """Regenerate the connector meshes (``python -m hit_sim.cell.connectors [--out DIR]``)."""
+    parser = argparse.ArgumentParser(prog="python -m hit_sim.cell.connectors",
                                      description="Write the connector visual meshes.")
     parser.add_argument("--out", type=Path, default=CONNECTOR_DIR, help="output folder")
     args = parser.parse_args(argv)

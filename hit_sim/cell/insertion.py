@@ -41,8 +41,8 @@ from enum import IntEnum
 import mujoco
 import numpy as np
 
-from hit_sim import connectors
 from hit_sim import constants as C
+from hit_sim.cell import connectors
 from hit_sim.config import InsertionConfig
 
 RELEASE_FORCE = 1.0  # [N] below this the gripper has let go of a part (chosen)

@@ -7,7 +7,7 @@ as free bodies; the ``top`` and ``side`` cameras of the paper; and the human's
 right wrist as a mocap target (``human_wrist``) driving, by six force-bounded
 servos (``human_arm_drive_*``), a dynamic hand and forearm (``human_arm``) that collide with
 the table, the parts and the robot, carry a part (weld ``carry_i``) and pull the
-gripper through a force-limited spring-damper (``hit_sim.coupling.HandCoupling``);
+gripper through a force-limited spring-damper (``hit_sim.cell.coupling.HandCoupling``);
 and the rest of the person (docs/models.md, "The person"): the trunk with head and resting left arm
 (``human_torso``) and the right upper arm (``human_upper_arm``), dynamic bodies
 driven likewise toward mocap targets posed from the wrist (``hit_sim.human.posture``).
@@ -36,8 +36,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from hit_sim import connectors
 from hit_sim import constants as C
+from hit_sim.cell import connectors
 from hit_sim.config import SceneConfig
 from hit_sim.constants import (
     FEMALE_BITS,
@@ -294,7 +294,7 @@ def _add_person(spec: mujoco.MjSpec, lay: Layout, cfg: SceneConfig) -> None:
                TORSO_DRIVE_TORQUE)
 
 
-# The tracked body's capsules (the monitor's view of the person, hit_sim.ssm.TrackedBody): radius and
+# The tracked body's capsules (the monitor's view of the person, hit_sim.safety.ssm.TrackedBody): radius and
 # length [m] per TRACKED_SEGMENTS entry, from the person's dimensions (anthropometry).
 TRACKED_SHAPES: dict[str, tuple[float, float]] = {
     "tracked_head": (A.SKULL_RADIUS, A.NECK_LENGTH + A.HEAD_LENGTH / 2),

@@ -30,12 +30,12 @@ import mujoco
 import numpy as np
 
 from hit_sim import constants as C
-from hit_sim._kernels import seen_approach
 from hit_sim.config import SSMConfig
 from hit_sim.errors import ConfigError
 from hit_sim.human import anthropometry as A
-from hit_sim.monitors import closest_pair
 from hit_sim.robot.controller import ArmIndices, apply_joint_velocities, ramp_rates
+from hit_sim.safety._kernels import seen_approach
+from hit_sim.safety.monitors import closest_pair
 
 # ISO/TS 15066:2016 §5.5.4.2.3 (after ISO 13855:2010 §6.2.3, K = 1600 mm/s): the speed of a person
 # whose speed is not monitored, in the direction that reduces the separation most. (ISO 13855
@@ -278,7 +278,7 @@ def closest_points(model: mujoco.MjModel, data: mujoco.MjData, human_geoms: np.n
                    human_rbound: np.ndarray, robot_rbound: np.ndarray,
                    horizon: float = SEPARATION_HORIZON) -> SeparationQuery:
     """Smallest distance between geoms ``human_geoms`` (h,) and ``robot_geoms`` (r,) with its points
-    (:func:`hit_sim.monitors.closest_pair`); ``horizon`` [m] is returned (points NaN) when no pair
+    (:func:`hit_sim.safety.monitors.closest_pair`); ``horizon`` [m] is returned (points NaN) when no pair
     is closer."""
     best, _, j, fromto = closest_pair(model, data, human_geoms, robot_geoms, human_rbound, robot_rbound, horizon)
     if fromto is None:

@@ -42,7 +42,7 @@ def seen_approach(positions: np.ndarray, velocities: np.ndarray, std: np.ndarray
     """Over the keypoints in view (``std`` (k,) [m] at most ``stale_std``): the largest speed [m/s]
     toward ``point`` (3,) [m] of ``velocities`` (k, 3) at ``positions`` (k, 3), and the largest std [m];
     (-inf, -inf) where none is in view. The unit direction is ``d / max(|d|, 1e-9)``,
-    ``d = point - position``; the arithmetic is numpy's of :func:`hit_sim.ssm.human_approach_speed`,
+    ``d = point - position``; the arithmetic is numpy's of :func:`hit_sim.safety.ssm.human_approach_speed`,
     operation for operation (``tests/test_ssm.py`` holds them equal to the bit)."""
     speed = -np.inf
     largest = -np.inf

@@ -9,7 +9,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from hit_sim._kernels import sphere_gaps_into
+from hit_sim.safety._kernels import sphere_gaps_into
 from hit_sim.world import CellIndex
 
 
