@@ -1,4 +1,4 @@
-# The coexistence baseline with speed and separation monitoring (issue 18, hit_sim.safety.ssm,
+# The coexistence baseline with speed and separation monitoring (hit_sim.safety.ssm,
 # docs/ssm.md): the robot's automated motion runs at the largest speed that keeps the
 # separation at or above ISO/TS 15066's protective separation distance S_p, up to the
 # UR5e's 1 m/s, instead of the fixed 30 % speed; a protective stop where even a crawl

@@ -1,4 +1,4 @@
-# HIT with speed and separation monitoring (issue 18, hit_sim.safety.ssm, docs/ssm.md): the
+# HIT with speed and separation monitoring (hit_sim.safety.ssm, docs/ssm.md): the
 # coexistence module runs at the speed S_p allows instead of the fixed 30 %; guidance
 # and the switching are HIT's. The person's approach speed in S_h is their tracked speed
 # (ISO/TS 15066 §5.5.4.2.3 allows it where the speed is monitored); `human_speed: iso13855`

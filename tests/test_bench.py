@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from hit_sim import bench
+from hit_sim.study import bench
 
 
 def test_trial_figures_account_for_the_wall_time() -> None:

@@ -100,7 +100,7 @@ def test_the_key_list_is_complete() -> None:
 
 @pytest.mark.slow
 def test_every_scalar_key_changes_a_short_trial(monkeypatch: pytest.MonkeyPatch) -> None:
-    from hit_sim.executors import ProcessExecutor, WorkerLost
+    from hit_sim.study.executors import ProcessExecutor, WorkerLost
     from tests.data.key_probe import fingerprint
 
     monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]))

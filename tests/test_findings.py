@@ -8,10 +8,10 @@ from pathlib import Path
 
 import pytest
 
-from hit_sim.findings import (
+from hit_sim.findings import main
+from hit_sim.study.findings import (
     FINDINGS,
     findings_markdown,
-    main,
     sensitivity_markdown,
     study_table_markdown,
 )

@@ -39,7 +39,7 @@ def test_shipped_scenarios_validate(path: str) -> None:
 def test_the_ssm_sweeps_pair_with_the_ablation() -> None:
     """ablation_ssm holds the ablation's 150 trials and the two monitored systems at the same (seed,
     subject) pairs; ssm_iso13855 the monitored systems with ISO 13855's 1.6 m/s."""
-    from hit_sim.sweep import expand, load_sweep
+    from hit_sim.study.sweep import expand, load_sweep
 
     five = expand(load_sweep(SCENARIOS / "ablation_ssm.yaml"))
     conservative = expand(load_sweep(SCENARIOS / "ssm_iso13855.yaml"))
@@ -56,7 +56,7 @@ def test_the_ssm_sweeps_pair_with_the_ablation() -> None:
 
 
 def test_sensitivity_sweep_varies_one_choice_at_a_time() -> None:
-    from hit_sim.sweep import expand, load_sweep
+    from hit_sim.study.sweep import expand, load_sweep
 
     trials = expand(load_sweep(SCENARIOS / "sensitivity.yaml"))
     assert len(trials) == 210
@@ -280,7 +280,7 @@ def test_a_section_override_merges_like_base(tmp_path: Path) -> None:
 
 def test_a_shipped_file_is_found_by_name(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     from hit_sim.constants import SCENARIOS_DIR
-    from hit_sim.sweep import load_sweep
+    from hit_sim.study.sweep import load_sweep
 
     assert SCENARIOS_DIR == SCENARIOS  # a source checkout reads its own scenarios/
     monkeypatch.chdir(tmp_path)

@@ -17,7 +17,7 @@ import pytest
 
 from hit_sim.errors import ConfigError
 from hit_sim.study.results import SUMMARY_METRICS, SYSTEM_LABELS
-from hit_sim.sweep import expand, load_sweep, run_sweep, sweep_from_dict
+from hit_sim.study.sweep import expand, load_sweep, run_sweep, sweep_from_dict
 
 REPO = Path(__file__).resolve().parents[1]
 SMALL = REPO / "tests" / "data" / "small_sweep.yaml"
@@ -456,7 +456,7 @@ def test_a_trial_that_kills_its_ray_worker_is_an_error_row(tmp_path: Path, ray_c
 
 
 def test_process_executor_arguments_are_config_errors() -> None:
-    from hit_sim.executors.process import ProcessExecutor
+    from hit_sim.study.executors.process import ProcessExecutor
 
     with pytest.raises(ConfigError, match=r"^ProcessExecutor needs workers >= 1 \(got 0\)$"):
         ProcessExecutor(workers=0)

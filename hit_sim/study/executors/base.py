@@ -75,11 +75,11 @@ def make_executor(kind: str, workers: int | None = None, address: str | None = N
             raise ConfigError(f"--ray-address: only with --executor ray (got {address!r}; expected no address)")
         if workers == 0:
             return SerialExecutor()
-        from hit_sim.executors.process import ProcessExecutor
+        from hit_sim.study.executors.process import ProcessExecutor
 
         return ProcessExecutor(workers)
     if kind == "ray":
-        from hit_sim.executors.ray import RayExecutor
+        from hit_sim.study.executors.ray import RayExecutor
 
         return RayExecutor(address=address, max_in_flight=workers or None)
     raise ConfigError(f"--executor: unknown executor (got {kind!r}; expected one of {', '.join(EXECUTORS)})")

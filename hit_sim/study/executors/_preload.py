@@ -1,4 +1,4 @@
-"""Imported by the sweep's fork server (``hit_sim.executors.process``): runs each compiled
+"""Imported by the sweep's fork server (``hit_sim.study.executors.process``): runs each compiled
 kernel once, so numba loads them there, once, and every worker forks with them loaded
 instead of loading them itself (a few tenths of a second per worker)."""
 

@@ -4,7 +4,7 @@ Every trial runs in a fresh process (``forkserver``: forked from a server that
 has imported hit_sim and loaded its compiled kernels once, so a fork costs
 milliseconds; ``spawn`` elsewhere). A trial that kills its process
 (``os._exit``, a segfault in a plug-in, the out-of-memory killer) therefore
-loses only itself: the executor reports it as :class:`~hit_sim.executors.base.WorkerLost`
+loses only itself: the executor reports it as :class:`~hit_sim.study.executors.base.WorkerLost`
 for that trial, and the other trials go on. No MuJoCo or GL state is ever forked
 from the sweep process itself.
 """
@@ -22,11 +22,11 @@ from multiprocessing.connection import Connection, wait
 from typing import Any
 
 from hit_sim.errors import ConfigError
-from hit_sim.executors.base import Executor, Task, WorkerLost
+from hit_sim.study.executors.base import Executor, Task, WorkerLost
 
 __all__ = ["ProcessExecutor"]
 
-PRELOAD = ["numpy", "hit_sim.scenario", "hit_sim.trial", "hit_sim._preload"]
+PRELOAD = ["numpy", "hit_sim.scenario", "hit_sim.trial", "hit_sim.study.executors._preload"]
 
 
 def _watch_sweep(sweep_pid: int) -> None:

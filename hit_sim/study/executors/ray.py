@@ -6,7 +6,7 @@ from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 from hit_sim.errors import ConfigError, HitSimError
-from hit_sim.executors.base import Executor, Task, WorkerLost
+from hit_sim.study.executors.base import Executor, Task, WorkerLost
 
 __all__ = ["RayExecutor"]
 
@@ -15,7 +15,7 @@ class RayExecutor(Executor):
     """Runs each task as a Ray task with one CPU and no retries.
 
     A task whose worker process or node dies (``os._exit``, a segfault) yields
-    :class:`~hit_sim.executors.base.WorkerLost` for that trial; the others go on.
+    :class:`~hit_sim.study.executors.base.WorkerLost` for that trial; the others go on.
 
     Args:
         address: cluster address (``auto``, ``ray://head:10001``); None starts a
