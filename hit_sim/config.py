@@ -61,7 +61,7 @@ class HumanConfig:
     guidance: str | None = _f(None, "how the person uses the robot: none (re-aligns a failed part and waits for "
                                     "the robot), recovery (guides the robot to a failed part), always (guides it to "
                                     "every part and presses it home through it); null: the system's (coexistence "
-                                    "none, hit recovery, cooperation always)", choices=("none", "recovery", "always"))
+                                    "none, hit recovery, cooperation always; the _ssm variants as their base)", choices=("none", "recovery", "always"))
     react_to_robot: bool = _f(True, "slow down / wait when the robot is in the way")
     max_adjustments: int = _f(2, "re-alignments of one part before the human gives up on it, guidance none "
                                  "(chosen: with the push failure rate this gives the paper's 4.6 adjustments per "

@@ -31,6 +31,7 @@ from hit_sim.cell.insertion import InsertionModel
 from hit_sim.cell.scene import Layout, build_model
 from hit_sim.config import Scenario
 from hit_sim.human.agent import HumanAgent
+from hit_sim.human.body import HumanBody
 from hit_sim.human.subjects import (
     SubjectProfile,
     draw_task_sequence,
@@ -220,8 +221,9 @@ def build_world(scenario: Scenario) -> World:
                        react_to_robot=hc.react_to_robot,
                        max_adjustments=hc.max_adjustments if guidance == "none" else hc.max_guided_adjustments,
                        shoulder=scenario.scene.human_shoulder)
-    human.body.set_wrist(data, start)
-    human.body.place_arm(data)
+    body = HumanBody(model, scenario.scene.human_shoulder)  # the initial condition, not the agent's doing
+    body.set_wrist(data, start)
+    body.place_arm(data)
     perception = Perception(model, scenario.perception, np.random.default_rng(perc_ss))
     goals, halfs = tracker_goals(layout)
     if scenario.tracking.low.goal_half_size is not None:  # one box size for every intention's goal samples

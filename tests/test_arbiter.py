@@ -113,18 +113,72 @@ def test_a_guided_command_that_also_pushes_waits_for_the_push_to_end() -> None:
     assert env.arbiter.last == Claim.GUIDED  # the admittance drove after the push's stop
 
 
-def test_only_the_arbiter_writes_the_arm_in_the_trial_loop() -> None:
-    """No module of the stepped environment, the control or the systems assigns the arm's ``ctrl`` or
-    ``act`` but the arbiter (the SSM module's stopping-distance measurement and the benchmark drive an
-    arm of their own, outside the loop)."""
+# Outside the trial loop, these drive an arm of their own: the robot's command primitive itself, the
+# SSM module's stopping-distance measurement and the benchmark's bare physics.
+ARM_WRITERS_OUTSIDE_THE_LOOP = {"env/arbiter.py", "robot/controller.py", "safety/ssm.py", "study/bench.py"}
+
+
+def test_only_the_arbiter_writes_the_arm_in_the_package() -> None:
+    """No module of the package assigns (``=``, ``+=``, ``np.copyto``, ``.fill``) the ``ctrl`` or ``act``
+    of MjData, or stops the arm, but the arbiter and the allowed writers outside the trial loop."""
     root = Path(__file__).resolve().parents[1] / "hit_sim"
-    write = re.compile(r"\b(?:ctrl|act)\[[^\]]*\]\s*=(?!=)|apply_joint_velocities\(")
+    write = re.compile(r"\b(?:ctrl|act)\[[^\]]*\]\s*(?:[-+*/]?=)(?!=)|\.(?:ctrl|act)\.fill\(|"
+                       r"copyto\(\s*\w+\.(?:ctrl|act)\b|apply_joint_velocities\(")
     offenders = []
-    for path in sorted([*root.glob("env/*.py"), *root.glob("control/*.py"), *root.glob("systems/*.py"),
-                        *root.glob("human/*.py"), root / "trial.py", root / "world.py"]):
-        if path.name == "arbiter.py":
+    for path in sorted(root.rglob("*.py")):
+        name = path.relative_to(root).as_posix()
+        if name in ARM_WRITERS_OUTSIDE_THE_LOOP:
             continue
         for k, line in enumerate(path.read_text().splitlines(), 1):
             if write.search(line.split("#")[0]):
-                offenders.append(f"{path.relative_to(root)}:{k}: {line.strip()}")
+                offenders.append(f"{name}:{k}: {line.strip()}")
     assert not offenders, offenders
+    assert write.search("d.ctrl[arm.actuators] += 1.0") and write.search("np.copyto(d.act, x)")  # the scan sees
+
+
+def test_between_two_commits_nothing_else_changes_the_arms_command() -> None:
+    """In a cooperation trial (guided admittance, press, protective stops), the arm's ``ctrl`` and ``act``
+    change between the arbiter's commits only by ``mj_step``'s integration: a wrapper around every
+    commit and step compares them."""
+    from hit_sim.systems import SystemPolicy
+
+    env = CellEnv(Scenario(system="cooperation", seed=0, time_limit=12.0))
+    obs = env.reset()
+    w = env.world
+    d, arm = w.data, w.arm
+    seen: dict[str, np.ndarray] = {}
+    changed = []
+    commit, step = env.arbiter.commit, mujoco.mj_step
+
+    def snapshot() -> None:
+        seen["ctrl"], seen["act"] = d.ctrl[arm.actuators].copy(), d.act[arm.act].copy()
+
+    def check(where: str) -> None:
+        if seen and (not np.array_equal(seen["ctrl"], d.ctrl[arm.actuators])
+                     or not np.array_equal(seen["act"], d.act[arm.act])):
+            changed.append((where, float(d.time)))
+
+    def wrapped_commit(m, data) -> None:  # noqa: ANN001
+        check("before a commit")
+        commit(m, data)
+        snapshot()
+
+    def wrapped_step(m, data, nstep=1) -> None:  # noqa: ANN001
+        check("before a step")
+        step(m, data, nstep=nstep)
+        snapshot()
+
+    env.arbiter.commit = wrapped_commit
+    mujoco_step = mujoco.mj_step
+    mujoco.mj_step = wrapped_step
+    try:
+        policy = SystemPolicy(w.make_system(), env.dt_tick)
+        while True:
+            s = env.step(policy(obs))
+            obs = s.observation
+            if s.terminated or s.truncated:
+                break
+    finally:
+        mujoco.mj_step = mujoco_step
+    assert env.arbiter.writes > 1000  # the admittance drove the arm step by step
+    assert not changed, changed[:5]

@@ -299,8 +299,8 @@ def test_guidance_always_takes_hold_of_the_gripper_within_reach_and_guides_the_r
 
 
 def test_a_person_who_never_comes_near_the_gripper_gives_up_guiding() -> None:
-    """guidance "recovery" only after a failure; "always" gives up the reach after GRIP_PATIENCE times
-    the subject's patience and goes on with the next part."""
+    """guidance "always" gives up the reach for a gripper that never comes within reach after
+    GRIP_PATIENCE times the subject's patience, and goes on with the next part."""
     from hit_sim.human.agent import GRIP_PATIENCE
 
     agent, _, data = _agent("always")
@@ -309,3 +309,22 @@ def test_a_person_who_never_comes_near_the_gripper_gives_up_guiding() -> None:
     assert not any(isinstance(a, HoldGripper) for _, a in rest)
     assert any(isinstance(a, GripPart) and a.part == agent.sequence[1] - 1 for _, a in rest)  # the next part
     assert agent.gt_high == COEXISTENCE
+
+
+def test_guidance_recovery_does_not_reach_for_the_robot_after_a_placement() -> None:
+    """guidance "recovery" guides the robot only to a part that a push left unassembled: after placing
+    a part the person goes for the next one, coexisting, with no hand on the gripper."""
+    agent, _, data = _agent("recovery")
+    done, t_place = _play(agent, data, 0.0, 30.0, until=lambda a: isinstance(a, PlacePart))
+    high = []
+    k = round(t_place * C.TRACKING_HZ) + 1
+    nxt = agent.sequence[1] - 1
+    grips: list[GripPart] = []
+    while k * DT_TICK < t_place + 15.0 and not grips:
+        actions = agent.tick(k * DT_TICK, data, _view(data))
+        assert not any(isinstance(a, HoldGripper) for a in actions)
+        grips = [a for a in actions if isinstance(a, GripPart)]
+        high.append(agent.gt_high)
+        k += 1
+    assert grips == [GripPart(nxt)]  # straight to the next part
+    assert set(high) == {COEXISTENCE}

@@ -131,3 +131,18 @@ def test_the_issue_pattern_finds_issue_numbers() -> None:
         assert ISSUE.search(text), text
     for text in ("the monitor issues a protective stop", "# 1.5 s", "colour '#1f77b4'"):
         assert ISSUE.search(text) is None, text
+
+
+# A cited source file of the repository: hit_sim/<...>.py or tests/<...>.py (a path, not a dotted name).
+SOURCE_FILE = r"(?<![\w./-])(?P<path>(?:hit_sim|tests)/[\w/]+\.py)\b"
+SOURCE_CITATIONS = _citations(SOURCE_FILE)
+
+
+def test_the_sources_cite_source_files() -> None:
+    assert any(m.group("path") == "tests/test_kernels.py" for _, m in SOURCE_CITATIONS)
+
+
+@pytest.mark.parametrize("where, path", [(w, m.group("path")) for w, m in SOURCE_CITATIONS],
+                         ids=[w for w, _ in SOURCE_CITATIONS])
+def test_a_cited_source_file_exists(where: str, path: str) -> None:
+    assert (ROOT / path).is_file(), f"{where} cites {path}, which the repository does not hold"

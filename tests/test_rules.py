@@ -226,7 +226,13 @@ def test_the_admittance_waits_while_a_protective_stop_holds_the_arm() -> None:
     step) keeps its velocity at zero and its reference at the TCP, so the stop's end is no jump (on
     the weld-held hand, a held 32 N push became a 180 N bump when the stop ended)."""
     from hit_sim.config import ControlConfig, Scenario
-    from hit_sim.control.modules import CooperationModule, CoopState, Observation, TcpCommand
+    from hit_sim.control.modules import (
+        CooperationModule,
+        CoopState,
+        Observation,
+        RobotAction,
+        TcpCommand,
+    )
     from hit_sim.env.cell import CellEnv
 
     module = CooperationModule(ControlConfig(), approach=False)
@@ -249,13 +255,16 @@ def test_the_admittance_waits_while_a_protective_stop_holds_the_arm() -> None:
     env.reset()
     w = env.world
     adm = env.admittance
-    adm.begin_tick(w.data, TcpCommand(guided=True))
+    adm.begin_tick(w.model, w.data, RobotAction(TcpCommand(guided=True), mode=C.COOPERATION_MODE), 0.0,
+                   w.data.site_xpos[w.index.tcp_site].copy())
     adm.v = np.array([0.1, 0.0, 0.0])  # moving when the stop comes
     env.arbiter.hold(Claim.PROTECTIVE_STOP, w.data.time + 0.5)
     ctrl = w.data.ctrl[w.arm.actuators].copy()
+    writes = env.arbiter.writes
     for _ in range(5):
         adm.before_substep(w.model, w.data)
         env.arbiter.commit(w.model, w.data)
+        assert env.arbiter.writes == writes  # the admittance proposed nothing: it waits
         np.testing.assert_array_equal(adm.v, np.zeros(3))
         np.testing.assert_array_equal(adm.x_ref, w.data.site_xpos[w.index.tcp_site])
         np.testing.assert_array_equal(w.data.ctrl[w.arm.actuators], ctrl)  # the stop's set points stand

@@ -227,7 +227,7 @@ class CellEnv:
         return Observation(self.tick * self.dt_tick, self._tcp, self._wrist, self.world.tracker.mif_probabilities,
                            float(self._p_high[1]), self._f_ext, push=outcome,
                            assembled=tuple(self.world.insertion.assembled),
-                           arm_stopped=self.contact.stopped(self.world.data.time))
+                           arm_stopped=self.arbiter.holds(Claim.PROTECTIVE_STOP, self.world.data.time))
 
     def _final_observation(self, outcome: PushOutcome | None) -> Observation:
         """The observation after the last tick: the robot's own state now, the tracks as last sensed."""
@@ -247,10 +247,10 @@ class CellEnv:
         w = self.world
         m, d = w.model, w.data
         cmd = action.command
-        # The hooks take the tick's command first (they hold or release their claims on the arm).
-        self.push.begin_tick(cmd, self.tick * self.dt_tick)
-        self.press.begin_tick(action.mode, self._tcp)
-        self.admittance.begin_tick(d, cmd)
+        # The hooks take the tick's action first (they hold or release their claims on the arm).
+        t = self.tick * self.dt_tick
+        for h in self.hooks:
+            h.begin_tick(m, d, action, t, self._tcp)
         q = d.qpos[w.arm.qpos]
         t_ssm = time.perf_counter()
         law = self.ssm_active and action.mode != C.COOPERATION_MODE and cmd.speed_scale is None
@@ -374,7 +374,6 @@ class CellEnv:
         m, d = w.model, w.data
         t0 = self.tick * self.dt_tick
         t_next = (self.tick + 1) * self.dt_tick
-        self.contact.begin_tick()
         fine = any(h.wants_fine_steps(m, d, self._tcp) for h in self.hooks)
         step_time = 0.0
         commit = self.arbiter.commit

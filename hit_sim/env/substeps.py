@@ -35,7 +35,7 @@ from hit_sim.control.admittance import (
     REF_LEASH,
     Admittance,
 )
-from hit_sim.control.modules import PUSH_TIMEOUT, PushOutcome, TcpCommand, over_part
+from hit_sim.control.modules import PUSH_TIMEOUT, PushOutcome, RobotAction, over_part
 from hit_sim.env.arbiter import ArmArbiter, Claim
 from hit_sim.errors import ModelError
 from hit_sim.human.agent import CarryPart, GripPart, HoldGripper, LetGo, PlacePart
@@ -93,6 +93,11 @@ GUIDED_LIMIT_RETURN = 0.1  # [s] time constant of the return from past the limit
 
 class SubstepHook:
     """Base: a hook that does nothing. Subclasses override what they need."""
+
+    def begin_tick(self, model: mujoco.MjModel, data: mujoco.MjData, action: RobotAction, t: float,
+                   tcp: np.ndarray) -> None:
+        """The tick's action at tick time ``t`` [s], before its command is written (``tcp`` (3,) [m] as
+        sensed)."""
 
     def wants_fine_steps(self, model: mujoco.MjModel, data: mujoco.MjData, tcp: np.ndarray) -> bool:
         """Whether the coming advance needs single physics steps (``tcp`` (3,) [m] as sensed)."""
@@ -237,8 +242,9 @@ class PushHook(SubstepHook):
         self._floor_z: float | None = None
         self._outcome: PushOutcome | None = None
 
-    def begin_tick(self, cmd: TcpCommand, t: float) -> None:
-        """The tick's command at tick time ``t`` [s]."""
+    def begin_tick(self, model: mujoco.MjModel, data: mujoco.MjData, action: RobotAction, t: float,
+                   tcp: np.ndarray) -> None:
+        cmd = action.command
         if cmd.pushing and not self._was_pushing:
             self._t_start = t
         self.active = self._was_pushing = cmd.pushing
@@ -323,8 +329,10 @@ class AdmittanceHook(SubstepHook):
             vmax=C.UR5E_MAX_JOINT_SPEED * self._speed_scale, joint_accel=GUIDED_JOINT_ACCEL,
             tool_accel=GUIDED_TOOL_ACCEL, elbow_min=GUIDED_ELBOW_MIN, limit_return=GUIDED_LIMIT_RETURN)
 
-    def begin_tick(self, data: mujoco.MjData, cmd: TcpCommand) -> None:
+    def begin_tick(self, model: mujoco.MjModel, data: mujoco.MjData, action: RobotAction, t: float,
+                   tcp: np.ndarray) -> None:
         """The tick's command: start (from rest, the reference at the TCP), go on or end."""
+        cmd = action.command
         if cmd.guided and not self.active:
             self.v = np.zeros(3)
             self.x_ref = data.site_xpos[self.tcp_site].copy()
@@ -382,9 +390,10 @@ class PressHook(SubstepHook):
         self.stops = 0  # ticks in which the bound stopped the arm
         self.reads = 0  # F/T reads it made (for the benchmark)
 
-    def begin_tick(self, mode: int, tcp: np.ndarray) -> None:
-        """The tick's module (``mode``) and the TCP (3,) [m] as sensed."""
-        self.active = mode == C.COOPERATION_MODE and over_part(self.part_tops, tcp)
+    def begin_tick(self, model: mujoco.MjModel, data: mujoco.MjData, action: RobotAction, t: float,
+                   tcp: np.ndarray) -> None:
+        """The tick's module (``action.mode``) and the TCP (3,) [m] as sensed."""
+        self.active = action.mode == C.COOPERATION_MODE and over_part(self.part_tops, tcp)
         self.stopped = False
         self.arbiter.release(Claim.PRESS_BRAKE)
 
@@ -434,8 +443,9 @@ class ContactForceHook(SubstepHook):
             raise ModelError("the robot-part and robot-person contact sensors must be contiguous in sensordata")
         self._sensor_span = (lo, hi)
 
-    def begin_tick(self) -> None:
-        self.part_force = self.human_force = self.human_share = 0.0
+    def begin_tick(self, model: mujoco.MjModel, data: mujoco.MjData, action: RobotAction, t: float,
+                   tcp: np.ndarray) -> None:
+        self.part_force = self.human_force = self.human_share = 0.0  # the tick's maxima start again
 
     def wants_fine_steps(self, model: mujoco.MjModel, data: mujoco.MjData, tcp: np.ndarray) -> bool:
         return robot_contact_possible(model, data, self.index, CONTACT_HORIZON)

@@ -1,4 +1,4 @@
-"""The simulated human: a scripted, stochastic state machine driving the ``human_wrist`` mocap target.
+"""The simulated human: a scripted, stochastic state machine that plans where the wrist goes and what the hand does.
 
 The script (one Python generator, advanced once per 30 Hz tick) follows the
 hidden task sequence: fetch a male part from the preparation area, carry it
@@ -51,7 +51,7 @@ import mujoco
 import numpy as np
 
 from hit_sim import constants as C
-from hit_sim.cell.coupling import HandCoupling, hold_point
+from hit_sim.cell.coupling import hold_point
 from hit_sim.cell.insertion import InsertionModel, PartState
 from hit_sim.config import HumanConfig, SceneConfig
 from hit_sim.constants import COEXISTENCE_MODE as COEXISTENCE
@@ -67,7 +67,7 @@ from hit_sim.human.subjects import SubjectProfile
 from hit_sim.vec import norm
 
 __all__ = ["COEXISTENCE", "COOPERATION", "FAILURE_RECOVERY", "GUIDANCE", "PREP", "CarryPart", "GripPart",
-           "Guidance", "HandCoupling", "HoldGripper", "HumanAction", "HumanAgent", "HumanState", "LetGo",
+           "Guidance", "HoldGripper", "HumanAction", "HumanAgent", "HumanState", "LetGo",
            "PlacePart", "RobotView"]
 
 Guidance = Literal["none", "recovery", "always"]
@@ -202,7 +202,8 @@ class HumanAgent:
     Args:
         model: the work cell (the ids the person's geometry uses).
         insertion: the parts' state as the person sees it (which parts are placed, assembled, and
-            the pushes that landed); the agent only reads it.
+            the pushes that landed); the agent only reads it (its rules and welds are the cell's,
+            applied by the person hook).
         subject: this trial's subject profile (already varied per trial).
         task_sequence: permutation of (1, 2, 3, 4).
         rng: the human's generator.
@@ -226,7 +227,6 @@ class HumanAgent:
         if max_adjustments is None:
             max_adjustments = (_HUMAN_DEFAULTS.max_adjustments if guidance == "none"
                                else _HUMAN_DEFAULTS.max_guided_adjustments)
-        self.model = model
         self.insertion = insertion
         self.subject = subject
         self.sequence = tuple(task_sequence)
@@ -290,16 +290,18 @@ class HumanAgent:
                 self.traj.rebase(t, wrist, YIELD_PAUSE,
                                  self.subject.reach_time(float(np.linalg.norm(self.traj.end_position - wrist))))
                 self.yields += 1
-        if not self.state.done:
-            try:
-                next(self._script)
-            except StopIteration:
-                self.state.done = True
-        if self.carrying is not None:  # the wrist holds the part square to its female, beneath the palm
-            below = PALM_ABOVE_PART + self.insertion.geometry.male_height
-            self._actions.append(CarryPart(self.carrying, self.body.palm(data) - [0.0, 0.0, below]))
+        try:
+            if not self.state.done:
+                try:
+                    next(self._script)
+                except StopIteration:
+                    self.state.done = True
+            if self.carrying is not None:  # the wrist holds the part square to its female, beneath the palm
+                below = PALM_ABOVE_PART + self.insertion.geometry.male_height
+                self._actions.append(CarryPart(self.carrying, self.body.palm(data) - [0.0, 0.0, below]))
+        finally:
+            self._seen = None  # the state is the tick's: never kept past it
         self.traj.prune(t - PLAN_HORIZON)
-        self._seen = None
         return self._actions
 
     def wrist_position(self, t: float) -> np.ndarray:

@@ -13,7 +13,7 @@ advances it by the time ``h`` since the last one with the exact gain
 ``1 - exp(-h / tau)`` (the true wrench held over the interval), and the
 filtered noise is the 500 Hz-filtered white noise as the first-order
 (Ornstein-Uhlenbeck) process it is, advanced exactly over ``h``. A reader at
-30 Hz and one at 500 Hz so see the same time constant and the same filtered
+30 Hz and one at 500 Hz see the same time constant and the same filtered
 noise.
 
 The reading includes the gripper's own weight and inertia; :class:`PayloadCompensation`

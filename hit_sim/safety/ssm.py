@@ -17,7 +17,7 @@ body with more keypoints and geoms plugs in unchanged. :func:`allowed_speed` inv
 S_p for the robot's speed (S_p is quadratic in it: T_s and S_s come from the measured
 stop, :data:`RAMP_STOP`), and :class:`SpeedSeparationMonitor` turns it into the
 coexistence module's speed limit with a protective stop and hysteresis.
-:func:`measure_stopping` runs the simulated arm's own controlled stop (docs/ssm.md).
+:func:`measure_stop` runs the simulated arm's own controlled stop (docs/ssm.md).
 """
 
 from __future__ import annotations
@@ -83,7 +83,7 @@ class StoppingModel:
 
 # The simulated arm's controlled stop: the set points ramp to zero at URScript's default
 # accelerations (1.4 rad/s^2 per joint, 1.2 m/s^2 at the TCP; hit_sim.robot.controller.ramp_rates),
-# the way the speed law slows the arm. Fitted to measure_stopping(STOP_SPEEDS) on the home pose
+# the way the speed law slows the arm. Fitted to measure_stop(STOP_SPEEDS) on the home pose
 # (docs/ssm.md table; tests/test_ssm.py re-measures it).
 RAMP_STOP = StoppingModel(decel=0.745, time_offset=0.009, distance_offset_s=0.042,
                           source="measure_stopping, ramp to zero at URScript accelerations (docs/ssm.md)")

@@ -1,4 +1,6 @@
-"""What a trial records and how a study reads it: the trace (:mod:`~hit_sim.study.trace`), the metrics
-(:mod:`~hit_sim.study.metrics`), the results tables (:mod:`~hit_sim.study.results`) and the figures
-(:mod:`~hit_sim.study.figures`). The commands that run and read studies are ``hit_sim.sweep`` and
-``hit_sim.findings``."""
+"""What a trial records and how a study runs and reads it: the trace (:mod:`~hit_sim.study.trace`), the
+metrics (:mod:`~hit_sim.study.metrics`), sweeps (:mod:`~hit_sim.study.sweep`, run by the executors of
+:mod:`~hit_sim.study.executors`), the results tables (:mod:`~hit_sim.study.results`), the paper's
+findings (:mod:`~hit_sim.study.findings`), the figures (:mod:`~hit_sim.study.figures`) and the speed
+benchmark (:mod:`~hit_sim.study.bench`). Their commands are ``python -m hit_sim.sweep``,
+``hit_sim.findings`` and ``hit_sim.bench``."""

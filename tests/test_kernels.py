@@ -1,4 +1,4 @@
-"""hit_sim.safety._kernels: the trial's compiled helpers against their numpy twins."""
+"""The trial's compiled helpers (hit_sim.safety._kernels, hit_sim.control._kernels) against their numpy twins."""
 
 from __future__ import annotations
 
