@@ -35,7 +35,7 @@ human:
   variation: 0.1
   # multiplies the subject's alignment error (align_error_std), clipped to its range: the paper gives no placement error of its people (1.0 = the profiles) [float; 0.0 <= value <= 10.0]
   align_error_scale: 1.0
-  # how the person uses the robot: none (re-aligns a failed part and waits for the robot), recovery (guides the robot to a failed part), always (guides it to every part and presses it home through it); null: the system's (coexistence none, hit recovery, cooperation always) [string or null; one of none, recovery, always]
+  # how the person uses the robot: none (re-aligns a failed part and waits for the robot), recovery (guides the robot to a failed part), always (guides it to every part and presses it home through it); null: the system's (coexistence none, hit recovery, cooperation always; the _ssm variants as their base) [string or null; one of none, recovery, always]
   guidance: null
   # slow down / wait when the robot is in the way [true/false]
   react_to_robot: true

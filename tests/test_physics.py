@@ -11,6 +11,7 @@ import pytest
 from hit_sim.config import HumanConfig, PerceptionConfig, Scenario
 from hit_sim.control.modules import RobotAction, TcpCommand
 from hit_sim.env.cell import CellEnv
+from hit_sim.env.substeps import SubstepHook
 from hit_sim.perception.ft import DEFAULT_CUTOFF_HZ
 from hit_sim.systems import SystemPolicy
 
@@ -153,7 +154,7 @@ def test_joint_velocity_commands_ramp_at_the_urscript_acceleration() -> None:
     assert sat == 0
 
 
-class _RampRecorder:
+class _RampRecorder(SubstepHook):
     """A substep hook, last in the cell's order, that asks for every physics step singly and records
     the arm's saturated steps (a joint torque at its forcerange) and, over the steps the guided
     admittance drives the set points, their largest joint and TCP accelerations."""
@@ -222,7 +223,7 @@ HUMAN_STEP_BOUND = 0.005  # [m] no human body moves more than this in one 2 ms s
 PENETRATION_BOUND = 0.010  # [m] the hand and forearm sink at most this far into the robot
 
 
-class _HumanRecorder:
+class _HumanRecorder(SubstepHook):
     """A substep hook that asks for every physics step singly and records, after each, how far the
     hand and forearm moved, how deep they sink into the robot, and how far the arm is from its
     mocap target."""
