@@ -88,6 +88,71 @@ def test_a_protective_stop_that_holds_replaces_every_lower_command_until_it_ends
     d.time = t
 
 
+def test_a_stop_zeroes_the_set_points_that_the_next_command_ramps_from(world) -> None:  # noqa: ANN001
+    """A stop decided after a step is written with the next step's command: until then the set points
+    read zero through set_points(); a new tick's rates replace the stop's, and ramp from zero."""
+    m, d, arm = world.model, world.data, world.arm
+    arbiter = _arm(world)
+    act = d.act[arm.act].copy()
+    arbiter.stop(Claim.PUSH)
+    np.testing.assert_array_equal(d.act[arm.act], act)  # nothing written yet
+    np.testing.assert_array_equal(arbiter.set_points(d), np.zeros(6))
+    arbiter.new_tick()  # the tick's command replaces the stop's rates ...
+    arbiter.rates(Claim.IK, np.full(6, 0.25))
+    arbiter.commit(m, d)
+    np.testing.assert_array_equal(d.act[arm.act], np.zeros(6))  # ... and the stop still zeroed the set points
+    np.testing.assert_array_equal(d.ctrl[arm.actuators], np.full(6, 0.25))
+    np.testing.assert_array_equal(arbiter.set_points(d), np.zeros(6))
+    d.act[arm.act] = act
+    np.testing.assert_array_equal(arbiter.set_points(d), act)  # no stop pending: the set points as they are
+
+
+def test_the_later_proposal_of_one_claim_stands(world) -> None:  # noqa: ANN001
+    m, d, arm = world.model, world.data, world.arm
+    arbiter = _arm(world)
+    arbiter.rates(Claim.GUIDED, np.zeros(6))  # the tick: zero until the admittance's first step
+    arbiter.rates(Claim.GUIDED, np.full(6, 0.5))  # the admittance, before the step
+    arbiter.commit(m, d)
+    np.testing.assert_array_equal(d.ctrl[arm.actuators], np.full(6, 0.5))
+
+
+@pytest.mark.parametrize("system, seed", [("hit", 4), ("cooperation", 0)])
+def test_the_arms_command_is_written_at_most_once_per_physics_step(system: str, seed: int) -> None:
+    """In a HIT trial (pushes, guided recoveries) and a cooperation trial (guided presses, protective
+    stops), between two mj_step calls at most one commit writes the arm's command."""
+    from hit_sim.systems import SystemPolicy
+
+    env = CellEnv(Scenario(system=system, seed=seed, time_limit=15.0))
+    obs = env.reset()
+    writes_since_step = [0]
+    most = [0]
+    commit, step = env.arbiter.commit, mujoco.mj_step
+
+    def wrapped_commit(m, data) -> None:  # noqa: ANN001
+        before = env.arbiter.writes
+        commit(m, data)
+        writes_since_step[0] += env.arbiter.writes - before
+        most[0] = max(most[0], writes_since_step[0])
+
+    def wrapped_step(m, data, nstep=1) -> None:  # noqa: ANN001
+        writes_since_step[0] = 0
+        step(m, data, nstep=nstep)
+
+    env.arbiter.commit = wrapped_commit
+    mujoco.mj_step = wrapped_step
+    try:
+        policy = SystemPolicy(env.world.make_system(), env.dt_tick)
+        while True:
+            s = env.step(policy(obs))
+            obs = s.observation
+            if s.terminated or s.truncated:
+                break
+    finally:
+        mujoco.mj_step = step
+    assert env.arbiter.writes > env.tick  # a command every tick at least
+    assert most[0] == 1
+
+
 def test_a_hold_that_is_not_a_stop_makes_lower_claims_wait_but_writes_nothing(world) -> None:  # noqa: ANN001
     m, d, arm = world.model, world.data, world.arm
     arbiter = _arm(world)

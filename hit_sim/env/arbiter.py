@@ -5,8 +5,9 @@ The arm's actuators are velocity servos whose set points integrate their rates
 their rates ``ctrl``. Several parts of the loop want the arm (the tick's IK, the
 guided admittance every physics step, the push's and the press's force tests,
 the protective stops); each *proposes* a command to the :class:`ArmArbiter`, and
-the arbiter alone writes ``act`` and ``ctrl``, the proposal of highest
-precedence (:class:`Claim`) winning. The precedence, highest first:
+the arbiter alone writes ``act`` and ``ctrl``, once before each physics step
+(:meth:`ArmArbiter.commit`), the proposal of highest precedence (:class:`Claim`)
+winning. The precedence, highest first:
 
 1. ``PROTECTIVE_STOP``: a contact with the person above its share of the body
    region's ISO/TS 15066 limit. It *holds* the arm for its hold time: every
@@ -23,19 +24,20 @@ precedence (:class:`Claim`) winning. The precedence, highest first:
 6. ``IK``: the tick's IK rates (mink's joint velocities, ramped at URScript's
    accelerations).
 
-A stop at once outranks a ramp to zero, and any stop outranks a motion.
-A lower claim that a higher one holds leaves the arm alone
-(:meth:`ArmArbiter.waits`). A command is one of three kinds: ``STOP``
-(the set points and their rates zeroed at once, as a protective stop),
-``RATES`` (the rates written, the set points left to integrate them) and
-``BRAKE`` (rates that ramp the set points to zero within the given
-accelerations, computed when written from the set points and the TCP Jacobian
-then).
+A stop at once outranks a ramp to zero, and any stop outranks a motion. A
+lower claim that a higher one holds leaves the arm alone (:meth:`ArmArbiter.waits`).
+Of two proposals of one claim before a step, the later stands.
 
-The arbiter writes when the loop commits (:meth:`ArmArbiter.commit`): once at
-the tick, before each single physics step (the admittance's rates) and after
-each physics step (a stop or a brake, which the next step and the next tick's
-IK must see in the set points). A commit with nothing proposed writes nothing.
+A command is one of three kinds: ``STOP`` (the set points and their rates
+zeroed, as a protective stop), ``RATES`` (the rates written, the set points left
+to integrate them) and ``BRAKE`` (rates that ramp the set points to zero within
+the given accelerations, computed when written from the set points and the TCP
+Jacobian then). A stop is decided when its test runs (after a physics step, or
+at the tick) and written with the next step's command: until then
+:meth:`ArmArbiter.set_points` gives the set points as the stop leaves them
+(zero), for whoever computes a command from them. A new tick's command replaces
+the rates its last step left proposed (:meth:`ArmArbiter.new_tick`); a stop
+then still zeroes the set points the tick's command ramps from.
 """
 
 from __future__ import annotations
@@ -88,6 +90,7 @@ class ArmArbiter:
         self._claim: Claim | None = None  # the best proposal since the last commit ...
         self._kind = Kind.STOP
         self._value: np.ndarray | tuple[float, float] | None = None  # ... its rates or accelerations
+        self._zero = False  # a stop decided since the last commit: the set points go to zero
         self._jac = np.zeros((3, model.nv))
 
     # -- holds ------------------------------------------------------------------------
@@ -111,7 +114,9 @@ class ArmArbiter:
 
     # -- proposals --------------------------------------------------------------------
     def stop(self, claim: Claim) -> None:
-        """Propose the set points and their rates zeroed at once."""
+        """Propose the set points and their rates zeroed (the set points as :meth:`set_points` gives
+        them from now on)."""
+        self._zero = True
         self._propose(claim, Kind.STOP, None)
 
     def rates(self, claim: Claim, rates: np.ndarray) -> None:
@@ -124,23 +129,37 @@ class ArmArbiter:
         self._propose(claim, Kind.BRAKE, (joint_accel, tool_accel))
 
     def _propose(self, claim: Claim, kind: Kind, value: np.ndarray | tuple[float, float] | None) -> None:
-        if self._claim is None or claim < self._claim:
+        if self._claim is None or claim <= self._claim:
             self._claim, self._kind, self._value = claim, kind, value
+
+    def new_tick(self) -> None:
+        """A tick's command comes: the rates the last step left proposed give way to it (a stop still
+        zeroes the set points)."""
+        self._claim = None
+
+    def set_points(self, data: mujoco.MjData) -> np.ndarray:
+        """The arm's set points (6,) [rad/s] as the next commit leaves them before it writes rates:
+        zero after a stop, else as they are (a copy)."""
+        return np.zeros(6) if self._zero else data.act[self.arm.act]
 
     # -- the one write ----------------------------------------------------------------
     def commit(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
-        """Write the winning proposal since the last commit, if any: a protective stop that holds at
-        ``data.time`` replaces a lower one."""
-        claim = self._claim
-        if claim is None:
+        """Write the command for the coming physics step: the set points zeroed after a stop, and the
+        rates of the winning proposal since the last commit, if any (a protective stop that holds at
+        ``data.time`` replaces a lower one with the stop)."""
+        claim, zero = self._claim, self._zero
+        if claim is None and not zero:
             return
-        self._claim = None
+        self._claim, self._zero = None, False
         kind, value = self._kind, self._value
-        if claim > Claim.PROTECTIVE_STOP and self.holds(Claim.PROTECTIVE_STOP, float(data.time)):
+        if claim is not None and claim > Claim.PROTECTIVE_STOP and self.holds(Claim.PROTECTIVE_STOP,
+                                                                           float(data.time)):
             claim, kind = Claim.PROTECTIVE_STOP, Kind.STOP
         arm = self.arm
-        if kind is Kind.STOP:
+        if zero or kind is Kind.STOP and claim is not None:
             apply_joint_velocities(data, arm, np.zeros(6))
+        if claim is None or kind is Kind.STOP:
+            pass
         elif kind is Kind.RATES:
             data.ctrl[arm.actuators] = value
         else:

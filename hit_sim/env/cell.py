@@ -247,7 +247,10 @@ class CellEnv:
         w = self.world
         m, d = w.model, w.data
         cmd = action.command
-        # The hooks take the tick's action first (they hold or release their claims on the arm).
+        # The tick's command replaces what the last step left proposed; the hooks take the tick's action
+        # first (they hold or release their claims on the arm).
+        arbiter = self.arbiter
+        arbiter.new_tick()
         t = self.tick * self.dt_tick
         for h in self.hooks:
             h.begin_tick(m, d, action, t, self._tcp)
@@ -262,7 +265,7 @@ class CellEnv:
         if scale != w.controller.speed_scale:
             w.controller.set_speed_scale(scale)
         if cmd.guided:
-            qdot = d.act[w.arm.act].copy()  # the admittance drives the set points (AdmittanceHook)
+            qdot = arbiter.set_points(d)  # the admittance drives the set points (AdmittanceHook)
         elif cmd.target is not None:
             qdot = w.controller.velocities_to_pose(q, cmd.target, arrive=not cmd.pushing)
         else:
@@ -278,7 +281,6 @@ class CellEnv:
             self._switch_tick = self.tick
         if self.tick - self._switch_tick < window:
             qdot = np.mean(self._qdot_hist, axis=0)
-        arbiter = self.arbiter
         if cmd.guided:
             arbiter.rates(Claim.GUIDED, np.zeros(6))  # until the admittance's first step sets the rates
         else:
@@ -286,10 +288,11 @@ class CellEnv:
             # their rates), at URScript's default accelerations (the TCP Jacobian: the monitor's, of
             # this tick's state). A push's motion is the push's claim.
             arbiter.rates(Claim.PUSH if cmd.pushing else Claim.IK,
-                          ramp_rates(qdot, d.act[w.arm.act], self._jac_tcp[:, w.arm.qvel], self.dt_tick))
+                          ramp_rates(qdot, arbiter.set_points(d), self._jac_tcp[:, w.arm.qvel], self.dt_tick))
         if law and st.stopped:
             arbiter.stop(Claim.SSM_STOP)  # the separation monitor's protective stop
-        arbiter.commit(m, d)  # (a contact's protective stop that holds replaces either)
+        # (written with the first physics step's command: a contact's protective stop that holds then
+        # replaces either)
         self.timer.lap("control")
         self.timer.move(ssm_elapsed, "control", "ssm")
 
@@ -392,14 +395,13 @@ class CellEnv:
                 step_time += time.perf_counter() - t_step
                 for f in after:
                     f(m, d)
-                commit(m, d)
         else:
+            commit(m, d)
             t_step = time.perf_counter()
             mujoco.mj_step(m, d, nstep=nstep)
             step_time = time.perf_counter() - t_step
             for h in self.hooks:
                 h.after_coarse_advance(m, d)
-            commit(m, d)
         self._step_time = step_time
         return self.push.take_outcome()
 

@@ -2,8 +2,8 @@
 
 Between ticks the cell steps the physics in one ``mj_step`` call unless a hook
 asks for single 2 ms steps (:meth:`SubstepHook.wants_fine_steps`); then each
-step runs every hook's ``before_substep``, the arbiter's commit, ``mj_step``,
-every hook's ``after_substep`` and the arbiter's commit again, in the cell's
+step runs every hook's ``before_substep``, the arbiter's commit (the step's
+command, written once), ``mj_step`` and every hook's ``after_substep``, in the cell's
 order (person, admittance, insertion, push, press, contact).
 
 Each hook receives ``(model, data)`` and is built with what it needs (ids, the
@@ -362,7 +362,7 @@ class AdmittanceHook(SubstepHook):
         arm, jac = self.arm, self._jac
         jac[:3] = self._jacp[:, arm.qvel]
         jac[3:] = self._jacr[:, arm.qvel]
-        guided_rates(force, self.v, self.x_ref, tcp, data.site_xmat[self.tcp_site], jac, data.act[arm.act],
+        guided_rates(force, self.v, self.x_ref, tcp, data.site_xmat[self.tcp_site], jac, self.arbiter.set_points(data),
                      float(data.qpos[self._elbow_qpos]), ELBOW, self._params, self._rates)
         self.arbiter.rates(Claim.GUIDED, self._rates)
 
