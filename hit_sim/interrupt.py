@@ -5,19 +5,21 @@ the process on the spot, so no ``finally`` or ``except`` runs and temporary
 folders stay behind. :func:`stop_on_signals` makes both raise
 :class:`~hit_sim.errors.Interrupted` (a ``KeyboardInterrupt``), so the same
 clean-up code handles either, and :func:`quiet_signals` keeps a second signal
-from cutting that clean-up short.
+from cutting that clean-up short. :func:`held_signals` holds them over a step that
+must not be cut in half (a worker's start).
 """
 
 from __future__ import annotations
 
 import contextlib
 import signal
+import threading
 from collections.abc import Iterator
 from types import FrameType
 
 from hit_sim.errors import Interrupted
 
-__all__ = ["STOP_SIGNALS", "exit_status", "quiet_signals", "signal_name", "stop_on_signals"]
+__all__ = ["STOP_SIGNALS", "exit_status", "held_signals", "quiet_signals", "signal_name", "stop_on_signals"]
 
 STOP_SIGNALS: tuple[int, ...] = (signal.SIGINT, signal.SIGTERM)
 
@@ -35,6 +37,38 @@ def stop_on_signals() -> Iterator[None]:
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)
+
+
+@contextlib.contextmanager
+def held_signals() -> Iterator[None]:
+    """Within the block, SIGINT and SIGTERM wait: they act as they would have once it ends.
+
+    Python runs a signal's handler in the main thread whichever thread the system delivered it to
+    (numpy's and numba's threads do not block signals), so blocking the signals in the main
+    thread alone does not keep a handler from raising inside the block; holding the handler does.
+    Outside the main thread (where no handler runs) the block runs as it is.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[int] = []
+
+    def hold(signum: int, frame: FrameType | None) -> None:
+        caught.append(signum)
+
+    previous = {s: signal.signal(s, hold) for s in STOP_SIGNALS}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        if caught:
+            signum = caught[0]
+            handler = previous[signum]
+            if callable(handler):
+                handler(signum, None)
+            elif handler == signal.SIG_DFL:
+                signal.raise_signal(signum)
 
 
 def quiet_signals() -> None:

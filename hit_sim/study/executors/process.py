@@ -22,6 +22,7 @@ from multiprocessing.connection import Connection, wait
 from typing import Any
 
 from hit_sim.errors import ConfigError
+from hit_sim.interrupt import held_signals
 from hit_sim.study.executors.base import Executor, Task, WorkerLost
 
 __all__ = ["ProcessExecutor"]
@@ -117,12 +118,9 @@ class ProcessExecutor(Executor):
                                             name=f"hit_sim-trial-{key}", daemon=True)
                 # A signal in the middle of a start would leave the fork server's half-made child
                 # complaining on stderr: hold SIGINT/SIGTERM until the start is done.
-                blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
-                try:
+                with held_signals():
                     process.start()
                     running[receiver] = (key, process)
-                finally:
-                    signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
                 sender.close()  # the child holds the only write end: its death reads as EOF here
             for receiver in sorted(wait(list(running)), key=lambda c: running[c][0]):  # type: ignore[arg-type, index]
                 key, process = running[receiver]  # type: ignore[index]
@@ -133,8 +131,15 @@ class ProcessExecutor(Executor):
                     result = WorkerLost(_death(process.exitcode))
                 else:
                     process.join(timeout=5)
-                del running[receiver]  # type: ignore[arg-type]
-                receiver.close()  # type: ignore[union-attr]
+                # The process's resources are released here, under held signals: dropped later, its
+                # finalizer would run wherever the collector drops it, and a signal that landed in a
+                # finalizer would be printed and lost instead of stopping the sweep.
+                with held_signals():
+                    del running[receiver]  # type: ignore[arg-type]
+                    receiver.close()  # type: ignore[union-attr]
+                    if process.exitcode is not None:
+                        process.close()
+                    del process
                 yield key, result
 
     def close(self) -> None:
