@@ -20,9 +20,9 @@ __all__ = ["main"]
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m hit_sim.findings RUN_DIR``: the study and findings tables of a sweep, in Markdown."""
-    from hit_sim.run import _OneLineParser
+    from hit_sim.cli import OneLineParser
 
-    parser = _OneLineParser(prog="python -m hit_sim.findings",
+    parser = OneLineParser(prog="python -m hit_sim.findings",
                             description="Table I and the paper's findings beside a sweep's results.")
     parser.add_argument("run", type=Path, help="a sweep's output folder (holds results.csv)")
     args = parser.parse_args(argv)

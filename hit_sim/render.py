@@ -536,11 +536,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     import sys
 
+    from hit_sim.cli import OneLineParser
     from hit_sim.errors import HitSimError
     from hit_sim.interrupt import exit_status, quiet_signals, signal_name, stop_on_signals
-    from hit_sim.run import _OneLineParser
 
-    parser = _OneLineParser(prog="python -m hit_sim.render", description=main.__doc__.splitlines()[0])
+    parser = OneLineParser(prog="python -m hit_sim.render", description=main.__doc__.splitlines()[0])
     parser.add_argument("run_dir", type=Path, help="a folder written by python -m hit_sim.run")
     parser.add_argument("--out", type=Path, default=None, help="video path (default RUN_DIR/video.mp4)")
     args = parser.parse_args(argv)

@@ -35,8 +35,9 @@ import time
 from collections.abc import Callable, Sequence
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any
 
+from hit_sim.cli import OneLineParser
 from hit_sim.errors import ConfigError, HitSimError, OutputError
 
 __all__ = ["RUN_FILES", "AfterTrialError", "build_parser", "default_out_dir", "is_run_folder", "main",
@@ -52,16 +53,9 @@ class AfterTrialError(HitSimError):
     """The trial ran and its results were written, but a later step (a figure, the video) failed."""
 
 
-class _OneLineParser(argparse.ArgumentParser):
-    """argparse that reports usage errors as one line and exit status 2."""
-
-    def error(self, message: str) -> NoReturn:
-        self.exit(2, f"{PROG}: error: {message}\n")
-
-
 def build_parser() -> argparse.ArgumentParser:
     """The command-line parser of ``python -m hit_sim.run``."""
-    parser = _OneLineParser(
+    parser = OneLineParser(
         prog="python -m hit_sim.run",
         description="Run one hit_sim trial and write metrics, trace, figures and optionally a video.",
     )

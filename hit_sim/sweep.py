@@ -28,9 +28,9 @@ __all__ = ["build_parser", "main"]
 
 def build_parser() -> argparse.ArgumentParser:
     """The parser of ``python -m hit_sim.sweep``."""
-    from hit_sim.run import _OneLineParser
+    from hit_sim.cli import OneLineParser
 
-    parser = _OneLineParser(prog="python -m hit_sim.sweep",
+    parser = OneLineParser(prog="python -m hit_sim.sweep",
                             description="Run a sweep of hit_sim trials and write results.csv and the Table I summary.")
     parser.add_argument("sweep", help="sweep YAML file, or a shipped name such as ablation (see scenarios/ablation.yaml)")
     parser.add_argument("--out", type=Path, default=None, help="output folder (default runs/<name>-<timestamp>/)")

@@ -9,7 +9,33 @@ executor or the worker count. A task whose worker dies yields
 
 from __future__ import annotations
 
-from hit_sim.study.executors.base import Executor, SerialExecutor, WorkerLost, make_executor
+from hit_sim.errors import ConfigError
+from hit_sim.study.executors.base import EXECUTORS, Executor, SerialExecutor, WorkerLost
 from hit_sim.study.executors.process import ProcessExecutor
 
-__all__ = ["Executor", "ProcessExecutor", "SerialExecutor", "WorkerLost", "make_executor"]
+__all__ = ["EXECUTORS", "Executor", "ProcessExecutor", "SerialExecutor", "WorkerLost", "make_executor"]
+
+
+def make_executor(kind: str, workers: int | None = None, address: str | None = None) -> Executor:
+    """Build an executor by name.
+
+    Args:
+        kind: ``process`` (local pool; ``workers == 0`` runs in this process) or ``ray``.
+        workers: pool size (process) or the most trials in flight (ray); None =
+            every CPU (process) / every task at once (ray).
+        address: Ray cluster address (``auto``, ``ray://host:10001``); None
+            starts a local Ray instance unless one is already initialised.
+    """
+    if workers is not None and workers < 0:
+        raise ConfigError(f"--workers: must be >= 0 (got {workers}; expected a worker count, 0 = in-process)")
+    if kind == "process":
+        if address is not None:
+            raise ConfigError(f"--ray-address: only with --executor ray (got {address!r}; expected no address)")
+        if workers == 0:
+            return SerialExecutor()
+        return ProcessExecutor(workers)
+    if kind == "ray":
+        from hit_sim.study.executors.ray import RayExecutor
+
+        return RayExecutor(address=address, max_in_flight=workers or None)
+    raise ConfigError(f"--executor: unknown executor (got {kind!r}; expected one of {', '.join(EXECUTORS)})")
