@@ -14,8 +14,9 @@ from __future__ import annotations
 import contextlib
 import signal
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from types import FrameType
+from typing import Any
 
 from hit_sim.errors import Interrupted
 
@@ -29,14 +30,22 @@ def _raise(signum: int, frame: FrameType | None) -> None:
 
 
 @contextlib.contextmanager
+def _handling(handler: Callable[[int, FrameType | None], None]) -> Iterator[dict[int, Any]]:
+    """Within the block, ``handler`` handles SIGINT and SIGTERM; yields the handlers it replaced,
+    which are restored after."""
+    previous = {s: signal.signal(s, handler) for s in STOP_SIGNALS}
+    try:
+        yield previous
+    finally:
+        for s, old in previous.items():
+            signal.signal(s, old)
+
+
+@contextlib.contextmanager
 def stop_on_signals() -> Iterator[None]:
     """Within the block, SIGINT and SIGTERM raise :class:`Interrupted`; handlers restored after."""
-    previous = {s: signal.signal(s, _raise) for s in STOP_SIGNALS}
-    try:
+    with _handling(_raise):
         yield
-    finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
 
 
 @contextlib.contextmanager
@@ -56,12 +65,11 @@ def held_signals() -> Iterator[None]:
     def hold(signum: int, frame: FrameType | None) -> None:
         caught.append(signum)
 
-    previous = {s: signal.signal(s, hold) for s in STOP_SIGNALS}
+    previous: dict[int, Any] = {}
     try:
-        yield
-    finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
+        with _handling(hold) as previous:
+            yield
+    finally:  # (the handlers restored: the signal acts as it would have, even after an error)
         if caught:
             signum = caught[0]
             handler = previous[signum]

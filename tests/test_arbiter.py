@@ -116,39 +116,46 @@ def test_the_later_proposal_of_one_claim_stands(world) -> None:  # noqa: ANN001
     np.testing.assert_array_equal(d.ctrl[arm.actuators], np.full(6, 0.5))
 
 
-@pytest.mark.parametrize("system, seed", [("hit", 4), ("cooperation", 0)])
-def test_the_arms_command_is_written_at_most_once_per_physics_step(system: str, seed: int) -> None:
-    """In a HIT trial (pushes, guided recoveries) and a cooperation trial (guided presses, protective
-    stops), between two mj_step calls at most one commit writes the arm's command."""
+def _play_watched(env: CellEnv, obs, monkeypatch: pytest.MonkeyPatch, *, around_commit, around_step) -> None:  # noqa: ANN001
+    """Play the scenario's system to the episode's end with every arbiter commit passed through
+    ``around_commit(commit, m, d)`` and every ``mj_step`` through ``around_step(step, m, d, nstep)``."""
     from hit_sim.systems import SystemPolicy
 
-    env = CellEnv(Scenario(system=system, seed=seed, time_limit=15.0))
-    obs = env.reset()
-    writes_since_step = [0]
-    most = [0]
     commit, step = env.arbiter.commit, mujoco.mj_step
-
-    def wrapped_commit(m, data) -> None:  # noqa: ANN001
-        before = env.arbiter.writes
-        commit(m, data)
-        writes_since_step[0] += env.arbiter.writes - before
-        most[0] = max(most[0], writes_since_step[0])
-
-    def wrapped_step(m, data, nstep=1) -> None:  # noqa: ANN001
-        writes_since_step[0] = 0
-        step(m, data, nstep=nstep)
-
-    env.arbiter.commit = wrapped_commit
-    mujoco.mj_step = wrapped_step
+    monkeypatch.setattr(env.arbiter, "commit", lambda m, d: around_commit(commit, m, d))
+    monkeypatch.setattr(mujoco, "mj_step", lambda m, d, nstep=1: around_step(step, m, d, nstep))
+    policy = SystemPolicy(env.world.make_system(), env.dt_tick)
     try:
-        policy = SystemPolicy(env.world.make_system(), env.dt_tick)
         while True:
             s = env.step(policy(obs))
             obs = s.observation
             if s.terminated or s.truncated:
                 break
     finally:
-        mujoco.mj_step = step
+        monkeypatch.undo()
+
+
+@pytest.mark.parametrize("system, seed", [("hit", 4), ("cooperation", 0)])
+def test_the_arms_command_is_written_at_most_once_per_physics_step(system: str, seed: int,
+                                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    """In a HIT trial (pushes, guided recoveries) and a cooperation trial (guided presses, protective
+    stops), between two mj_step calls at most one commit writes the arm's command."""
+    env = CellEnv(Scenario(system=system, seed=seed, time_limit=15.0))
+    obs = env.reset()
+    writes_since_step = [0]
+    most = [0]
+
+    def around_commit(commit, m, data) -> None:  # noqa: ANN001
+        before = env.arbiter.writes
+        commit(m, data)
+        writes_since_step[0] += env.arbiter.writes - before
+        most[0] = max(most[0], writes_since_step[0])
+
+    def around_step(step, m, data, nstep) -> None:  # noqa: ANN001
+        writes_since_step[0] = 0
+        step(m, data, nstep=nstep)
+
+    _play_watched(env, obs, monkeypatch, around_commit=around_commit, around_step=around_step)
     assert env.arbiter.writes > env.tick  # a command every tick at least
     assert most[0] == 1
 
@@ -201,19 +208,16 @@ def test_only_the_arbiter_writes_the_arm_in_the_package() -> None:
     assert write.search("d.ctrl[arm.actuators] += 1.0") and write.search("np.copyto(d.act, x)")  # the scan sees
 
 
-def test_between_two_commits_nothing_else_changes_the_arms_command() -> None:
+def test_between_two_commits_nothing_else_changes_the_arms_command(monkeypatch: pytest.MonkeyPatch) -> None:
     """In a cooperation trial (guided admittance, press, protective stops), the arm's ``ctrl`` and ``act``
     change between the arbiter's commits only by ``mj_step``'s integration: a wrapper around every
     commit and step compares them."""
-    from hit_sim.systems import SystemPolicy
-
     env = CellEnv(Scenario(system="cooperation", seed=0, time_limit=12.0))
     obs = env.reset()
     w = env.world
     d, arm = w.data, w.arm
     seen: dict[str, np.ndarray] = {}
     changed = []
-    commit, step = env.arbiter.commit, mujoco.mj_step
 
     def snapshot() -> None:
         seen["ctrl"], seen["act"] = d.ctrl[arm.actuators].copy(), d.act[arm.act].copy()
@@ -223,27 +227,16 @@ def test_between_two_commits_nothing_else_changes_the_arms_command() -> None:
                      or not np.array_equal(seen["act"], d.act[arm.act])):
             changed.append((where, float(d.time)))
 
-    def wrapped_commit(m, data) -> None:  # noqa: ANN001
+    def around_commit(commit, m, data) -> None:  # noqa: ANN001
         check("before a commit")
         commit(m, data)
         snapshot()
 
-    def wrapped_step(m, data, nstep=1) -> None:  # noqa: ANN001
+    def around_step(step, m, data, nstep) -> None:  # noqa: ANN001
         check("before a step")
         step(m, data, nstep=nstep)
         snapshot()
 
-    env.arbiter.commit = wrapped_commit
-    mujoco_step = mujoco.mj_step
-    mujoco.mj_step = wrapped_step
-    try:
-        policy = SystemPolicy(w.make_system(), env.dt_tick)
-        while True:
-            s = env.step(policy(obs))
-            obs = s.observation
-            if s.terminated or s.truncated:
-                break
-    finally:
-        mujoco.mj_step = mujoco_step
+    _play_watched(env, obs, monkeypatch, around_commit=around_commit, around_step=around_step)
     assert env.arbiter.writes > 1000  # the admittance drove the arm step by step
     assert not changed, changed[:5]

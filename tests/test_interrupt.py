@@ -44,3 +44,10 @@ def test_without_a_signal_the_block_leaves_the_handlers_as_they_were() -> None:
     with held_signals():
         pass
     assert {s: signal.getsignal(s) for s in before} == before
+
+
+def test_a_held_signal_still_acts_when_the_block_raises() -> None:
+    with stop_on_signals(), pytest.raises(Interrupted):
+        with held_signals():
+            os.kill(os.getpid(), signal.SIGTERM)
+            raise OSError("the start failed")

@@ -102,6 +102,10 @@ class ArmArbiter:
         """``claim`` no longer holds the arm."""
         self._holds.pop(claim, None)
 
+    def held_until(self, claim: Claim) -> float:
+        """Physics time [s] until which ``claim`` holds the arm (-inf if it does not)."""
+        return self._holds.get(claim, -math.inf)
+
     def holds(self, claim: Claim, t: float) -> bool:
         """Whether ``claim`` holds the arm at physics time ``t`` [s]."""
         until = self._holds.get(claim)
@@ -151,18 +155,16 @@ class ArmArbiter:
         if claim is None and not zero:
             return
         self._claim, self._zero = None, False
-        kind, value = self._kind, self._value
+        kind, value = (self._kind, self._value) if claim is not None else (Kind.STOP, None)
         if claim is not None and claim > Claim.PROTECTIVE_STOP and self.holds(Claim.PROTECTIVE_STOP,
                                                                            float(data.time)):
             claim, kind = Claim.PROTECTIVE_STOP, Kind.STOP
         arm = self.arm
-        if zero or kind is Kind.STOP and claim is not None:
+        if zero or kind is Kind.STOP:
             apply_joint_velocities(data, arm, np.zeros(6))
-        if claim is None or kind is Kind.STOP:
-            pass
-        elif kind is Kind.RATES:
+        if kind is Kind.RATES:
             data.ctrl[arm.actuators] = value
-        else:
+        elif kind is Kind.BRAKE:
             joint_accel, tool_accel = value  # type: ignore[misc]
             mujoco.mj_jacSite(model, data, self._jac, None, self.tcp_site)
             data.ctrl[arm.actuators] = ramp_rates(np.zeros(6), data.act[arm.act], self._jac[:, arm.qvel],

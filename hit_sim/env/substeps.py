@@ -433,7 +433,6 @@ class ContactForceHook(SubstepHook):
         self.part_force = 0.0  # [N] the tick's largest robot-part force
         self.human_force = 0.0  # [N] the tick's largest robot-human force
         self.human_share = 0.0  # the tick's largest robot-human force as a share of its region's limit
-        self.stopped_until = -1.0  # [s] physics time the protective stop holds until
         self.protective_stops = 0
         self._held = False
         # The contact sensors' span of ``sensordata`` (the scene compiles them next to each other).
@@ -451,8 +450,8 @@ class ContactForceHook(SubstepHook):
         return robot_contact_possible(model, data, self.index, CONTACT_HORIZON)
 
     def stopped(self, t: float) -> bool:
-        """Whether the protective stop holds the arm at physics time ``t`` [s]."""
-        return t < self.stopped_until
+        """Whether the protective stop holds the arm at physics time ``t`` [s] (the arbiter keeps the hold)."""
+        return self.arbiter.holds(Claim.PROTECTIVE_STOP, t)
 
     def before_substep(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         self._held = self.stopped(data.time)  # the stop holds over the coming step
@@ -471,12 +470,11 @@ class ContactForceHook(SubstepHook):
         if share > PROTECTIVE_STOP_SHARE:
             if not self.stopped(data.time):
                 self.protective_stops += 1
-            self.stopped_until = data.time + PROTECTIVE_STOP_HOLD
-            self.arbiter.hold(Claim.PROTECTIVE_STOP, self.stopped_until)
+            self.arbiter.hold(Claim.PROTECTIVE_STOP, data.time + PROTECTIVE_STOP_HOLD)
             self.arbiter.stop(Claim.PROTECTIVE_STOP)
         elif self._held and share > PROTECTIVE_RELEASE_SHARE:
-            self.stopped_until = max(self.stopped_until, data.time + PROTECTIVE_RELEASE_CLEAR)  # still pressed
-            self.arbiter.hold(Claim.PROTECTIVE_STOP, self.stopped_until)
+            until = max(self.arbiter.held_until(Claim.PROTECTIVE_STOP), data.time + PROTECTIVE_RELEASE_CLEAR)
+            self.arbiter.hold(Claim.PROTECTIVE_STOP, until)  # still pressed
 
     def after_coarse_advance(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         self._held = self.stopped(data.time - C.PHYSICS_DT)
