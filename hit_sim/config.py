@@ -227,8 +227,10 @@ class SSMConfig:
                                      "velocity, as ISO/TS 15066 §5.5.4.2.3 allows where the speed is monitored) "
                                      "or iso13855 (1.6 m/s, the conservative option for an unmonitored speed)",
                           choices=("tracked", "iso13855"))
-    reaction_time: float = _f(2.0 / 30.0, "T_r [s]: one 30 Hz camera frame (a motion begins just after a frame) "
-                                          "plus one control tick until the set points change (chosen)", 0.0, 2.0)
+    reaction_time: float = _f(1.0 / 30.0 + 0.002, "T_r [s]: one 30 Hz camera frame (a motion begins just after a "
+                                                   "frame) plus one 2 ms cycle of the controller's 500 Hz loop, in "
+                                                   "which the monitor's stop is decided and written (chosen from the "
+                                                   "loop)", 0.0, 2.0)
     detection_capability: float = _f(0.020, "d [m] of ISO 13855 C = 8 (d - 14 mm) for 14 < d <= 40 mm: what the "
                                             "hand/forearm geoms can miss of the body, about a finger (chosen)",
                                      0.014, 0.040)

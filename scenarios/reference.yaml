@@ -186,8 +186,8 @@ ssm:
   enabled: false
   # human speed toward the robot in S_h: tracked (the keypoints' tracked velocity, as ISO/TS 15066 §5.5.4.2.3 allows where the speed is monitored) or iso13855 (1.6 m/s, the conservative option for an unmonitored speed) [string; one of tracked, iso13855]
   human_speed: tracked
-  # T_r [s]: one 30 Hz camera frame (a motion begins just after a frame) plus one control tick until the set points change (chosen) [float; 0.0 <= value <= 2.0]
-  reaction_time: 0.06666666666666667
+  # T_r [s]: one 30 Hz camera frame (a motion begins just after a frame) plus one 2 ms cycle of the controller's 500 Hz loop, in which the monitor's stop is decided and written (chosen from the loop) [float; 0.0 <= value <= 2.0]
+  reaction_time: 0.035333333333333335
   # d [m] of ISO 13855 C = 8 (d - 14 mm) for 14 < d <= 40 mm: what the hand/forearm geoms can miss of the body, about a finger (chosen) [float; 0.014 <= value <= 0.04]
   detection_capability: 0.02
   # Z_d = sigma_k times the largest position std of a tracked keypoint (chosen) [float; 0.0 <= value <= 10.0]

@@ -29,7 +29,7 @@ from hit_sim.safety.ssm import (
     tcp_stop,
 )
 from hit_sim.scenario import load_scenario, scenario_from_dict
-from hit_sim.trial import run_trial
+from hit_sim.trial import SystemPolicy, run_trial
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 STOP = StoppingModel(decel=1.0, time_offset=0.01, distance_offset_s=0.02)
@@ -110,7 +110,7 @@ def test_stop_and_resume_with_hysteresis() -> None:
     z_d = 3.0 * 1e-3
     stop_at = mon.sp_at(cfg.crawl_speed, ISO_HUMAN_SPEED, z_d)  # S_p at the crawl
     resume_at = mon.sp_at(cfg.resume_speed, ISO_HUMAN_SPEED, z_d)  # ... at the resume speed
-    distances = (0.6, stop_at - 1e-3, stop_at + 1e-3, resume_at - 1e-3, resume_at + 1e-3)
+    distances = (0.6, stop_at - 1e-3, stop_at + 1e-3, resume_at - 1e-4, resume_at + 1e-4)
     states = [mon.update(_query(d), kp, still, 0.0) for d in distances]
     assert [s.stopped for s in states] == [False, True, True, True, False]
     assert states[0].allowed > cfg.crawl_speed and states[1].allowed == 0.0
@@ -131,12 +131,44 @@ def test_a_violation_at_the_present_speed_stops_the_arm() -> None:
     assert st.violation and st.stopped and mon.stops == 1
 
 
+def test_between_ticks_the_check_stops_once_and_the_tick_releases() -> None:
+    """At the controller's rate (:meth:`check`) the robot's own approach on the person as last
+    tracked begins the stop, counted once; a stop that holds is the next update's to release."""
+    cfg = SSMConfig(human_speed="iso13855")
+    mon = SpeedSeparationMonitor(cfg)
+    kp = keypoints_from_wrist(np.zeros(3), np.zeros(3), np.eye(3) * 1e-6, True)
+    toward = np.array([0.0, 0.2, 0.0])
+    sp = mon.sp_at(0.2, ISO_HUMAN_SPEED, 3e-3)
+    assert not mon.update(_query(sp + 0.005), kp, toward, 0.2).stopped  # the tick: just clear of S_p
+    assert not mon.check(_query(sp + 0.001), kp, toward, 0.2) and mon.stops == 0
+    assert mon.check(_query(sp - 0.001), kp, toward, 0.2)  # 2 ms later the arm has closed on it
+    assert mon.stopped and mon.stops == 1
+    assert not mon.check(_query(sp - 0.002), kp, toward, 0.2) and mon.stops == 1  # holds: not again
+    far = mon.sp_at(cfg.resume_speed, ISO_HUMAN_SPEED, 3e-3) + 0.05
+    assert not mon.update(_query(far), kp, np.zeros(3), 0.0).stopped  # the tick releases it
+
+
+def test_may_stop_within_is_s_p_at_the_ceiling() -> None:
+    """The 500 Hz check is needed exactly where S_p at the law's ceiling exceeds the tracked
+    separation less what the arm can close before the next tick."""
+    cfg = SSMConfig(human_speed="iso13855")
+    mon = SpeedSeparationMonitor(cfg)
+    kp = keypoints_from_wrist(np.zeros(3), np.zeros(3), np.eye(3) * 1e-6, True)
+    ceiling = mon.sp_at(cfg.max_tcp_speed, ISO_HUMAN_SPEED, 3e-3)
+    closing = cfg.max_tcp_speed / C.TRACKING_HZ
+    mon.update(_query(ceiling + closing + 1e-3), kp, np.zeros(3), 0.0)
+    assert not mon.may_stop_within(closing)
+    mon.update(_query(ceiling + closing - 1e-3), kp, np.zeros(3), 0.0)
+    assert mon.may_stop_within(closing) and not mon.may_stop_within(0.0)
+
+
 def test_violation_needs_motion_toward_the_person() -> None:
     mon = SpeedSeparationMonitor(SSMConfig(human_speed="iso13855"))  # S_h > 0 with the person still
     kp = keypoints_from_wrist(np.zeros(3), np.zeros(3), np.eye(3) * 1e-6, True)
     toward, away = np.array([0.0, 0.2, 0.0]), np.array([0.0, -0.2, 0.0])
-    assert mon.update(_query(0.15), kp, toward, 0.2, in_charge=False).violation
-    assert not mon.update(_query(0.15), kp, away, 0.2, in_charge=False).violation
+    sep = mon.sp_at(0.2, ISO_HUMAN_SPEED, 3e-3) - 0.01
+    assert mon.update(_query(sep), kp, toward, 0.2, in_charge=False).violation
+    assert not mon.update(_query(sep), kp, away, 0.2, in_charge=False).violation
     assert not mon.update(_query(2.0), kp, toward, 0.2, in_charge=False).violation
 
 
@@ -176,11 +208,13 @@ def test_step_stop_is_faster_than_the_ramp() -> None:
 
 def test_ssm_keys_and_violations_off_and_on() -> None:
     """The same person (seed 0, s1) beside the coexistence baseline and beside it with monitoring,
-    S_p with ISO 13855's 1.6 m/s (with the tracked speed the baseline's 30 s stay above S_p)."""
+    S_p with ISO 13855's 1.6 m/s and a monitor that reacts in two ticks (T_r = 2/30 s: with the
+    tracked speed or the 500 Hz loop's T_r the baseline's 30 s stay above S_p but for a few ticks)."""
     results = {}
     for system in ("coexistence", "coexistence_ssm"):
         sc = load_scenario(SCENARIOS / f"{system}.yaml", {"seed": 0, "human.subject": "s1", "time_limit": 30.0,
-                                                           "ssm.human_speed": "iso13855"})
+                                                           "ssm.human_speed": "iso13855",
+                                                           "ssm.reaction_time": 2.0 / 30.0})
         results[system] = run_trial(sc)
     for r in results.values():
         for key in ("ssm_violation_time", "ssm_stops", "automated_tcp_speed", "min_separation"):
@@ -249,3 +283,46 @@ def test_the_tracked_body_is_posed_in_floats_as_in_numpy_to_the_bit() -> None:
             np.testing.assert_array_equal(a, b)
     mujoco.mj_forward(w.model, d)  # the posed capsules sit where their mocap bodies put them
     np.testing.assert_allclose(d.geom_xpos[tb.geoms], d.mocap_pos[tb.mocap], atol=1e-12)
+
+
+def test_a_stop_begun_between_ticks_is_written_with_the_next_step_and_holds() -> None:
+    """The 500 Hz check's wiring in a monitored trial: once the monitor's check begins a stop after
+    a physics step, the next step's command is the SSM stop, the set points stay zero for the rest
+    of the tick, and the stop is counted once (in the hook and in ``ssm_stops``). The check's own
+    decision is the monitor's (tested above); here it is made to begin a stop at its third call."""
+    from hit_sim.env.arbiter import Claim
+    from hit_sim.trial import Trial
+
+    trial = Trial(scenario_from_dict({"system": "coexistence_ssm", "seed": 0, "human": {"subject": "s1"},
+                                      "time_limit": 20.0, "output": {"figures": False}}))
+    env, hook = trial.env, trial.env.separation_stop
+    policy = SystemPolicy(trial.system, env.dt_tick)
+    obs = trial._obs
+    for _ in range(int(15 * C.TRACKING_HZ)):  # until the check runs between ticks
+        obs = env.step(policy(obs)).observation
+        if hook._near and not env.ssm.stopped:
+            break
+    else:
+        pytest.fail("the person never came near enough for the 500 Hz check in 15 s")
+    mon, calls, writes = env.ssm, [], []
+    real_check, real_commit = mon.check, env.arbiter.commit
+
+    def check(*args: object) -> bool:
+        calls.append(env.world.data.time)
+        if len(calls) == 3:
+            mon.stopped, mon.stops = True, mon.stops + 1
+            return True
+        return real_check(*args)
+
+    def commit(model: object, data: object) -> None:
+        real_commit(model, data)
+        writes.append((float(data.time), env.arbiter.last, data.act[env.world.arm.act].copy()))
+
+    mon.check, env.arbiter.commit = check, commit
+    stops = mon.stops
+    env.step(policy(obs))
+    assert len(calls) == 3 and hook.stops == 1 and mon.stops == stops + 1
+    t_stop = calls[2]
+    after = [(t, claim, act) for t, claim, act in writes if t >= t_stop - 1e-12]
+    assert after and after[0][1] is Claim.SSM_STOP and abs(after[0][0] - t_stop) < 1e-9  # the next step's command
+    assert not np.any(env.world.data.act[env.world.arm.act])  # zero set points to the tick's end

@@ -12,7 +12,8 @@ winning. The precedence, highest first:
 1. ``PROTECTIVE_STOP``: a contact with the person above its share of the body
    region's ISO/TS 15066 limit. It *holds* the arm for its hold time: every
    command proposed meanwhile is replaced by the stop.
-2. ``SSM_STOP``: the separation monitor's protective stop, decided at the tick.
+2. ``SSM_STOP``: the separation monitor's protective stop, decided at the tick or, between
+   ticks, at the controller's 500 Hz (``SeparationStopHook``).
 3. ``PUSH``: the force-controlled push. Its motion is the tick's IK rates
    toward the push target; when its force test ends it, the arm stops at once.
    While it runs it holds the arm: the guided admittance waits (the push's own

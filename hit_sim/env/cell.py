@@ -44,6 +44,7 @@ from hit_sim.env.substeps import (
     HumanHook,
     InsertionHook,
     PushHook,
+    SeparationStopHook,
     SubstepHook,
 )
 from hit_sim.errors import HitSimError
@@ -150,14 +151,16 @@ class CellEnv:
         self.ssm_active = bool(self.scenario.ssm.enabled or getattr(cls, "speed_monitoring", False))
         self._jac_point = np.zeros((3, w.model.nv))
         self._jac_tcp = np.zeros((3, w.model.nv))
+        self.separation_stop = SeparationStopHook(m, self.arbiter, self.ssm, self.tracked_body, idx)
         self.admittance = AdmittanceHook(m, self.scenario.control, self.arbiter, w.arm, idx.tcp_site, read_ft,
                                          self.payload)
         # The order is the order of the hooks' work (the arm's command goes by the arbiter's
         # precedence, whatever the order). Before each substep: the hand's force, then the guided
         # admittance's rates. After it: the hand's work, then the insertion rules (which may
-        # latch a part), then the push's force test, then the contact forces. The F/T reads follow this order (its noise stream).
+        # latch a part), then the push's force test, then the contact forces, then the separation
+        # monitor's 500 Hz stop. The F/T reads follow this order (its noise stream).
         self.hooks: tuple[SubstepHook, ...] = (self.person, self.admittance, self.insertion_rules, self.push,
-                                               self.contact)
+                                               self.contact, self.separation_stop)
         self._substep_calls: tuple[tuple[SubstepHook, ...], list, list] | None = None
         self.tick = 0
         self.termination = None
@@ -257,6 +260,8 @@ class CellEnv:
         t_ssm = time.perf_counter()
         law = self.ssm_active and action.mode != C.COOPERATION_MODE and cmd.speed_scale is None
         st = self._ssm_state = self._monitor(law)
+        # Between the ticks the controller's 500 Hz loop may begin the stop (SeparationStopHook).
+        self.separation_stop.watch(self._keypoints if law else None, st, self.dt_tick)
         ssm_elapsed = time.perf_counter() - t_ssm
         scale = cmd.speed_scale or w.coexistence_share
         if law and not st.stopped:
@@ -305,7 +310,7 @@ class CellEnv:
         mujoco.mj_jacSite(m, d, self._jac_tcp, None, idx.tcp_site)
         tcp_speed = norm(self._jac_tcp @ d.qvel)
         est = self._est
-        keypoints = keypoints_from_estimate(est.keypoints)
+        keypoints = self._keypoints = keypoints_from_estimate(est.keypoints)
         true = closest_points(m, d, idx.human_geoms, idx.robot_geoms, idx.human_rbound, idx.robot_rbound)
         v_true = self._point_velocity(true)
         violated, sp = self.ssm.violated(true, keypoints, v_true, tcp_speed)

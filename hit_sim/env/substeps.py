@@ -4,7 +4,7 @@ Between ticks the cell steps the physics in one ``mj_step`` call unless a hook
 asks for single 2 ms steps (:meth:`SubstepHook.wants_fine_steps`); then each
 step runs every hook's ``before_substep``, the arbiter's commit (the step's
 command, written once), ``mj_step`` and every hook's ``after_substep``, in the cell's
-order (person, admittance, insertion, push, contact).
+order (person, admittance, insertion, push, contact, separation).
 
 Each hook receives ``(model, data)`` and is built with what it needs (ids, the
 F/T sensor's read, the payload compensation, the arbiter); none holds another.
@@ -44,6 +44,13 @@ from hit_sim.human.body import HumanBody
 from hit_sim.perception.ft import FTReading, PayloadCompensation
 from hit_sim.robot.controller import TOOL_DOWN_QUAT, ArmIndices
 from hit_sim.safety.monitors import human_contact_forces, part_contact_force, robot_contact_possible
+from hit_sim.safety.ssm import (
+    Keypoints,
+    MonitorState,
+    SpeedSeparationMonitor,
+    TrackedBody,
+    closest_points,
+)
 from hit_sim.study.metrics import MetricsAccumulator
 from hit_sim.vec import norm
 from hit_sim.world import CellIndex
@@ -467,4 +474,71 @@ class ContactForceHook(SubstepHook):
         self.after_substep(model, data)
 
 
-__all__ = ["AdmittanceHook", "ContactForceHook", "HumanHook", "InsertionHook", "PushHook", "SubstepHook"]
+class SeparationStopHook(SubstepHook):
+    """The separation monitor's protective stop at the robot controller's rate.
+
+    The UR5e's controller runs its real-time loop at 500 Hz (UR's RTDE documentation: the e-Series
+    exchanges data with it at up to 500 Hz), the physics step's rate: a monitor that decided only at the 30 Hz tick would stop the arm up
+    to 33 ms late. While the speed law is in charge and no stop holds, after each physics step
+    this hook measures the robot's geoms, as they moved, against the person as the last tick
+    tracked them (the tracked body's capsules stay where that tick posed them: the cameras see the
+    person at 30 Hz) and asks the monitor (:meth:`SpeedSeparationMonitor.check`); a stop that
+    begins is written with the next step's command (:attr:`Claim.SSM_STOP`, the set points zeroed)
+    and holds until the next tick's monitor releases it. The advance runs single steps only while
+    the robot could come below S_p within the tick at the UR5e's top speed
+    (:meth:`SpeedSeparationMonitor.may_stop_within`); farther from the person no speed it can
+    reach violates S_p before the next tick.
+
+    The step's kinematics are those ``mj_step`` computed at the step's start (positions 2 ms old;
+    the velocities are the step's new ones), as a controller acts on the state its cycle sampled.
+
+    Args:
+        model: the work cell.
+        arbiter: the arm's one writer.
+        monitor: the cell's separation monitor (its stop and its count are the tick's too).
+        tracked_body: the person as perception tracks them (posed by the tick's monitor).
+        index: the cell's ids (the robot's geoms, the TCP site).
+    """
+
+    def __init__(self, model: mujoco.MjModel, arbiter: ArmArbiter, monitor: SpeedSeparationMonitor,
+                 tracked_body: TrackedBody, index: CellIndex) -> None:
+        self.arbiter = arbiter
+        self.monitor = monitor
+        self.tracked_body = tracked_body
+        self.index = index
+        self.stops = 0  # stops this hook began between ticks (part of the monitor's ``stops``)
+        self._keypoints: Keypoints | None = None  # the tick's tracks while a stop may begin
+        self._near = False
+        self._jac_point = np.zeros((3, model.nv))
+        self._jac_tcp = np.zeros((3, model.nv))
+
+    def watch(self, keypoints: Keypoints | None, state: MonitorState | None, dt_tick: float) -> None:
+        """The tick's monitor has run: ``keypoints`` and its ``state`` where the speed law is in
+        charge this tick (None where it is not); ``dt_tick`` [s] to the next tick."""
+        if keypoints is None or state is None or state.stopped:
+            self._keypoints, self._near = None, False
+            return
+        self._keypoints = keypoints
+        self._near = self.monitor.may_stop_within(self.monitor.cfg.max_tcp_speed * dt_tick)
+
+    def wants_fine_steps(self, model: mujoco.MjModel, data: mujoco.MjData, tcp: np.ndarray) -> bool:
+        return self._near
+
+    def after_substep(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        keypoints = self._keypoints
+        if keypoints is None:
+            return
+        tb, idx = self.tracked_body, self.index
+        seen = closest_points(model, data, tb.geoms, idx.robot_geoms, tb.rbound, idx.robot_rbound)
+        if seen.robot_geom < 0:
+            return  # nothing of the robot within the query's horizon
+        mujoco.mj_jac(model, data, self._jac_point, None, seen.robot_point, int(model.geom_bodyid[seen.robot_geom]))
+        mujoco.mj_jacSite(model, data, self._jac_tcp, None, idx.tcp_site)
+        if self.monitor.check(seen, keypoints, self._jac_point @ data.qvel, norm(self._jac_tcp @ data.qvel)):
+            self.stops += 1
+            self.arbiter.stop(Claim.SSM_STOP)
+            self._keypoints = None  # the stop holds for the rest of the tick
+
+
+__all__ = ["AdmittanceHook", "ContactForceHook", "HumanHook", "InsertionHook", "PushHook", "SeparationStopHook",
+           "SubstepHook"]

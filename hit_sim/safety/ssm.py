@@ -408,8 +408,10 @@ class SpeedSeparationMonitor:
     """S_p each tick, the speed law and the protective stop with hysteresis.
 
     The stop begins when the separation is below S_p at the robot's present speed and approach,
-    or when even ``cfg.crawl_speed`` would violate S_p; it ends once the speed law allows
-    ``cfg.resume_speed`` [m/s] again. S_p's stopping time and distance are those of the
+    or when even ``cfg.crawl_speed`` would violate S_p: tested at each tick (:meth:`update`, with
+    the person's new tracks) and between ticks at the robot controller's 500 Hz (:meth:`check`,
+    the robot as it moves against the person as last tracked). It ends at a tick at which the
+    speed law allows ``cfg.resume_speed`` [m/s] again. S_p's stopping time and distance are those of the
     stop the monitor issues (``PROTECTIVE_STOP``, measured on the simulated arm).
 
     Args:
@@ -423,6 +425,8 @@ class SpeedSeparationMonitor:
         self.c = intrusion_distance(cfg.detection_capability)
         self.stopped = False
         self.stops = 0
+        self._separation = math.inf  # [m] the last update's tracked separation ...
+        self._terms = (ISO_HUMAN_SPEED, 0.0)  # ... and its person's (v_h [m/s], Z_d [m])
 
     def sp_at(self, v: float, v_h: float, z_d: float) -> float:
         """S_p [m] with the robot at TCP speed ``v`` [m/s] toward the person."""
@@ -450,6 +454,26 @@ class SpeedSeparationMonitor:
         sp, v_r, _, _ = self.budget(query, keypoints, robot_point_velocity, tcp_speed)
         return bool(query.distance < sp and v_r > TOWARD_SPEED), sp
 
+    def _assess(self, query: SeparationQuery, keypoints: Keypoints, robot_point_velocity: np.ndarray,
+                tcp_speed: float) -> tuple[float, bool, float]:
+        """(S_p [m], the violation, the speed law's limit [m/s]) of the closest pair ``query``; the
+        person's terms (v_h, Z_d) are kept for :meth:`may_stop_within`."""
+        cfg = self.cfg
+        sp, v_r, v_h, z_d = self.budget(query, keypoints, robot_point_velocity, tcp_speed)
+        sep = query.distance
+        self._terms = (v_h, z_d)
+        v = allowed_speed(sep, v_h, cfg.reaction_time, self.stopping, self.c, z_d, cfg.robot_uncertainty,
+                          cfg.max_tcp_speed)
+        return sp, bool(sep < sp and v_r > TOWARD_SPEED), v
+
+    def _begins(self, violation: bool, v: float) -> bool:
+        """Whether a stop begins (and count it): S_p violated, or even the crawl speed would be."""
+        if violation or v < self.cfg.crawl_speed:
+            self.stopped = True
+            self.stops += 1
+            return True
+        return False
+
     def update(self, query: SeparationQuery, keypoints: Keypoints, robot_point_velocity: np.ndarray,
                tcp_speed: float, *, in_charge: bool = True) -> MonitorState:
         """One tick: ``query`` the separation (from the tracked body), ``keypoints`` the person's
@@ -459,21 +483,37 @@ class SpeedSeparationMonitor:
         system); otherwise S_p and the violation are evaluated and any stop is released uncounted.
         """
         cfg = self.cfg
-        sp, v_r, v_h, z_d = self.budget(query, keypoints, robot_point_velocity, tcp_speed)
-        sep = query.distance
-        violation = sep < sp and v_r > TOWARD_SPEED
-        v = allowed_speed(sep, v_h, cfg.reaction_time, self.stopping, self.c, z_d, cfg.robot_uncertainty,
-                          cfg.max_tcp_speed)
+        sp, violation, v = self._assess(query, keypoints, robot_point_velocity, tcp_speed)
+        self._separation = query.distance
         if not in_charge:
             self.stopped = False
         elif self.stopped:
             if v >= max(cfg.resume_speed, cfg.crawl_speed):
                 self.stopped = False
-        elif v < cfg.crawl_speed or violation:
-            self.stopped = True
-            self.stops += 1
+        else:
+            self._begins(violation, v)
         allowed = 0.0 if self.stopped else max(v, cfg.crawl_speed)
-        return MonitorState(sep, sp, allowed, self.stopped, violation, tcp_speed)
+        return MonitorState(query.distance, sp, allowed, self.stopped, violation, tcp_speed)
+
+    def may_stop_within(self, closing: float) -> bool:
+        """Whether the robot, closing at most ``closing`` [m] on the person as tracked at the last
+        :meth:`update`, could come below S_p (or the crawl speed's S_p): S_p at the law's ceiling
+        (the UR5e's 1 m/s) exceeds the separation less ``closing``. Otherwise no speed the arm can
+        reach violates S_p before the next update, and :meth:`check` need not run."""
+        cfg = self.cfg
+        v_h, z_d = self._terms
+        return allowed_speed(self._separation - closing, v_h, cfg.reaction_time, self.stopping, self.c, z_d,
+                             cfg.robot_uncertainty, cfg.max_tcp_speed) < cfg.max_tcp_speed
+
+    def check(self, query: SeparationQuery, keypoints: Keypoints, robot_point_velocity: np.ndarray,
+              tcp_speed: float) -> bool:
+        """Between two updates, at the robot controller's rate: whether a protective stop begins now
+        (counted), for the robot as it is now against the person as last tracked (``update``'s
+        arguments). A stop that holds is left to the next update to release."""
+        if self.stopped:
+            return False
+        _, violation, v = self._assess(query, keypoints, robot_point_velocity, tcp_speed)
+        return self._begins(violation, v)
 
 
 def speed_share(allowed_mps: float) -> float:
