@@ -227,6 +227,12 @@ GUIDED_TOOL_ACCEL = 5.0  # [m/s^2]
 # A TCP acceleration of 5 m/s^2 needs up to about 8 rad/s^2 on the base joints at the cell's
 # reach (0.6 m lever); the joint bound keeps the ramp inside that (chosen).
 GUIDED_JOINT_ACCEL = 8.0  # [rad/s^2]
+# The tick's Cartesian commands (a move to a TCP pose, a TCP velocity) ramp as URScript's movel and
+# speedl do: the tool's acceleration is bounded (URSCRIPT_TOOL_ACCEL), and the joints take what the
+# tool's path needs, within the servo's own set-point rate (the arm actuators' ctrlrange, the larger
+# of the two joint accelerations above). movej's joint bound, 1.4 rad/s^2, would slow the TCP to
+# about 0.45 m/s^2 in the work cell.
+CARTESIAN_JOINT_ACCEL = max(URSCRIPT_JOINT_ACCEL, GUIDED_JOINT_ACCEL)  # [rad/s^2]
 # Rated joint torques [N m] (UR5e datasheet: size 3 joints 150, size 1 joints 28).
 UR5E_JOINT_TORQUE = (150.0, 150.0, 150.0, 28.0, 28.0, 28.0)
 # Wrist F/T sensor (UR5e datasheet): range and precision.

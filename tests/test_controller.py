@@ -93,10 +93,11 @@ def test_speed_scale_sets_the_tcp_speed_cap(cell) -> None:
     peak, ticks = _drive(model, data, idx, ctl, target, arrive=False)
     assert ticks < 150
     assert 0.45 < peak <= 0.6 * SPEED_TOLERANCE
-    # ... and a move that arrives stays below it, on the braking curve sqrt(2 a d).
+    # ... and a move that arrives keeps to it too, and brakes into its target on the braking curve
+    # (about sqrt(2 a d)): it takes longer.
     data = _home(model)
-    peak_arriving, _ = _drive(model, data, idx, ctl, target)
-    assert peak_arriving < peak
+    peak_arriving, ticks_arriving = _drive(model, data, idx, ctl, target)
+    assert peak_arriving <= peak and ticks_arriving > ticks
     ctl.set_speed_scale(0.1)
     assert ctl.max_tcp_speed == pytest.approx(0.1)
 

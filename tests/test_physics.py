@@ -608,11 +608,15 @@ def _overrun_of_a_fast_move(monkeypatch: pytest.MonkeyPatch | None = None) -> fl
 
 def test_a_fast_move_decelerates_into_its_target(monkeypatch: pytest.MonkeyPatch) -> None:
     """A pose target is where a move ends (URScript's movel): its speed follows the braking curve
-    sqrt(2 a d), so at full speed the TCP stops within 5 mm of the target. Commanding the full speed
-    up to the target instead overruns it by centimetres (the ramp cannot stop the arm in time; a
-    monitored robot struck the part below its approach pose with 1-3 kN)."""
+    at movel's 1.2 m/s^2, and its braking allows for the 1.5 ticks a command takes to act, so at
+    full speed the TCP stops within 5 mm of the target. Braking as if a command acted at once
+    overruns it by centimetres, and commanding the full speed up to the target by more (the ramp
+    cannot stop the arm in time; a monitored robot struck the part below its approach pose with
+    1-3 kN)."""
     from hit_sim.robot import controller
 
     assert _overrun_of_a_fast_move() < 0.005
-    monkeypatch.setattr(controller, "APPROACH_DECEL", math.inf)
+    monkeypatch.setattr(controller, "APPROACH_LAG", 0.0)  # braking as if a command acted at once
     assert _overrun_of_a_fast_move() > 0.02
+    monkeypatch.setattr(controller, "APPROACH_DECEL", math.inf)
+    assert _overrun_of_a_fast_move() > 0.05

@@ -289,10 +289,12 @@ class CellEnv:
             arbiter.rates(Claim.GUIDED, np.zeros(6))  # until the admittance's first step sets the rates
         else:
             # The set points ramp toward qdot over the tick inside mj_step (the actuators integrate
-            # their rates), at URScript's default accelerations (the TCP Jacobian: the monitor's, of
-            # this tick's state). A push's motion is the push's claim.
+            # their rates), as URScript's movel and speedl ramp: at their default tool acceleration,
+            # the joints within the servo's set-point rate (the TCP Jacobian: the monitor's, of this
+            # tick's state). A push's motion is the push's claim.
             arbiter.rates(Claim.PUSH if cmd.pushing else Claim.IK,
-                          ramp_rates(qdot, arbiter.set_points(d), self._jac_tcp[:, w.arm.qvel], self.dt_tick))
+                          ramp_rates(qdot, arbiter.set_points(d), self._jac_tcp[:, w.arm.qvel], self.dt_tick,
+                                     joint_accel=C.CARTESIAN_JOINT_ACCEL))
         if law and st.stopped:
             arbiter.stop(Claim.SSM_STOP)  # the separation monitor's protective stop
         # (written with the first physics step's command: a contact's protective stop that holds then

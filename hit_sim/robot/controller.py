@@ -37,13 +37,18 @@ TOOL_DOWN_QUAT = np.array([0.0, 1.0, 0.0, 0.0])  # wxyz, rotation of pi about x
 # the velocity servo resolves in one 33 ms tick).
 AT_TARGET_POS = 2e-4  # [m]
 AT_TARGET_ROT = 2e-3  # [rad]
-# A move to a pose target arrives as URScript's movel does, decelerating: its speed at most
-# sqrt(2 a d) at a distance d from the target, with a this (chosen: a quarter of URScript's
-# default tool acceleration; the ramp, whose joint acceleration binds before its tool
-# acceleration, decelerates the TCP at about 0.45 m/s^2 in the work cell, and the set points lag
-# the command by up to a tick). Without it the ramp cannot stop a fast move in time: a monitored
-# robot at 0.4 m/s overran its approach pose by centimetres and struck the part below with 1-3 kN.
-APPROACH_DECEL = 0.25 * C.URSCRIPT_TOOL_ACCEL  # [m/s^2]
+# A move to a pose target arrives as URScript's movel does, decelerating at movel's default tool
+# acceleration a (about sqrt(2 a d) at a distance d from the target; APPROACH_LAG below). The tick's
+# ramp bounds the tool's acceleration by the same a (C.CARTESIAN_JOINT_ACCEL: the joints are not held
+# to movej's 1.4 rad/s^2), so the set points can follow the deceleration.
+APPROACH_DECEL = C.URSCRIPT_TOOL_ACCEL  # [m/s^2]
+# movel plans its deceleration ahead; the tick's command only sees the distance now. A new command
+# holds from the tick's end (the set points ramp to it over the tick), half a tick late on average
+# in position, and the next command comes a tick later: the arm runs on at its speed v for 1.5
+# ticks before it brakes, so the speed is at most the v with v (1.5 dt) + v^2 / (2 a) = d. (Without
+# the 1.5 ticks a 25 cm move at full speed overran its target by 3 cm; with them it stops short by
+# a fraction of a millimetre: tests/test_physics.py.)
+APPROACH_LAG = 1.5  # [ticks]
 # DAQP's "no lower bound" for one-sided rows G dq <= h (as the qpsolvers front end passes it).
 _NO_LOWER = -1e30
 
@@ -210,8 +215,9 @@ class ArmController:
         dist = norm(step)
         if dist < AT_TARGET_POS and self._at_rest(q_arm, T, target_quat):
             return np.zeros(len(self._arm_v))  # holding still: no QP needed
-        if arrive:
-            vmax = min(vmax, math.sqrt(2.0 * APPROACH_DECEL * dist))
+        if arrive:  # the speed from which the arm stops within dist (APPROACH_LAG)
+            a_dt = APPROACH_DECEL * self.dt * APPROACH_LAG
+            vmax = min(vmax, math.sqrt(a_dt * a_dt + 2.0 * APPROACH_DECEL * dist) - a_dt)
         max_step = vmax * self.dt
         if dist > max_step:
             goal = pos + step * (max_step / dist)

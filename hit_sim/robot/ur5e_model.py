@@ -279,7 +279,7 @@ def robot_xml() -> str:
     add("  </equality>")
     add("  <actuator>")
     for j, a, kv, tau in zip(C.ARM_JOINTS, C.ARM_ACTUATORS, KV, C.UR5E_JOINT_TORQUE, strict=True):
-        vmax, amax = C.UR5E_MAX_JOINT_SPEED, max(C.URSCRIPT_JOINT_ACCEL, C.GUIDED_JOINT_ACCEL)
+        vmax, amax = C.UR5E_MAX_JOINT_SPEED, C.CARTESIAN_JOINT_ACCEL
         add(
             f'    <general name="{a}" joint="{j}" dyntype="integrator" gainprm="{kv}" biastype="affine" '
             f'biasprm="0 0 {-kv}" ctrlrange="{-amax:.6f} {amax:.6f}" actlimited="true" '
