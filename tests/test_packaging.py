@@ -85,3 +85,13 @@ def test_ci_runs_the_readmes_test_command_verbatim() -> None:
     assert "pip check" in run_tests and run_tests.endswith("python -m pytest -q")
     ci = (REPO / ".ci" / "run").read_text(encoding="utf-8").splitlines()
     assert run_tests in ci and ci[ci.index(run_tests) - 1] == "rm -rf .venv"  # a fresh environment
+
+
+def test_the_readme_is_a_users_document_under_16_kb() -> None:
+    """The README stays the users' document: under 16 kB, with the sections a user reads in order;
+    the study tables and the modelling notes live in docs/."""
+    readme = (REPO / "README.md").read_bytes()
+    assert len(readme) < 16 * 1024, f"README.md is {len(readme)} bytes"
+    headings = [line[3:] for line in readme.decode("utf-8").splitlines() if line.startswith("## ")]
+    assert headings[:2] == ["Quickstart", "What a trial is"] and "What hit_sim promises" in headings
+    assert headings[-2].startswith("Results") and headings[-1] == "Layout"

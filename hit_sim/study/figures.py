@@ -343,7 +343,7 @@ def write_trial_figures(trace: Mapping[str, np.ndarray], metrics: Mapping[str, A
     """Write ``tracking.png``, ``trajectory_force.png`` and ``separation.png`` for one trial.
 
     Args:
-        trace: the ``trace.npz`` contents (:mod:`hit_sim.study.trace`; README.md, "Scenarios and outputs").
+        trace: the ``trace.npz`` contents (:mod:`hit_sim.study.trace`; docs/outputs.md, "trace.npz").
         metrics: the ``metrics.json`` contents (used for titles).
         out_dir: folder to write into (created if missing).
 

@@ -1,6 +1,6 @@
 """The ``metrics.json`` contract in one place: what a trial accumulates, and the record.
 
-Its keys and what they mean: README.md, "Scenarios and outputs".
+Its keys and what they mean: docs/outputs.md, "metrics.json".
 
 :class:`MetricsAccumulator` is fed by the loop at three rates: every physics step
 while the human guides (force and energy), every 30 Hz tick (separation,

@@ -1,6 +1,6 @@
 """The ``trace.npz`` contract: one row per 30 Hz tick, recorded by :class:`TraceRecorder`.
 
-Its arrays: README.md, "Scenarios and outputs", and docs/ssm.md, "Metrics and trace".
+Its arrays: docs/outputs.md, "trace.npz", and docs/ssm.md, "Metrics and trace".
 """
 
 from __future__ import annotations
