@@ -462,3 +462,83 @@ def test_process_executor_arguments_are_config_errors() -> None:
         ProcessExecutor(workers=0)
     with pytest.raises(ConfigError, match=r"^start_method must be 'forkserver' or 'spawn' \(got 'fork'\)$"):
         ProcessExecutor(workers=1, start_method="fork")
+
+
+@pytest.mark.parametrize("second", ["fresh", "resume"])
+def test_one_sweep_writer_per_folder(tmp_path: Path, second: str) -> None:
+    """A second sweep into a folder another live sweep writes (started fresh, or as --resume) is
+    refused in one line, exit 2, and writes nothing; the first's trials are each written once."""
+    sweep = _sweep_file(tmp_path, "lock", [20.0], seeds="{start: 0, count: 8}")
+    out = tmp_path / "o"
+    cmd = [sys.executable, "-m", "hit_sim.sweep", str(sweep), "--out", str(out), "--workers", "1", "--runner", FAKE]
+    first = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while not (out / "sweep.json").exists():
+        assert first.poll() is None and time.monotonic() < deadline, first.communicate()
+        time.sleep(0.005)
+    extra = ["--resume"] if second == "resume" else []
+    proc = _cli(*cmd[3:], *extra)
+    assert first.poll() is None, "the first sweep ended before the second could meet it"
+    assert proc.returncode == 2 and proc.stderr.splitlines() == [
+        f"hit_sim: error: --out: another hit_sim sweep is writing {out} (got its lock .hit_sim-sweep.lock; "
+        "expected one sweep writer per folder)"], proc.stderr
+    assert first.wait(timeout=120) == 0, first.communicate()
+    assert len(_csv_rows(out / "results.csv")) == 8
+    assert _cli(*cmd[3:], "--resume").returncode == 0  # the lock died with the first: a resume runs (nothing left)
+
+
+def test_two_fresh_sweeps_started_together_run_each_trial_once(tmp_path: Path) -> None:
+    """Started at the same moment, one of two fresh sweeps into one folder runs the trials; the
+    other is refused (the lock, or the folder the first has filled), and no record is written twice."""
+    sweep = _sweep_file(tmp_path, "pair", [20.0], seeds="{start: 0, count: 6}")
+    out = tmp_path / "o"
+    cmd = [sys.executable, "-m", "hit_sim.sweep", str(sweep), "--out", str(out), "--workers", "1", "--runner", FAKE]
+    procs = [subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for _ in range(2)]
+    outcomes = sorted((p.wait(timeout=120), p.communicate()[1]) for p in procs)
+    assert [rc for rc, _ in outcomes] == [0, 2], outcomes
+    refusal = outcomes[1][1].splitlines()
+    assert len(refusal) == 1 and ("another hit_sim sweep is writing" in refusal[0]
+                                  or "folder exists and is not empty" in refusal[0]), refusal
+    assert len(_csv_rows(out / "results.csv")) == 6
+
+
+@pytest.mark.parametrize("link", ["empty", "dangling", "previous"])
+def test_a_symlinked_out_is_resolved_or_refused_before_any_trial(tmp_path: Path, link: str) -> None:
+    """``--out`` a symbolic link: to a folder, the run goes there (the link then names the results);
+    to nothing, one line and exit 2 before the trial; to a previous run, that run is replaced as a
+    previous run's folder is."""
+    real = tmp_path / "real"
+    if link == "empty":
+        real.mkdir()
+    elif link == "previous":
+        first = subprocess.run([sys.executable, "-m", "hit_sim.run", "hit", "--out", str(real), "--set",
+                                "time_limit=0.5", "--set", "output.figures=false"], cwd=REPO,
+                               capture_output=True, text=True, timeout=300)
+        assert first.returncode == 0, first.stderr
+    out = tmp_path / "out"
+    out.symlink_to(real)
+    proc = subprocess.run([sys.executable, "-m", "hit_sim.run", "hit", "--out", str(out), "--set", "time_limit=0.5",
+                           "--set", "output.figures=false"], cwd=REPO, capture_output=True, text=True, timeout=300)
+    hidden = [p.name for p in tmp_path.iterdir() if p.name.startswith(".")]
+    if link == "dangling":
+        assert proc.returncode == 2 and proc.stderr.splitlines() == [
+            f"hit_sim: error: --out: {out} is a symbolic link to {real}, which does not exist (expected a folder, "
+            "or a link to an existing one)"], proc.stderr
+        assert not real.exists() and hidden == []
+        return
+    assert proc.returncode == 0, proc.stderr
+    assert out.is_symlink() and (real / "metrics.json").is_file() and hidden == []
+    assert json.loads((out / "metrics.json").read_text())["sim_time"] == pytest.approx(0.5, abs=0.04)
+
+
+def test_a_bad_executor_option_writes_nothing(tmp_path: Path) -> None:
+    """``--ray-address`` with the process executor is refused before the folder is made, so the
+    corrected command runs into the same folder."""
+    sweep = _sweep_file(tmp_path, "opt", [20.0])
+    out = tmp_path / "o"
+    proc = _cli(str(sweep), "--out", str(out), "--ray-address", "auto", "--runner", FAKE)
+    assert proc.returncode == 2 and proc.stderr.splitlines() == [
+        "hit_sim: error: --ray-address: only with --executor ray (got 'auto'; expected no address)"]
+    assert not out.exists()
+    assert _cli(str(sweep), "--out", str(out), "--workers", "0", "--runner", FAKE).returncode == 0

@@ -176,13 +176,22 @@ def check_out_path(out: str | Path, what: str = "--out") -> Path:
     this process may write into, and every new name on the way, the staging name
     included, must fit the file system's name length. Nothing is created.
 
+    A symbolic link at ``out`` is resolved: the folder it names is the one checked, written and
+    replaced (the link stays and names the results); a link to nothing is refused.
+
     Returns:
-        ``out`` made absolute.
+        ``out`` made absolute (resolved where it is a link).
 
     Raises:
         OutputError: one line naming ``what``, the path and what is wrong.
     """
     final = Path(os.path.abspath(out))
+    if final.is_symlink():
+        target = Path(os.path.realpath(final))
+        if not _exists(target):
+            raise OutputError(f"{what}: {final} is a symbolic link to {target}, which does not exist "
+                              f"(expected a folder, or a link to an existing one)")
+        final = target
     ancestor = final.parent
     new_names = [final.name]
     while not _exists(ancestor):
@@ -217,6 +226,32 @@ def _name_max(folder: Path) -> int:
         return int(os.pathconf(folder, "PC_NAME_MAX"))
     except (OSError, ValueError):
         return 255
+
+
+# The lock file a sweep holds in its folder while it writes there (hidden; it stays when the sweep ends).
+SWEEP_LOCK = ".hit_sim-sweep.lock"
+
+
+def lock_sweep_folder(folder: Path, what: str = "--out") -> int:
+    """Create ``folder`` (and its parents) and take its sweep lock; returns the lock's descriptor,
+    held until it is closed or the process ends (the lock dies with it, even on SIGKILL).
+
+    Raises:
+        OutputError: another live process holds the lock (one sweep writer per folder), or the
+            folder cannot be created.
+    """
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd = os.open(folder / SWEEP_LOCK, os.O_RDWR | os.O_CREAT, 0o666)
+    except OSError as exc:
+        raise OutputError(f"{what}: cannot create {folder} ({exc.strerror or exc})") from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        os.close(fd)
+        raise OutputError(f"{what}: another hit_sim sweep is writing {folder} (got its lock {SWEEP_LOCK}; "
+                          f"expected one sweep writer per folder)") from None
+    return fd
 
 
 def _staging_name(final: Path) -> str:

@@ -29,6 +29,7 @@ import dataclasses
 import hashlib
 import itertools
 import json
+import os
 import re
 import sys
 import time
@@ -448,19 +449,31 @@ def write_reports(spec: SweepSpec, trials: Sequence[TrialSpec], out: Path) -> li
     return rows
 
 
-def _check_out(out: Path, resume: bool) -> None:
-    from hit_sim.study.results import check_out_path
+def _holds_anything(out: Path) -> bool:
+    """Whether the folder ``out`` holds anything besides a sweep's lock."""
+    from hit_sim.study.results import SWEEP_LOCK
 
-    check_out_path(out)
-    if out.is_dir() and any(out.iterdir()) and not resume:
+    return out.is_dir() and any(p.name != SWEEP_LOCK for p in out.iterdir())
+
+
+def _check_out(out: Path, resume: bool, *, locked: bool = False) -> Path:
+    """``out`` resolved (a symbolic link to its folder), checked writable, not another live sweep's
+    (unless this process holds its lock: ``locked``) and, unless ``resume``, empty."""
+    from hit_sim.study.results import SWEEP_LOCK, check_out_path, lock_sweep_folder
+
+    out = check_out_path(out)
+    if not locked and (out / SWEEP_LOCK).exists():  # another live sweep writes here: say so, not merely "not empty"
+        os.close(lock_sweep_folder(out))
+    if not resume and _holds_anything(out):
         raise ConfigError(
             f"--out: folder exists and is not empty (got {out}; expected a new folder, or --resume to continue it)"
         )
+    return out
 
 
 def _check_resumable(out: Path, spec: SweepSpec, identity: str, trial_ids: list[str], runner: str) -> None:
     """A folder to resume must be empty or this sweep's own (its sweep.json has the same identity)."""
-    if not out.is_dir() or not any(out.iterdir()):
+    if not _holds_anything(out):
         return
     try:
         meta = json.loads((out / "sweep.json").read_text(encoding="utf-8"))
@@ -508,16 +521,12 @@ def run_sweep(
     """
     from hit_sim.plugins import check_plugins
     from hit_sim.scenario import scenario_from_dict
-    from hit_sim.study.executors import WorkerLost, make_executor
-    from hit_sim.study.results import atomic_write_json
+    from hit_sim.study.executors import check_executor
+    from hit_sim.study.results import lock_sweep_folder
 
-    out = Path(out)
-    _check_out(out, resume)
+    out = _check_out(Path(out), resume)
     trials = expand(spec)
-    if executor not in ("process", "ray"):
-        raise ConfigError(f"--executor: unknown executor (got {executor!r}; expected process or ray)")
-    if workers is not None and workers < 0:
-        raise ConfigError(f"--workers: must be >= 0 (got {workers}; expected a worker count, 0 = in-process)")
+    check_executor(executor, workers, ray_address)
     identity = sweep_identity(trials, runner)
     if resume:
         _check_resumable(out, spec, identity, [t.trial_id for t in trials], runner)
@@ -528,6 +537,25 @@ def run_sweep(
         if any(":" in n for n in names) and names not in checked:
             checked.add(names)
             check_plugins(scenario_from_dict(sc, spec.source))
+    # One sweep writer per folder: the lock, then the checks again (a sweep that finished between
+    # the first checks and the lock has filled the folder).
+    lock = lock_sweep_folder(out)
+    try:
+        _check_out(out, resume, locked=True)
+        if resume:
+            _check_resumable(out, spec, identity, [t.trial_id for t in trials], runner)
+        return _run_locked(spec, trials, out, identity, workers, executor, ray_address, runner, on_trial)
+    finally:
+        os.close(lock)
+
+
+def _run_locked(spec: SweepSpec, trials: list[TrialSpec], out: Path, identity: str, workers: int | None,
+                executor: str, ray_address: str | None, runner: str,
+                on_trial: Callable[[TrialSpec, dict[str, Any]], None] | None) -> list[dict[str, Any]]:
+    """:func:`run_sweep`'s work, with the folder's lock held."""
+    from hit_sim.study.executors import WorkerLost, make_executor
+    from hit_sim.study.results import atomic_write_json
+
     (out / TRIALS_DIR).mkdir(parents=True, exist_ok=True)
     for stray in (out / TRIALS_DIR).glob(".*.json.*.tmp"):  # a write cut short by a kill
         stray.unlink(missing_ok=True)

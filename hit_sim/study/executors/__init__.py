@@ -13,7 +13,8 @@ from hit_sim.errors import ConfigError
 from hit_sim.study.executors.base import EXECUTORS, Executor, SerialExecutor, WorkerLost
 from hit_sim.study.executors.process import ProcessExecutor
 
-__all__ = ["EXECUTORS", "Executor", "ProcessExecutor", "SerialExecutor", "WorkerLost", "make_executor"]
+__all__ = ["EXECUTORS", "Executor", "ProcessExecutor", "SerialExecutor", "WorkerLost", "check_executor",
+           "make_executor"]
 
 
 def make_executor(kind: str, workers: int | None = None, address: str | None = None) -> Executor:
@@ -26,11 +27,8 @@ def make_executor(kind: str, workers: int | None = None, address: str | None = N
         address: Ray cluster address (``auto``, ``ray://host:10001``); None
             starts a local Ray instance unless one is already initialised.
     """
-    if workers is not None and workers < 0:
-        raise ConfigError(f"--workers: must be >= 0 (got {workers}; expected a worker count, 0 = in-process)")
+    check_executor(kind, workers, address)
     if kind == "process":
-        if address is not None:
-            raise ConfigError(f"--ray-address: only with --executor ray (got {address!r}; expected no address)")
         if workers == 0:
             return SerialExecutor()
         return ProcessExecutor(workers)
@@ -38,4 +36,18 @@ def make_executor(kind: str, workers: int | None = None, address: str | None = N
         from hit_sim.study.executors.ray import RayExecutor
 
         return RayExecutor(address=address, max_in_flight=workers or None)
-    raise ConfigError(f"--executor: unknown executor (got {kind!r}; expected one of {', '.join(EXECUTORS)})")
+    raise AssertionError(kind)  # check_executor refused it
+
+
+def check_executor(kind: str, workers: int | None = None, address: str | None = None) -> None:
+    """Refuse what :func:`make_executor` cannot build, before anything is written.
+
+    Raises:
+        ConfigError: one line naming the option.
+    """
+    if kind not in EXECUTORS:
+        raise ConfigError(f"--executor: unknown executor (got {kind!r}; expected one of {', '.join(EXECUTORS)})")
+    if workers is not None and workers < 0:
+        raise ConfigError(f"--workers: must be >= 0 (got {workers}; expected a worker count, 0 = in-process)")
+    if kind == "process" and address is not None:
+        raise ConfigError(f"--ray-address: only with --executor ray (got {address!r}; expected no address)")
