@@ -16,6 +16,7 @@ from __future__ import annotations
 import gc
 import importlib
 import os
+import struct
 import sys
 import time
 import zipfile
@@ -413,20 +414,128 @@ def _even(frame: np.ndarray) -> np.ndarray:
     return frame
 
 
+# The most a trace.npz may hold, uncompressed (chosen: a 3600 s trial at 30 Hz, the longest a scenario
+# allows, takes about 70 MB with the cell's 60-odd qpos and its mocap bodies; four times that).
+MAX_TRACE_BYTES = 256 * 2**20
+# The arrays a video is rendered from, with their shape past the row (None: any length there) and
+# whether they are integer labels. The overlay's arrays are checked where it is drawn.
+_TRACE_SHAPES: dict[str, tuple[tuple[int | None, ...], bool]] = {
+    "t": ((), False), "qpos": ((None,), False), "mocap_pos": ((None, 3), False), "mocap_quat": ((None, 4), False),
+    "mode": ((), True), "gt_low": ((), True), "gt_high": ((), True), "p_low": ((None,), False),
+    "p_high": ((None,), False),
+}
+
+
+def _npz_headers(path: Path) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
+    """Each array's shape and dtype as an ``.npz`` archive's headers state them, read without its data."""
+    headers = {}
+    with zipfile.ZipFile(path) as archive:
+        for info in archive.infolist():
+            name = info.filename.removesuffix(".npy")
+            with archive.open(info) as member:
+                version = np.lib.format.read_magic(member)
+                readers = {(1, 0): np.lib.format.read_array_header_1_0, (2, 0): np.lib.format.read_array_header_2_0}
+                if version not in readers:
+                    raise ValueError(f"'{name}' has .npy format version {version} (expected 1.0 or 2.0)")
+                shape, _, dtype = readers[version](member)
+            headers[name] = (tuple(int(n) for n in shape), np.dtype(dtype))
+    return headers
+
+
 def _load_trace(trace: Mapping[str, Any] | str | Path) -> Mapping[str, Any]:
-    if isinstance(trace, (str, Path)):
-        path = Path(trace)
-        if not path.is_file():
-            raise HitSimError(f"{path}: trace file not found")
-        try:
-            with np.load(path, allow_pickle=False) as npz:
-                if not hasattr(npz, "files"):
-                    raise ValueError("a single array, not an .npz archive")
-                return {k: npz[k] for k in npz.files}
-        except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error) as exc:
-            detail = " ".join(str(exc).split())[:120] or type(exc).__name__
-            raise HitSimError(f"{path}: not a readable trace.npz ({detail}; expected the trace a run wrote)") from None
-    return trace
+    """A trace's arrays from a ``trace.npz`` path (its headers checked first: numbers, at most
+    ``MAX_TRACE_BYTES``), or ``trace`` as given."""
+    if not isinstance(trace, (str, Path)):
+        return trace
+    path = Path(trace)
+    if not path.is_file():
+        raise HitSimError(f"{path}: trace file not found")
+
+    def refuse(detail: str) -> HitSimError:
+        detail = " ".join(detail.split())[:120]
+        return HitSimError(f"{path}: not a readable trace.npz ({detail}; expected the trace a run wrote)")
+
+    if not zipfile.is_zipfile(path):
+        raise refuse("not an .npz archive")
+    try:
+        headers = _npz_headers(path)
+        size = sum(int(np.prod(shape, dtype=np.float64)) * dtype.itemsize for shape, dtype in headers.values())
+        if size > MAX_TRACE_BYTES:
+            raise refuse(f"its arrays would take {size / 2**20:.3g} MB, more than {MAX_TRACE_BYTES // 2**20} MB")
+        odd = sorted(name for name, (_, dtype) in headers.items() if dtype.hasobject)
+        if odd:
+            raise refuse(f"'{odd[0]}' holds Python objects")
+        with np.load(path, allow_pickle=False) as npz:
+            return {k: npz[k] for k in npz.files}
+    except HitSimError:
+        raise
+    except (OSError, ValueError, EOFError, KeyError, TypeError, MemoryError, NotImplementedError, RuntimeError,
+            struct.error, zipfile.BadZipFile, zlib.error) as exc:  # what zipfile, zlib and numpy raise on damage
+        raise refuse(str(exc) or type(exc).__name__) from None
+
+
+def check_trace(trace: Mapping[str, Any], model: mujoco.MjModel, *, overlay: bool = True) -> None:
+    """Refuse a trace that cannot be rendered on ``model``, before any frame: a missing array, one
+    that is not numbers, or one whose shape is not one row per tick of ``t`` with the model's
+    sizes (``qpos`` (n, nq), ``mocap_pos`` (n, nmocap, 3), ``mocap_quat`` (n, nmocap, 4)).
+
+    Raises:
+        HitSimError: one line naming the array and what was expected.
+    """
+    sizes = {"qpos": (model.nq,), "mocap_pos": (model.nmocap, 3), "mocap_quat": (model.nmocap, 4)}
+    names = ["t", "qpos", "mocap_pos", "mocap_quat"] + (["mode", "gt_low", "gt_high", "p_low", "p_high"] if overlay else [])
+    missing = [k for k in names if k not in trace]
+    if missing:
+        raise HitSimError(f"trace lacks {', '.join(missing)} needed to render a video")
+    n = None
+    for key in names:
+        arr = np.asarray(trace[key])
+        tail, integer = _TRACE_SHAPES[key]
+        want = sizes.get(key, tail)
+        if arr.dtype.kind not in "biuf":
+            raise HitSimError(f"trace '{key}' is not numbers (got dtype {arr.dtype}; expected "
+                              f"{'integers' if integer else 'floats'})")
+        if n is None:
+            n = arr.shape[0] if arr.ndim == 1 else -1
+            if n < 1:
+                raise HitSimError(f"trace 't' must be a non-empty 1-D array (got shape {arr.shape})")
+        good = arr.ndim == 1 + len(want) and arr.shape[0] == n
+        if good:
+            good = all(s >= 1 if w is None else s == w for w, s in zip(want, arr.shape[1:], strict=True))
+        if not good:
+            shown = ", ".join("k" if w is None else str(w) for w in want)
+            raise HitSimError(f"trace '{key}' has shape {arr.shape} (expected ({n}{', ' if want else ''}{shown}): "
+                              f"one row per tick of 't')")
+        if integer and arr.dtype.kind == "f" and not np.all(np.isfinite(arr) & (arr == np.round(arr))):
+            raise HitSimError(f"trace '{key}' holds values that are not whole numbers (expected labels)")
+    for key, probs in (("low_labels", "p_low"), ("high_labels", "p_high")):
+        if overlay and key in trace:
+            labels, k = np.asarray(trace[key]), np.asarray(trace[probs]).shape[1]
+            if labels.shape != (k,):
+                raise HitSimError(f"trace '{key}' has shape {labels.shape} (expected ({k},): a name per column "
+                                  f"of '{probs}')")
+
+
+def check_video_path(out: Path) -> Path:
+    """Refuse, before any frame, a video path that cannot be written: not ``.mp4``, an existing
+    folder or device, or a place that is not a writable folder. Returns it absolute.
+
+    Raises:
+        HitSimError: one line naming the path and what was expected.
+    """
+    out = Path(os.path.abspath(out))
+    if out.suffix.lower() != ".mp4":
+        raise HitSimError(f"--out: {out} is not an .mp4 file name (expected a path ending in .mp4)")
+    if out.exists() and not out.is_file():
+        raise HitSimError(f"--out: {out} exists and is not a file (expected a new .mp4 or a video to replace)")
+    parent = out.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise HitSimError(f"--out: {parent} is a file, not a folder (got {out}; expected a path under a folder)")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise HitSimError(f"--out: cannot write into {parent} (got {out}; expected a folder you may write to)")
+    return out
 
 
 def _resolve_model(model_or_scenario: mujoco.MjModel | Scenario) -> mujoco.MjModel:
@@ -555,11 +664,14 @@ def main(argv: Sequence[str] | None = None) -> int:
                 for p in (scenario_path, trace_path):
                     if not p.is_file():
                         raise HitSimError(f"{p}: missing (expected a run folder written by python -m hit_sim.run)")
+                out = check_video_path(out)
                 scenario = load_scenario(scenario_path)
                 trace = _load_trace(trace_path)
-                frame_indices(np.asarray(trace.get("t", [])), scenario.output.fps)  # its times, before any work
+                model = _resolve_model(scenario)
+                check_trace(trace, model)  # its arrays and its times, before any work
+                frame_indices(np.asarray(trace["t"], dtype=float), scenario.output.fps)
                 ensure_gl_backend()
-                out = write_video(scenario, trace, out)
+                out = write_video(model, trace, out, scenario.output)
             except HitSimError as exc:
                 print(f"hit_sim: error: {exc}", file=sys.stderr)
                 return 2

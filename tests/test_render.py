@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import io
 import os
+import zipfile
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # tests are an entry point (STYLE.md item 10)
 
@@ -262,11 +264,35 @@ def _broken_copy(run_dir: Path, folder: Path, case: str) -> Path:
     bad = {"truncated": good[: len(good) // 2], "empty": b"", "random bytes": os.urandom(4096)}
     if case in bad:
         (folder / "trace.npz").write_bytes(bad[case])
-    else:  # a valid archive whose times span 1e9 s
-        with np.load(run_dir / "trace.npz") as npz:
-            trace = {k: npz[k] for k in npz.files}
+        return folder
+    with np.load(run_dir / "trace.npz") as npz:
+        trace = {k: npz[k] for k in npz.files}
+    n = len(trace["t"])
+    if case == "1e9 s":  # a valid archive whose times span 1e9 s
         trace["t"] = trace["t"] * 1e9 / trace["t"][-1]
-        np.savez(folder / "trace.npz", **trace)
+    elif case == "text t":
+        trace["t"] = np.array([f"{x}" for x in trace["t"]])
+    elif case == "0-d qpos":
+        trace["qpos"] = np.array(1.0)
+    elif case == "1-D p_low":
+        trace["p_low"] = trace["p_low"][:, 0]
+    elif case == "short p_low":
+        trace["p_low"] = trace["p_low"][: n // 2]
+    elif case == "mocap shape":
+        trace["mocap_pos"] = trace["mocap_pos"][:, :, :2]
+    elif case == "labels":
+        trace["mode"] = trace["mode"] + 0.5
+    elif case == "plain .npy":
+        with (folder / "trace.npz").open("wb") as fh:
+            np.save(fh, trace["qpos"])
+        return folder
+    elif case == "1e11 elements":  # a header that claims far more than the file holds
+        buf = io.BytesIO()
+        np.lib.format.write_array_header_1_0(buf, {"descr": "<f8", "fortran_order": False, "shape": (10**11,)})
+        with zipfile.ZipFile(folder / "trace.npz", "w") as archive:
+            archive.writestr("t.npy", buf.getvalue())
+        return folder
+    np.savez(folder / "trace.npz", **trace)
     return folder
 
 
@@ -274,6 +300,11 @@ def _broken_copy(run_dir: Path, folder: Path, case: str) -> Path:
     ("truncated", "trace.npz: not a readable trace.npz ("), ("empty", "trace.npz: not a readable trace.npz ("),
     ("random bytes", "trace.npz: not a readable trace.npz ("),
     ("1e9 s", "trace 't' spans 1.01e+09 s (expected at most 3636 s"),
+    ("text t", "trace 't' is not numbers (got dtype <U"), ("0-d qpos", "trace 'qpos' has shape () (expected ("),
+    ("1-D p_low", "trace 'p_low' has shape ("), ("short p_low", "trace 'p_low' has shape ("),
+    ("mocap shape", "trace 'mocap_pos' has shape ("), ("labels", "trace 'mode' holds values that are not whole"),
+    ("plain .npy", "not a readable trace.npz (not an .npz archive"),
+    ("1e11 elements", "its arrays would take 7.63e+05 MB, more than 256 MB"),
 ])
 def test_render_cli_refuses_a_bad_trace_in_one_line(run_dir: Path, tmp_path: Path, case: str, message: str,
                                                     capsys: pytest.CaptureFixture[str]) -> None:
@@ -306,3 +337,83 @@ def test_signals_stop_render_with_one_line_and_no_partial_file(run_dir: Path, tm
     assert proc.returncode == 128 + sig
     assert stderr.splitlines() == [f"hit_sim: interrupted by {signal.Signals(sig).name}; no video written to {out}"]
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("case", ["/dev/null", "no extension", "read-only", "under a file", "a folder named .mp4"])
+def test_render_refuses_an_unwritable_video_path_before_any_frame(run_dir: Path, tmp_path: Path, case: str,
+                                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    from hit_sim.render import main as render_main
+
+    if case == "/dev/null":
+        out, message = Path("/dev/null"), "is not an .mp4 file name"
+    elif case == "no extension":
+        out, message = tmp_path / "video", "is not an .mp4 file name"
+    elif case == "read-only":
+        (tmp_path / "ro").mkdir(mode=0o500)
+        out, message = tmp_path / "ro" / "v.mp4", "cannot write into"
+        if os.access(tmp_path / "ro", os.W_OK):
+            pytest.skip("root may write anywhere")
+    elif case == "under a file":
+        (tmp_path / "file").write_text("x")
+        out, message = tmp_path / "file" / "v.mp4", "is a file, not a folder"
+    else:
+        (tmp_path / "x.mp4").mkdir()
+        out, message = tmp_path / "x.mp4", "exists and is not a file"
+    before = sorted(tmp_path.rglob("*"))
+    assert render_main([str(run_dir), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith("hit_sim: error: --out: ") and message in err[0], err
+    assert sorted(tmp_path.rglob("*")) == before
+
+
+def test_fuzzed_traces_are_refused_in_one_line_or_read_whole(run_dir: Path, tmp_path: Path) -> None:
+    """A few hundred seeded damages of a real trace.npz (bytes flipped or cut, arrays dropped,
+    reshaped, retyped or cut short): each is refused with one HitSimError line, or it is read
+    and checked and every frame's state comes out of it (what the renderer draws)."""
+    from hit_sim.cell import scene
+    from hit_sim.errors import HitSimError
+    from hit_sim.render import _load_trace, check_trace, frame_indices, states_from_trace
+    from hit_sim.scenario import load_scenario
+
+    model = scene.build_model(load_scenario(run_dir / "scenario.resolved.yaml").scene)
+    good = (run_dir / "trace.npz").read_bytes()
+    with np.load(run_dir / "trace.npz") as npz:
+        arrays = {k: npz[k] for k in npz.files}
+    rng = np.random.default_rng(29)
+    path = tmp_path / "trace.npz"
+    refused = read = 0
+    for _ in range(300):
+        kind = rng.integers(4)
+        if kind == 0:  # bytes flipped
+            raw = bytearray(good)
+            for i in rng.integers(0, len(raw), rng.integers(1, 20)):
+                raw[i] ^= int(rng.integers(1, 256))
+            path.write_bytes(bytes(raw))
+        elif kind == 1:  # cut short
+            path.write_bytes(good[: int(rng.integers(0, len(good)))])
+        else:  # arrays dropped, reshaped, retyped or cut
+            trace = dict(arrays)
+            key = str(rng.choice(sorted(trace)))
+            arr = trace[key]
+            how = rng.integers(4)
+            if how == 0:
+                del trace[key]
+            elif how == 1:
+                trace[key] = arr.reshape(-1)
+            elif how == 2:
+                trace[key] = arr.astype(str) if kind == 2 or arr.dtype.kind not in "biuf" else arr * np.nan
+            else:
+                trace[key] = arr[: int(rng.integers(0, max(len(arr), 1)))] if arr.ndim else arr
+            np.savez(path, **trace)
+        try:
+            trace = _load_trace(path)
+            check_trace(trace, model)
+            frames = frame_indices(np.asarray(trace["t"], dtype=float), 30.0)
+            states = list(states_from_trace(trace, 30.0))
+        except HitSimError as exc:
+            assert "\n" not in str(exc) and str(exc), exc
+            refused += 1
+            continue
+        assert len(states) == len(frames) and all(s.qpos.shape == (model.nq,) for s in states)
+        read += 1
+    assert refused > 100 and read > 10  # both outcomes met (flipped bytes inside a value read whole)

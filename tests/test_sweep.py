@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import os
 import signal
 import statistics
@@ -13,11 +14,12 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 from hit_sim.errors import ConfigError
 from hit_sim.study.results import SUMMARY_METRICS, SYSTEM_LABELS
-from hit_sim.study.sweep import expand, load_sweep, run_sweep, sweep_from_dict
+from hit_sim.study.sweep import expand, load_sweep, record_digest, run_sweep, sweep_from_dict
 
 REPO = Path(__file__).resolve().parents[1]
 SMALL = REPO / "tests" / "data" / "small_sweep.yaml"
@@ -309,17 +311,107 @@ def test_trial_records_are_validated_before_reuse(tmp_path: Path) -> None:
     ids = [r["trial_id"] for r in full]
     (out / "trials" / f"{ids[0]}.json").write_text(json.dumps({"trial_id": ids[0]}))
     record = json.loads((out / "trials" / f"{ids[1]}.json").read_text())
-    record["scenario"]["seed"] = 7  # someone else's trial under this trial's name
+    record["scenario"]["seed"] = 7  # someone else's trial under this trial's name ...
+    record["digest"] = record_digest(record)  # ... with a digest of its own
     (out / "trials" / f"{ids[1]}.json").write_text(json.dumps(record))
     (out / "trials" / f"{ids[2]}.json").write_text("{not json")
     proc = _cli(str(sweep), "--out", str(out), "--workers", "0", "--runner", FAKE, "--resume")
     assert proc.returncode == 0, proc.stderr
     warnings = proc.stderr.splitlines()
     assert len(warnings) == 3 and all(w.startswith("hit_sim: warning: ") for w in warnings)
-    assert "(neither metrics nor an error); running it again" in warnings[0]
+    assert "(it has no digest); running it again" in warnings[0]
     assert "(its scenario is not this trial's)" in warnings[1]
     assert "(not a JSON object)" in warnings[2]
     assert _compared(_csv_rows(out / "results.csv")) == _compared(full)  # type: ignore[arg-type]
+
+
+def test_resume_trusts_no_field_of_a_record(tmp_path: Path) -> None:
+    """Records whose overrides are not the trial's, whose numbers are text or NaN, run again with a
+    warning each (they were tracebacks, or NaN taken silently); a folder where a record should be is
+    one line, exit 2, before any trial."""
+    sweep = _sweep_file(tmp_path, "fields", [20.0, 21.0, 22.0])
+    out = tmp_path / "o"
+    assert _cli(str(sweep), "--out", str(out), "--workers", "0", "--runner", FAKE).returncode == 0
+    full = _csv_rows(out / "results.csv")
+    ids = [r["trial_id"] for r in full]
+    for trial_id, change in zip(ids, ({"overrides": "x"}, {"completion_time": "fast"}, {"failures": math.nan}),
+                                strict=True):
+        path = out / "trials" / f"{trial_id}.json"
+        record = json.loads(path.read_text())
+        if "overrides" in change:
+            record.update(change)
+        else:
+            record["metrics"].update(change)
+        if not any(isinstance(v, float) and math.isnan(v) for v in change.values()):
+            record["digest"] = record_digest(record)  # the digest agrees: the field's own check refuses it
+        path.write_text(json.dumps(record))
+    proc = _cli(str(sweep), "--out", str(out), "--workers", "0", "--runner", FAKE, "--resume")
+    assert proc.returncode == 0, proc.stderr
+    warnings = proc.stderr.splitlines()
+    assert len(warnings) == 3 and all(w.startswith("hit_sim: warning: ") for w in warnings), warnings
+    assert "(its overrides are not this trial's)" in warnings[0]
+    assert "(metric completion_time is 'fast', not a finite number >= 0)" in warnings[1]
+    assert "(it holds what JSON cannot)" in warnings[2]
+    assert _compared(_csv_rows(out / "results.csv")) == _compared(full)  # type: ignore[arg-type]
+    record = out / "trials" / f"{ids[0]}.json"
+    record.unlink()
+    record.mkdir()
+    before = sorted(p.name for p in (out / "trials").iterdir())
+    proc = _cli(str(sweep), "--out", str(out), "--workers", "0", "--runner", FAKE, "--resume")
+    assert proc.returncode == 2 and proc.stderr.splitlines() == [
+        f"hit_sim: error: --out: {record} is not a file (expected a trial's record, or nothing, there)"]
+    assert sorted(p.name for p in (out / "trials").iterdir()) == before
+
+
+def test_fuzzed_records_are_refused_in_one_line_or_rerun(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Three hundred seeded damages of a finished sweep's records (bytes flipped or cut, fields
+    retyped; half of the retyped with a digest made to agree, as a deliberate edit): every
+    --resume either reruns what is damaged, giving the sweep's own rows again, or refuses in one
+    line; an edit with an agreeing digest may stand (a number within its range), never as a
+    traceback."""
+    import hit_sim.study.figures
+    import tests.data.fake_trial
+    from hit_sim.errors import OutputError
+
+    monkeypatch.setattr(hit_sim.study.figures, "write_sweep_figure", lambda rows, path: None)  # not under test
+    monkeypatch.setattr(tests.data.fake_trial.time, "sleep", lambda s: None)
+    sweep = load_sweep(_sweep_file(tmp_path, "fuzz", [20.0, 21.0]))
+    out = tmp_path / "o"
+    full = _compared(run_sweep(sweep, out, workers=0, runner=FAKE))
+    good = {p: p.read_bytes() for p in sorted((out / "trials").glob("*.json"))}
+    rng = np.random.default_rng(29)
+    reran = 0
+    for _ in range(300):
+        path = list(good)[int(rng.integers(len(good)))]
+        raw = bytearray(good[path])
+        kind, edited = rng.integers(3), False
+        if kind == 0:
+            for i in rng.integers(0, len(raw), rng.integers(1, 8)):
+                raw[i] = int(rng.integers(32, 127))
+        elif kind == 1:
+            raw = raw[: int(rng.integers(0, len(raw)))]
+        else:
+            record = json.loads(raw)
+            where = record["metrics"] if rng.random() < 0.5 else record
+            key = str(rng.choice(sorted(where)))
+            where[key] = [None, "x", -1, 1e308, [1], {"a": 1}][int(rng.integers(6))]
+            edited = bool(rng.random() < 0.5)
+            if edited:  # an edit, its digest made to agree: no digest finds it
+                record["digest"] = record_digest(record)
+            raw = bytearray(json.dumps(record).encode())
+        path.write_bytes(bytes(raw))
+        try:
+            with np.errstate(over="ignore"):  # an edited 1e308 overflows the summary's squares: fine
+                rows = run_sweep(sweep, out, workers=0, runner=FAKE, resume=True)
+        except (ConfigError, OutputError) as exc:
+            assert "\n" not in str(exc)
+        else:
+            reran += path.read_bytes() != bytes(raw)
+            # Damage is rerun (or left the content as it was); an edit may stand, but never as a traceback.
+            assert edited or _compared(rows) == full
+        for p, b in good.items():
+            p.write_bytes(b)
+    assert reran > 50
 
 
 def test_duplicate_trials_are_found_by_their_resolved_scenario() -> None:

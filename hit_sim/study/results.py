@@ -186,7 +186,7 @@ def check_out_path(out: str | Path, what: str = "--out") -> Path:
         OutputError: one line naming ``what``, the path and what is wrong.
     """
     final = Path(os.path.abspath(out))
-    if final.is_symlink():
+    if _is_link(final):
         target = Path(os.path.realpath(final))
         if not _exists(target):
             raise OutputError(f"{what}: {final} is a symbolic link to {target}, which does not exist "
@@ -209,6 +209,13 @@ def check_out_path(out: str | Path, what: str = "--out") -> Path:
     if not os.access(ancestor, os.W_OK | os.X_OK):
         raise OutputError(f"{what}: cannot write into {ancestor} (got {final}; expected a folder you may write to)")
     return final
+
+
+def _is_link(path: Path) -> bool:
+    try:
+        return path.is_symlink()
+    except OSError:  # a name too long: not a link (the name check below says what is wrong)
+        return False
 
 
 def _exists(path: Path) -> bool:

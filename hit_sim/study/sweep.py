@@ -29,6 +29,7 @@ import dataclasses
 import hashlib
 import itertools
 import json
+import math
 import os
 import re
 import sys
@@ -38,7 +39,7 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from hit_sim.errors import ConfigError
+from hit_sim.errors import ConfigError, OutputError
 
 __all__ = [
     "DEFAULT_RUNNER",
@@ -343,18 +344,69 @@ def _read_record(path: Path) -> dict[str, Any] | None:
 
 # A clean trial's metrics hold at least these (the fields every runner reports).
 REQUIRED_METRICS = ("system", "seed", "completed", "completion_time", "failures", "termination")
+# The metrics the reports compute with: a finite number where present (or null where the system has
+# no such quantity).
+NUMERIC_METRICS = ("completion_time", "automated_path", "guided_path", "human_force", "human_energy", "failures",
+                   "push_attempts", "failed_pushes", "adjustments", "tracking_accuracy_low", "tracking_accuracy_high",
+                   "majority_share_low", "majority_share_high", "tracking_delay_low", "tracking_delay_high")
+
+
+def _metric_problem(metrics: Mapping[str, Any]) -> str | None:
+    """Why a record's metrics cannot be computed with (a metric of :data:`NUMERIC_METRICS` that is
+    not a finite number or null, one that is not a JSON value a trial writes), or None."""
+    for key, value in metrics.items():
+        if key in NUMERIC_METRICS and value is not None and (
+                isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value)
+                or value < 0):
+            return f"metric {key} is {value!r}, not a finite number >= 0"
+        if isinstance(value, Mapping):
+            return f"metric {key} is a JSON object"
+    return None
+
+
+def _metrics_of(metrics: Mapping[str, Any], trial: TrialSpec) -> str | None:
+    """Why a clean record's metrics are not of ``trial`` (its system, subject and seed; the required
+    numbers present), or None."""
+    sc = trial.scenario
+    for key, want in (("system", sc.get("system")), ("subject", (sc.get("human") or {}).get("subject")),
+                      ("seed", sc.get("seed"))):
+        if key in metrics and metrics[key] != want:
+            return f"metrics are of {key} {metrics[key]!r}, not {want!r}"
+    for key in ("completion_time", "failures"):
+        if metrics.get(key) is None:
+            return f"metric {key} is null"
+    if not isinstance(metrics.get("completed"), bool) or not isinstance(metrics.get("termination"), str):
+        return "metrics' completed or termination is not what a trial writes"
+    return None
+
+
+def record_digest(record: Mapping[str, Any]) -> str:
+    """The SHA-256 of a record's JSON content without its ``digest`` (keys sorted), as the sweep
+    stores it in the record: a record whose content no longer matches it was changed or damaged.
+
+    Raises:
+        ValueError: the record holds what JSON cannot (NaN, infinity).
+    """
+    body = {k: v for k, v in record.items() if k != "digest"}
+    text = json.dumps(body, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
 def record_problem(record: Any, trial: TrialSpec) -> str | None:
     """Why ``record`` is not a finished record of ``trial``, or None if it is.
 
-    A record is reused only if it is a mapping naming this trial, holding this
-    trial's resolved scenario, a ``wall_time_s`` number or null, and either an
-    ``error`` string, or no error and metrics with :data:`REQUIRED_METRICS`
-    (``seed`` equal to the scenario's).
+    A record is reused only if its ``digest`` matches its content (:func:`record_digest`), it is
+    a mapping naming this trial, holding this trial's resolved scenario and overrides, a
+    ``wall_time_s`` number or null, and either an ``error`` string, or no error and metrics with
+    :data:`REQUIRED_METRICS` (``seed`` equal to the scenario's) whose numbers are finite numbers.
     """
     if not isinstance(record, Mapping):
         return "not a JSON object"
+    try:
+        if record.get("digest") != record_digest(record):
+            return "its digest does not match its content" if "digest" in record else "it has no digest"
+    except (TypeError, ValueError):
+        return "it holds what JSON cannot"
     if record.get("trial_id") != trial.trial_id:
         return f"trial_id is {record.get('trial_id')!r}, not {trial.trial_id!r}"
     error, metrics, wall = record.get("error"), record.get("metrics"), record.get("wall_time_s", "missing")
@@ -368,8 +420,12 @@ def record_problem(record: Any, trial: TrialSpec) -> str | None:
         missing = [k for k in REQUIRED_METRICS if k not in metrics]
         if missing:
             return f"metrics lack {', '.join(missing)}"
-    if metrics is not None and "seed" in metrics and metrics["seed"] != trial.scenario.get("seed"):
-        return f"metrics are of seed {metrics['seed']!r}, not {trial.scenario.get('seed')!r}"
+    if metrics is not None and not error and (problem := _metrics_of(metrics, trial)) is not None:
+        return problem
+    if metrics is not None and (problem := _metric_problem(metrics)) is not None:
+        return problem
+    if record.get("overrides") != json.loads(json.dumps(dict(trial.overrides))):
+        return "its overrides are not this trial's"
     if wall is not None and (isinstance(wall, bool) or not isinstance(wall, (int, float))):
         return "wall_time_s is not a number"
     if record.get("scenario") != trial.scenario:
@@ -554,7 +610,7 @@ def _run_locked(spec: SweepSpec, trials: list[TrialSpec], out: Path, identity: s
                 on_trial: Callable[[TrialSpec, dict[str, Any]], None] | None) -> list[dict[str, Any]]:
     """:func:`run_sweep`'s work, with the folder's lock held."""
     from hit_sim.study.executors import WorkerLost, make_executor
-    from hit_sim.study.results import atomic_write_json
+    from hit_sim.study.results import atomic_write_json, to_jsonable
 
     (out / TRIALS_DIR).mkdir(parents=True, exist_ok=True)
     for stray in (out / TRIALS_DIR).glob(".*.json.*.tmp"):  # a write cut short by a kill
@@ -566,6 +622,8 @@ def _run_locked(spec: SweepSpec, trials: list[TrialSpec], out: Path, identity: s
     pending = []
     for t in trials:
         path = _trial_path(out, t.trial_id)
+        if path.is_dir() or (path.exists() and not path.is_file()):
+            raise OutputError(f"--out: {path} is not a file (expected a trial's record, or nothing, there)")
         if path.exists():
             problem = record_problem(_read_record(path) or "unreadable", t)
             if problem is None:
@@ -584,8 +642,9 @@ def _run_locked(spec: SweepSpec, trials: list[TrialSpec], out: Path, identity: s
                 trial = by_id[trial_id]
                 if isinstance(outcome, WorkerLost):  # the trial took its worker down: its error row
                     outcome = {"metrics": None, "error": f"WorkerLost: {outcome.message}", "wall_time_s": None}
-                record = {"trial_id": trial_id, "index": trial.index, "overrides": dict(trial.overrides),
-                          **outcome, "scenario": trial.scenario}
+                record = to_jsonable({"trial_id": trial_id, "index": trial.index, "overrides": dict(trial.overrides),
+                                      **outcome, "scenario": trial.scenario})
+                record["digest"] = record_digest(record)
                 atomic_write_json(_trial_path(out, trial_id), record)
                 if on_trial is not None:
                     on_trial(trial, record)
