@@ -1,8 +1,8 @@
-"""SIGINT and SIGTERM as one exception, for the command-line entry points.
+"""SIGINT, SIGTERM and SIGHUP as one exception, for the command-line entry points.
 
-Python turns SIGINT into ``KeyboardInterrupt``; SIGTERM's default action kills
-the process on the spot, so no ``finally`` or ``except`` runs and temporary
-folders stay behind. :func:`stop_on_signals` makes both raise
+Python turns SIGINT into ``KeyboardInterrupt``; SIGTERM's and SIGHUP's (a closed terminal)
+default action kills the process on the spot, so no ``finally`` or ``except`` runs and
+temporary folders stay behind. :func:`stop_on_signals` makes all three raise
 :class:`~hit_sim.errors.Interrupted` (a ``KeyboardInterrupt``), so the same
 clean-up code handles either, and :func:`quiet_signals` keeps a second signal
 from cutting that clean-up short. :func:`held_signals` holds them over a step that
@@ -20,9 +20,10 @@ from typing import Any
 
 from hit_sim.errors import Interrupted
 
-__all__ = ["STOP_SIGNALS", "exit_status", "held_signals", "quiet_signals", "signal_name", "stop_on_signals"]
+__all__ = ["STOP_SIGNALS", "command", "exit_status", "held_signals", "quiet_signals", "signal_name",
+           "stop_on_signals"]
 
-STOP_SIGNALS: tuple[int, ...] = (signal.SIGINT, signal.SIGTERM)
+STOP_SIGNALS: tuple[int, ...] = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 def _raise(signum: int, frame: FrameType | None) -> None:
@@ -43,14 +44,14 @@ def _handling(handler: Callable[[int, FrameType | None], None]) -> Iterator[dict
 
 @contextlib.contextmanager
 def stop_on_signals() -> Iterator[None]:
-    """Within the block, SIGINT and SIGTERM raise :class:`Interrupted`; handlers restored after."""
+    """Within the block, SIGINT, SIGTERM and SIGHUP raise :class:`Interrupted`; handlers restored after."""
     with _handling(_raise):
         yield
 
 
 @contextlib.contextmanager
 def held_signals() -> Iterator[None]:
-    """Within the block, SIGINT and SIGTERM wait: they act as they would have once it ends.
+    """Within the block, the stop signals wait: they act as they would have once it ends.
 
     Python runs a signal's handler in the main thread whichever thread the system delivered it to
     (numpy's and numba's threads do not block signals), so blocking the signals in the main
@@ -80,17 +81,33 @@ def held_signals() -> Iterator[None]:
 
 
 def quiet_signals() -> None:
-    """Ignore further SIGINT/SIGTERM (call once an interruption is being cleaned up)."""
+    """Ignore further stop signals (call once an interruption is being cleaned up)."""
     for s in STOP_SIGNALS:
         signal.signal(s, signal.SIG_IGN)
 
 
 def signal_name(exc: KeyboardInterrupt) -> str:
-    """``SIGTERM`` for an :class:`Interrupted` from SIGTERM, else ``SIGINT``."""
+    """The signal's name (``SIGTERM``, ``SIGHUP``) for an :class:`Interrupted`, else ``SIGINT``."""
     signum = getattr(exc, "signum", signal.SIGINT)
     return signal.Signals(signum).name
 
 
 def exit_status(exc: KeyboardInterrupt) -> int:
-    """The shell's status for a process stopped by the signal: 128 + its number (130, 143)."""
+    """The shell's status for a process stopped by the signal: 128 + its number (130, 143, 129)."""
     return 128 + int(getattr(exc, "signum", signal.SIGINT))
+
+
+def command(main: Callable[[], int]) -> int:
+    """Run a command line's ``main`` with the stop signals raising from its first line: a signal in
+    its imports, parsing or set-up (before ``main``'s own handling of it, or after) is one line,
+    ``hit_sim: interrupted by SIGX``, and its exit status, not a traceback or a silent death. The
+    entry points' ``__main__`` call this; imported, a command installs no handler."""
+    import sys
+
+    try:
+        with stop_on_signals():
+            return main()
+    except KeyboardInterrupt as exc:
+        quiet_signals()
+        print(f"hit_sim: interrupted by {signal_name(exc)}", file=sys.stderr)
+        return exit_status(exc)

@@ -681,4 +681,6 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    from hit_sim.interrupt import command
+
+    raise SystemExit(command(main))

@@ -191,4 +191,6 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from hit_sim.interrupt import command
+
+    sys.exit(command(main))

@@ -318,7 +318,7 @@ def test_render_cli_refuses_a_bad_trace_in_one_line(run_dir: Path, tmp_path: Pat
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("sig", [2, 15])  # SIGINT, SIGTERM
+@pytest.mark.parametrize("sig", [2, 15, 1])  # SIGINT, SIGTERM, SIGHUP
 def test_signals_stop_render_with_one_line_and_no_partial_file(run_dir: Path, tmp_path: Path, sig: int) -> None:
     import signal
     import time

@@ -293,7 +293,8 @@ def _wait_for(predicate: Any, proc: subprocess.Popen[str], timeout: float = 60.0
 
 
 @pytest.mark.parametrize(("sig", "during"), [(signal.SIGINT, "trial"), (signal.SIGTERM, "trial"),
-                                             (signal.SIGTERM, "video"), (signal.SIGINT, "video")])
+                                             (signal.SIGTERM, "video"), (signal.SIGINT, "video"),
+                                             (signal.SIGHUP, "trial"), (signal.SIGHUP, "video")])
 @pytest.mark.slow
 def test_signals_stop_a_run_with_one_line_and_leave_nothing(tmp_path: Path, sig: int, during: str) -> None:
     out = tmp_path / "run"
@@ -315,6 +316,28 @@ def test_signals_stop_a_run_with_one_line_and_leave_nothing(tmp_path: Path, sig:
     assert lines == [f"hit_sim: interrupted by {signal.Signals(sig).name}; nothing was written to {out}"], stderr
     assert stdout == ""
     assert list(tmp_path.iterdir()) == []  # no run folder, no staging folder, no partial video
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
+def test_a_signal_while_a_command_starts_is_one_line(tmp_path: Path, sig: int) -> None:
+    """A stop signal in a command's first moments (its imports, parsing and set-up, before its own
+    handling of the work: a sweep's expansion of 200k trials takes seconds) is one line and 128 +
+    the signal, not a traceback or a silent death; every command's __main__ runs under it."""
+    for name in ("run", "sweep", "render", "findings", "scenario", "bench", "view"):
+        text = (REPO / "hit_sim" / f"{name}.py").read_text(encoding="utf-8")
+        assert "command(main)" in text.split('if __name__ == "__main__":', 1)[1], name
+    probe = ("import os, signal, sys\n"
+             "import hit_sim.interrupt as i\n"
+             "import hit_sim.sweep as m\n"
+             "def main():\n"
+             f"    os.kill(os.getpid(), {int(sig)})\n"  # as if it arrived while the sweep expanded
+             "    return m.main(['--help'])\n"
+             "raise SystemExit(i.command(main))\n")
+    proc = subprocess.run([sys.executable, "-c", probe], cwd=tmp_path, env=_env(), capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 128 + sig, proc.stderr
+    assert proc.stderr.splitlines() == [f"hit_sim: interrupted by {signal.Signals(sig).name}"]
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_default_out_dir_is_fresh(tmp_path: Path) -> None:

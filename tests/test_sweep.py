@@ -432,7 +432,7 @@ def test_a_nan_commanding_system_is_a_diverged_error_row(tmp_path: Path) -> None
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT, signal.SIGHUP])
 def test_signals_stop_a_sweep_with_one_line(tmp_path: Path, sig: int) -> None:
     sweep = _sweep_file(tmp_path, "sig", [20.0], seeds="{start: 0, count: 8}")
     out = tmp_path / "o"

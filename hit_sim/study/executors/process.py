@@ -57,7 +57,10 @@ def _alive(pid: int) -> bool:
 
 def _child(fn: Callable[[Any], Any], payload: Any, conn: Connection, sweep_pid: int) -> None:
     """One trial's process: run ``fn(payload)`` and send the result back."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the sweep, which stops us
+    # Ctrl-C and a closed terminal reach the whole process group: the sweep stops us (a trial that
+    # died of them would be an error row that --resume keeps).
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGHUP, signal.SIG_IGN)
     _watch_sweep(sweep_pid)
     try:
         result: Any = fn(payload)
