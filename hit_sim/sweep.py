@@ -44,6 +44,14 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _resume_hint(out: Path) -> str:
+    """Where the finished trials are, for a sweep that stopped (nothing where none was written)."""
+    trials = Path(out) / TRIALS_DIR
+    if trials.is_dir() and any(trials.iterdir()):
+        return f"; finished trials are in {trials}, continue with --resume --out {out}"
+    return ""
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``python -m hit_sim.sweep``; returns the exit status."""
     os.environ.setdefault("MUJOCO_GL", "egl")  # only matters if a trial renders
@@ -83,7 +91,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return 2
     except HitSimError as exc:
-        print(f"{PROG}: error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        print(f"{PROG}: error: {type(exc).__name__}: {exc}{_resume_hint(out)}", file=sys.stderr)
+        return 1
+    except OSError as exc:  # a full disk, a file size limit, the folder deleted meanwhile
+        where = exc.filename or out
+        print(f"{PROG}: error: the sweep cannot write {where} ({exc.strerror or exc}){_resume_hint(out)}",
+              file=sys.stderr)
+        return 1
+    except Exception as exc:  # a bug, not the trials (theirs are error rows): one line, not a traceback
+        print(f"{PROG}: error: the sweep stopped: {type(exc).__name__}: {' '.join(str(exc).split())[:300]}"
+              f"{_resume_hint(out)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt as exc:
         quiet_signals()

@@ -414,6 +414,47 @@ def test_fuzzed_records_are_refused_in_one_line_or_rerun(tmp_path: Path, monkeyp
     assert reran > 50
 
 
+def test_sweep_level_failures_are_one_line(tmp_path: Path) -> None:
+    """What stops a whole sweep is one line, not a traceback: a file size limit (as a full disk),
+    its folder deleted while it runs, and trial processes that cannot start (MUJOCO_GL set to no
+    backend: found before anything is written)."""
+    import resource
+
+    sweep = _sweep_file(tmp_path, "fail", [20.0, 21.0], seeds="{start: 0, count: 4}")
+
+    def small_files() -> None:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (1024, 1024))
+
+    out = tmp_path / "small"
+    proc = subprocess.run([sys.executable, "-m", "hit_sim.sweep", str(sweep), "--out", str(out), "--workers", "1",
+                           "--runner", FAKE], cwd=REPO, capture_output=True, text=True, timeout=120,
+                          preexec_fn=small_files)
+    assert proc.returncode == 1 and proc.stderr.splitlines() == [
+        f"hit_sim: error: the sweep cannot write {out} (File too large)"], proc.stderr
+
+    out = tmp_path / "gone"
+    cmd = [sys.executable, "-m", "hit_sim.sweep", str(sweep), "--out", str(out), "--workers", "1", "--runner", FAKE]
+    first = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while not any((out / "trials").glob("*.json")) if (out / "trials").is_dir() else True:
+        assert first.poll() is None and time.monotonic() < deadline, first.communicate()
+        time.sleep(0.005)
+    import shutil
+
+    shutil.rmtree(out)
+    _, stderr = first.communicate(timeout=120)
+    assert first.returncode == 1 and len(stderr.splitlines()) == 1, stderr
+    assert stderr.startswith(f"hit_sim: error: the sweep cannot write {out}"), stderr
+
+    out = tmp_path / "gl"
+    proc = subprocess.run(cmd[:5] + [str(out)] + cmd[6:], cwd=REPO, capture_output=True, text=True, timeout=120,
+                          env={**os.environ, "MUJOCO_GL": "bogus"})
+    assert proc.returncode == 2 and len(proc.stderr.splitlines()) == 1, proc.stderr
+    assert "the trial processes cannot import hit_sim.trial (RuntimeError: invalid value for environment " \
+           "variable MUJOCO_GL: bogus" in proc.stderr
+    assert not out.exists()
+
+
 def test_duplicate_trials_are_found_by_their_resolved_scenario() -> None:
     with pytest.raises(ConfigError, match=r"s.yaml: grid: trials 0 and 1 resolve to the same scenario "
                                           r"\(got time_limit=3, seed=0 and time_limit=3.0, seed=0;"):

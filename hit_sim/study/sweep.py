@@ -583,6 +583,10 @@ def run_sweep(
     out = _check_out(Path(out), resume)
     trials = expand(spec)
     check_executor(executor, workers, ray_address)
+    if executor == "process" and workers != 0:
+        from hit_sim.study.executors.process import check_preload
+
+        check_preload()  # before anything is written
     identity = sweep_identity(trials, runner)
     if resume:
         _check_resumable(out, spec, identity, [t.trial_id for t in trials], runner)

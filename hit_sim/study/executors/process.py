@@ -11,6 +11,7 @@ from the sweep process itself.
 
 from __future__ import annotations
 
+import importlib
 import multiprocessing
 import os
 import signal
@@ -21,7 +22,7 @@ from collections.abc import Callable, Iterator, Sequence
 from multiprocessing.connection import Connection, wait
 from typing import Any
 
-from hit_sim.errors import ConfigError
+from hit_sim.errors import ConfigError, HitSimError
 from hit_sim.interrupt import held_signals
 from hit_sim.study.executors.base import Executor, Task, WorkerLost
 
@@ -53,6 +54,22 @@ def _alive(pid: int) -> bool:
     except PermissionError:  # exists, owned by someone else (pid reused): treat as gone
         return False
     return True
+
+
+def check_preload() -> None:
+    """Import what every trial process imports (``PRELOAD``) in this process first: a failure (MUJOCO_GL
+    set to no backend, an unwritable numba cache) is then one line here, not the fork server's traceback.
+
+    Raises:
+        ConfigError: one line naming the module and what it raised.
+    """
+    for name in PRELOAD:
+        try:
+            importlib.import_module(name)
+        except Exception as exc:  # noqa: BLE001 - whatever the import raised, the trials cannot run
+            detail = " ".join(str(exc).split())[:200] or type(exc).__name__
+            raise ConfigError(f"the trial processes cannot import {name} ({type(exc).__name__}: {detail}; "
+                              "expected a working install and environment, MUJOCO_GL among it)") from None
 
 
 def _child(fn: Callable[[Any], Any], payload: Any, conn: Connection, sweep_pid: int) -> None:
@@ -103,6 +120,7 @@ class ProcessExecutor(Executor):
         if start_method not in ("forkserver", "spawn"):
             raise ConfigError(f"start_method must be 'forkserver' or 'spawn' (got {start_method!r})")
         self._ctx = multiprocessing.get_context(start_method)
+        check_preload()
         if start_method == "forkserver":
             self._ctx.set_forkserver_preload(PRELOAD)
         self._running: dict[Connection, tuple[str, Any]] = {}
@@ -122,7 +140,15 @@ class ProcessExecutor(Executor):
                 # A signal in the middle of a start would leave the fork server's half-made child
                 # complaining on stderr: hold SIGINT/SIGTERM until the start is done.
                 with held_signals():
-                    process.start()
+                    try:
+                        process.start()
+                    except (EOFError, OSError) as exc:  # the fork server died (its preload failed)
+                        receiver.close()
+                        sender.close()
+                        raise HitSimError(
+                            f"cannot start a trial process ({type(exc).__name__}: {' '.join(str(exc).split())[:200]}; "
+                            f"the fork server that preloads hit_sim ended: --workers 0 runs the trials in this "
+                            "process and shows why)") from None
                     running[receiver] = (key, process)
                 sender.close()  # the child holds the only write end: its death reads as EOF here
             for receiver in sorted(wait(list(running)), key=lambda c: running[c][0]):  # type: ignore[arg-type, index]
