@@ -62,6 +62,8 @@ ROBOT_COLLISION_BODIES: tuple[str, ...] = (*ARM_LINK_BODIES, GRIPPER_BODY, *FING
 # --- Scene names --------------------------------------------------------------
 TABLE_BODY = "table"
 TABLE_TOP_GEOM = "table_top"
+TABLE_HALF = (0.6, 0.6, 0.02)  # [m] table top half sizes (chosen)
+TABLE_CENTER_Y = 0.35  # [m] the table spans y in [-0.25, 0.95]; the robot's base at its near edge's middle
 TOP_CAMERA = "top"
 SIDE_CAMERA = "side"
 CAMERAS: tuple[str, ...] = (TOP_CAMERA, SIDE_CAMERA)
@@ -212,6 +214,7 @@ UR5E_JOINT_RANGE = (
 )
 UR5E_MAX_JOINT_SPEED = math.radians(180.0)  # [rad/s] UR5e datasheet, every joint
 UR5E_MAX_TCP_SPEED = 1.0  # [m/s] UR5e datasheet
+UR5E_REACH = 0.85  # [m] UR5e datasheet (reach 850 mm)
 # Default accelerations of URScript's motion commands (Universal Robots, "The URScript Programming
 # Language", movej/speedj a = 1.4 rad/s^2, movel/speedl a = 1.2 m/s^2).
 URSCRIPT_JOINT_ACCEL = 1.4  # [rad/s^2]

@@ -26,6 +26,21 @@ __all__ = ["LOW_TRACKERS", "SUBJECTS", "SYSTEMS", "Registry", "import_object"]
 T = TypeVar("T")
 
 
+# An import path or a module's error is shown in a message up to this many characters (chosen: a
+# message stays one readable line whatever a scenario holds).
+SHOWN_CHARS = 120
+
+
+def _cut(text: str) -> str:
+    """``text`` cut to ``SHOWN_CHARS``, saying how long it was."""
+    return text if len(text) <= SHOWN_CHARS else f"{text[:SHOWN_CHARS]}... ({len(text)} characters)"
+
+
+def _shown(value: object) -> str:
+    """``repr(value)``, cut (:func:`_cut`)."""
+    return _cut(repr(value))
+
+
 def import_object(path: str) -> Any:
     """Import ``package.module:Name`` (``Name`` may be dotted) and return the object.
 
@@ -34,18 +49,18 @@ def import_object(path: str) -> Any:
     """
     module_name, sep, attr_path = path.partition(":")
     if not sep or not module_name or not attr_path:
-        raise ConfigError(f"malformed import path {path!r}; expected 'package.module:Name'")
+        raise ConfigError(f"malformed import path {_shown(path)}; expected 'package.module:Name'")
     try:
         obj: Any = importlib.import_module(module_name)
     except Exception as exc:  # an import path is user input: any failure is a config error
         raise ConfigError(
-            f"cannot import module {module_name!r} of {path!r}: {type(exc).__name__}: {exc}"
+            f"cannot import module {_shown(module_name)}: {type(exc).__name__}: {_cut(' '.join(str(exc).split()))}"
         ) from exc
     for attr in attr_path.split("."):
         try:
             obj = getattr(obj, attr)
         except AttributeError:
-            raise ConfigError(f"module {module_name!r} has no attribute {attr_path!r}") from None
+            raise ConfigError(f"module {_shown(module_name)} has no attribute {_shown(attr_path)}") from None
     return obj
 
 
@@ -120,14 +135,14 @@ class Registry(Generic[T]):
         """
         self._load()
         if not isinstance(name_or_path, str):
-            raise ConfigError(f"{self.kind} must be a name or import path string (got {name_or_path!r})")
+            raise ConfigError(f"{self.kind} must be a name or import path string (got {_shown(name_or_path)})")
         if ":" in name_or_path:
             return import_object(name_or_path)  # type: ignore[no-any-return]
         try:
             return self._entries[name_or_path]
         except KeyError:
             raise ConfigError(
-                f"unknown {self.kind} {name_or_path!r}; {self.describe_allowed()}"
+                f"unknown {self.kind} {_shown(name_or_path)}; {self.describe_allowed()}"
             ) from None
 
     def describe_allowed(self) -> str:

@@ -70,8 +70,13 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+# A default folder takes at most this much of the scenario's name (chosen: with the time stamp and
+# the seed, well inside any file system's 255-byte name).
+SLUG_CHARS = 80
+
+
 def _slug(text: str) -> str:
-    return re.sub(r"[^A-Za-z0-9_.-]+", "_", text).strip("._") or "scenario"
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", text).strip("._")[:SLUG_CHARS].strip("._") or "scenario"
 
 
 def default_out_dir(name: str, seed: int, root: Path = Path("runs")) -> Path:

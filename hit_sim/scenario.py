@@ -394,6 +394,45 @@ def _build(cls: type, data: Any, prefix: str, source: str) -> Any:
         raise ConfigError(f"{source}: {prefix or '(top level)'}: {exc}") from None
 
 
+# The person's shoulder lies at most this far (horizontally) from every task region: an arm (about
+# 0.7 m, hit_sim.human.anthropometry) and the trunk's lean toward the table (chosen).
+SHOULDER_REACH = 1.2  # [m]
+# ... and at most this far above the table top (chosen: a tall person's shoulder standing).
+SHOULDER_ABOVE_TABLE = 1.0  # [m]
+
+
+def _check_geometry(scene: config.SceneConfig, source: str) -> None:
+    """The cell's layout holds together: the task regions and the preparation area lie on the
+    table top, the regions within the UR5e's reach of its base (at the table's near edge), and the
+    person's shoulder beyond the table's far edge, above the table and within an arm's reach of
+    every region."""
+    from hit_sim.constants import TABLE_CENTER_Y, TABLE_HALF, UR5E_REACH
+
+    x_max, y_min, y_max = TABLE_HALF[0], TABLE_CENTER_Y - TABLE_HALF[1], TABLE_CENTER_Y + TABLE_HALF[1]
+    table = f"inside the table top (x in [{-x_max}, {x_max}], y in [{y_min:.2f}, {y_max:.2f}] m)"
+    h = scene.region_half_size
+    for i, (x, y) in enumerate(scene.region_centers):
+        key = f"scene.region_centers[{i}]"
+        if not (abs(x) + h <= x_max and y_min <= y - h and y + h <= y_max):
+            raise _error(source, key, "off the table", [x, y], f"a region of half size {h} m {table}")
+        if math.hypot(x, y) > UR5E_REACH:
+            raise _error(source, key, "out of the robot's reach", [x, y],
+                         f"within the UR5e's {UR5E_REACH} m of its base at (0, 0)")
+    (px, py), (hx, hy) = scene.prep_center, scene.prep_half_size
+    if not (abs(px) + hx <= x_max and y_min <= py - hy and py + hy <= y_max):
+        raise _error(source, "scene.prep_center", "off the table", [px, py],
+                     f"a preparation area of half sizes [{hx}, {hy}] m {table}")
+    sx, sy, sz = scene.human_shoulder
+    if sy <= y_max or not scene.table_height < sz <= scene.table_height + SHOULDER_ABOVE_TABLE:
+        raise _error(source, "scene.human_shoulder", "not where a person at the table stands", [sx, sy, sz],
+                     f"beyond the table's far edge (y > {y_max:.2f} m) and 0-{SHOULDER_ABOVE_TABLE} m above "
+                     "its top")
+    far = max(math.hypot(sx - x, sy - y) for x, y in scene.region_centers)
+    if far > SHOULDER_REACH:
+        raise _error(source, "scene.human_shoulder", "out of arm's reach of a task region", [sx, sy, sz],
+                     f"within {SHOULDER_REACH} m (horizontally) of every region")
+
+
 def _check_semantics(s: Scenario, source: str) -> None:
     """Cross-field rules that the per-field metadata cannot express."""
     flat = {"system": s.system, "human.subject": s.human.subject, "tracking.low.kind": s.tracking.low.kind}
@@ -414,6 +453,7 @@ def _check_semantics(s: Scenario, source: str) -> None:
     if n_regions != NUM_PARTS:
         raise _error(source, "scene.region_centers", f"wrong number of regions {n_regions}",
                      s.scene.region_centers, f"{NUM_PARTS} [x, y] pairs, one per part")
+    _check_geometry(s.scene, source)
     seq = s.human.task_sequence
     if seq is not None and sorted(seq) != list(range(1, n_regions + 1)):
         raise _error(source, "human.task_sequence", "not a permutation of the parts", seq,

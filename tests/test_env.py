@@ -169,3 +169,24 @@ def test_dm_env_episode_ends_by_truncation_with_discount_one_and_renders() -> No
 def test_an_unknown_render_mode_is_a_config_error() -> None:
     with pytest.raises(ConfigError, match=r"^render_mode must be one of \['rgb_array'\] or None, got 'human'$"):
         HitEnv(render_mode="human")
+
+
+def test_misuse_of_the_faces_is_a_clear_error() -> None:
+    """A flag outside {0, 1} (push=-1 ran a push), render() before reset() (an AttributeError), a
+    negative seed on either face (it failed late inside numpy): each a clear one-line error."""
+    from hit_sim.errors import HitSimError
+
+    env = HitEnv(render_mode="rgb_array", overrides={"time_limit": 1.0})
+    with pytest.raises(HitSimError, match=r"^render\(\) needs reset\(\) first"):
+        env.render()
+    env.reset(seed=0)
+    action = env.action_space.sample()
+    for name in ("push", "use_target", "guided", "busy"):
+        bad = {**action, name: np.int64(-1)}
+        with pytest.raises(ValueError, match=rf"^action {name} must be 0 or 1, got -1$"):
+            env.step(bad)
+    with pytest.raises(ConfigError, match=r"^seed must be a whole number in \[0, 2\*\*63\) \(got -1;"):
+        env.cell.reset(seed=-1)
+    env.close()
+    with pytest.raises(ConfigError, match=r"^seed must be a whole number >= 0 \(got -1;"):
+        HitDmEnv(seed=-1)

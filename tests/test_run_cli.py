@@ -345,6 +345,9 @@ def test_default_out_dir_is_fresh(tmp_path: Path) -> None:
     assert a.parent == tmp_path and a.name.startswith("my_scenario_x-") and a.name.endswith("-seed3")
     a.mkdir()
     assert run_mod.default_out_dir("my scenario/x", 3, tmp_path) != a
+    long = run_mod.default_out_dir("n" * 240, 3, tmp_path)  # a long name still makes a folder one can create
+    assert long.name.startswith("n" * run_mod.SLUG_CHARS + "-") and len(long.name) < 120
+    long.mkdir()
 
 
 @pytest.mark.slow

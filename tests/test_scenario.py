@@ -111,9 +111,9 @@ def test_dict_roundtrip_non_defaults() -> None:
 
 
 def test_types_coerced() -> None:
-    s = scenario_from_dict({"time_limit": 5, "control": {"push_force": 1e1}, "scene": {"prep_center": [0, 1]}})
+    s = scenario_from_dict({"time_limit": 5, "control": {"push_force": 1e1}, "scene": {"prep_center": [0, 0.7]}})
     assert s.time_limit == 5.0 and isinstance(s.time_limit, float)
-    assert s.scene.prep_center == (0.0, 1.0) and isinstance(s.scene.prep_center, tuple)
+    assert s.scene.prep_center == (0.0, 0.7) and isinstance(s.scene.prep_center, tuple)
     assert parse_yaml("a: 1e-3", "x") == {"a": 0.001}  # YAML 1.1 would read a string
 
 
@@ -148,12 +148,36 @@ BAD_DICTS = [
      "f.yaml: perception.noise_top: not a finite number (got .nan; expected a finite number)"),
     ({"output": {"views": ["front"]}}, "f.yaml: output.views[0]: unknown camera (got 'front'; expected one of top, side)"),
     ({"control": 3}, "f.yaml: control: wrong type (got 3; expected a mapping of keys to values)"),
+    ({"scene": {"region_centers": [[-0.24, 0.45], [-0.08, 0.45], [0.08, 0.45], [100.0, 0.45]]}},
+     "f.yaml: scene.region_centers[3]: off the table (got [100.0, 0.45]; expected a region of half size 0.05 m "
+     "inside the table top (x in [-0.6, 0.6], y in [-0.25, 0.95] m))"),
+    ({"scene": {"region_centers": [[-0.24, 0.45], [-0.08, 0.45], [0.08, 0.45], [0.5, 0.85]]}},
+     "f.yaml: scene.region_centers[3]: out of the robot's reach (got [0.5, 0.85]; expected within the UR5e's "
+     "0.85 m of its base at (0, 0))"),
+    ({"scene": {"prep_center": [0.0, 5.0]}},
+     "f.yaml: scene.prep_center: off the table (got [0.0, 5.0]; expected a preparation area of half sizes "
+     "[0.16, 0.05] m inside the table top (x in [-0.6, 0.6], y in [-0.25, 0.95] m))"),
+    ({"scene": {"human_shoulder": [1e6, 1.0, 1.3]}},
+     "f.yaml: scene.human_shoulder: out of arm's reach of a task region (got [1000000.0, 1.0, 1.3]; expected "
+     "within 1.2 m (horizontally) of every region)"),
+    ({"scene": {"human_shoulder": [0.0, 0.5, 1.3]}},
+     "f.yaml: scene.human_shoulder: not where a person at the table stands (got [0.0, 0.5, 1.3]; expected "
+     "beyond the table's far edge (y > 0.95 m) and 0-1.0 m above its top)"),
     ([1, 2], "f.yaml: (top level): wrong type (got [1, 2]; expected a mapping of keys to values)"),
     ({"system": "no_such_mod_xyz:System"},
-     "f.yaml: system: import path does not resolve: cannot import module 'no_such_mod_xyz' of "
-     "'no_such_mod_xyz:System': ModuleNotFoundError: No module named 'no_such_mod_xyz' "
+     "f.yaml: system: import path does not resolve: cannot import module 'no_such_mod_xyz': "
+     "ModuleNotFoundError: No module named 'no_such_mod_xyz' "
      "(got 'no_such_mod_xyz:System'; expected 'package.module:Name')"),
 ]
+
+
+def test_a_huge_import_path_is_a_short_line(tmp_path: Path) -> None:
+    """A 900 kB import path (under the 1 MB file limit) is named in a few hundred characters."""
+    bad = tmp_path / "f.yaml"
+    bad.write_text("system: mymod." + "a" * 900_000 + ":X\n")
+    with pytest.raises(ConfigError) as err:
+        load_scenario(bad)
+    assert len(str(err.value)) < 600 and "(900008 characters)" in str(err.value)
 
 
 @pytest.mark.parametrize(("data", "message"), BAD_DICTS)

@@ -300,6 +300,12 @@ def test_resume_refuses_another_sweeps_folder(tmp_path: Path) -> None:
             assert lines[0].startswith(f"hit_sim: error: --resume: not a sweep folder (got {tmp_path} without")
     assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == kept
     assert sorted(p.name for p in tmp_path.iterdir()) == ["first.yaml", "o", "other.yaml"]
+    first.write_text(first.read_text().replace("time_limit: 3.0", "time_limit: 4.0"))  # the same file, edited
+    proc = _cli(str(first), "--out", str(out), "--workers", "0", "--runner", FAKE, "--resume")
+    assert proc.returncode == 2 and proc.stderr.splitlines() == [
+        f"hit_sim: error: --resume: {out} was written by {first} as it was then (got trials that resolve to other "
+        "scenarios; expected this sweep's 1 trials: a file it reads, the sweep or a base: scenario, was edited "
+        "since; run it into a new folder)"]
 
 
 @pytest.mark.slow

@@ -74,8 +74,8 @@ SEAL_DAMPING = 0.5  # [N s/m]
 # The guide welds move a part to a pose at a bounded speed (chosen): a 20 ms time constant moves it
 # at most d / (e * 20 ms), 0.1 m/s (0.2 mm a step) for a 5 mm move.
 GUIDE_SOLREF = (0.02, 1.0)
-TABLE_HALF = (0.6, 0.6, 0.02)  # [m] table top half sizes (chosen)
-TABLE_CENTER_Y = 0.35  # [m] table spans y in [-0.25, 0.95]
+TABLE_HALF = C.TABLE_HALF  # [m] table top half sizes (hit_sim.constants)
+TABLE_CENTER_Y = C.TABLE_CENTER_Y  # [m]
 # The person's dimensions and masses: hit_sim.human.anthropometry (sources there).
 HAND_HALF = A.HAND_HALF
 HAND_OFFSET = A.HAND_OFFSET

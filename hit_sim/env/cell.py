@@ -47,7 +47,7 @@ from hit_sim.env.substeps import (
     SeparationStopHook,
     SubstepHook,
 )
-from hit_sim.errors import HitSimError
+from hit_sim.errors import ConfigError, HitSimError
 from hit_sim.human.agent import RobotView
 from hit_sim.perception.ft import PayloadCompensation
 from hit_sim.robot.controller import ramp_rates
@@ -121,6 +121,8 @@ class CellEnv:
     def reset(self, seed: int | None = None) -> Observation:
         """Build the world (``seed`` replaces the scenario's) and sense the first tick."""
         if seed is not None and seed != self.scenario.seed:
+            if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**63:
+                raise ConfigError(f"seed must be a whole number in [0, 2**63) (got {seed!r}; expected a trial seed)")
             self.scenario = dataclasses.replace(self.scenario, seed=int(seed))
         w = self.world = build_world(self.scenario)
         if self.human_factory is not None:  # e.g. a person at the mouse (hit_sim.human.puppet)

@@ -33,6 +33,7 @@ from hit_sim.env.interface import (
     observation_to_dict,
 )
 from hit_sim.env.reward import RewardTracker
+from hit_sim.errors import ConfigError
 
 
 def _spec(f: Field) -> specs.Array:
@@ -59,6 +60,8 @@ class HitDmEnv(dm_env.Environment):
         self.scenario = load(scenario, overrides)
         self.cell = CellEnv(self.scenario)
         self._seed = self.scenario.seed if seed is None else int(seed)
+        if self._seed < 0:
+            raise ConfigError(f"seed must be a whole number >= 0 (got {self._seed}; expected a trial seed)")
         self._episode = 0
         self._need_reset = True
         self.physics: Physics | None = None

@@ -34,7 +34,7 @@ from hit_sim.env.interface import (
     observation_to_dict,
 )
 from hit_sim.env.reward import RewardTracker
-from hit_sim.errors import ConfigError
+from hit_sim.errors import ConfigError, HitSimError
 from hit_sim.intention.two_level import HIGH_LABELS, LOW_LABELS
 from hit_sim.systems import SystemPolicy
 
@@ -113,6 +113,8 @@ class HitEnv(gym.Env):
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":
             return None
+        if self.cell.world is None:
+            raise HitSimError("render() needs reset() first (there is no cell to draw yet)")
         from hit_sim.render import ViewRenderer
 
         if self._renderer is None or self._renderer.model is not self.cell.world.model:

@@ -148,6 +148,15 @@ def action_from_dict(action: Any) -> RobotAction:
     velocity field's nominal bounds.
     """
     try:
+        flags = {name: int(np.asarray(action[name]).reshape(())) for name in ("use_target", "push", "guided", "busy")}
+    except (KeyError, TypeError, ValueError) as exc:
+        names = ", ".join(f.name for f in ACTION_FIELDS)
+        raise ValueError(f"action must map {names} to arrays of their shapes ({exc})") from None
+    odd = {name: v for name, v in flags.items() if v not in (0, 1)}
+    if odd:
+        name, v = next(iter(odd.items()))
+        raise ValueError(f"action {name} must be 0 or 1, got {v}")
+    try:
         use_target = bool(int(np.asarray(action["use_target"]).reshape(())))
         target = np.array(action["target"], dtype=np.float64).reshape(3)
         velocity = np.array(action["velocity"], dtype=np.float64).reshape(3)

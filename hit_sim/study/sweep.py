@@ -542,6 +542,10 @@ def _check_resumable(out: Path, spec: SweepSpec, identity: str, trial_ids: list[
     if "identity" not in meta:  # written before sweeps recorded their identity: compare the trials
         ids = [t.get("trial_id") for t in meta.get("trials") or [] if isinstance(t, dict)]
         same = meta.get("runner") == runner and ids == trial_ids
+    if not same and (meta.get("source"), meta.get("name"), meta.get("runner")) == (spec.source, spec.name, runner):
+        raise ConfigError(f"--resume: {out} was written by {spec.source} as it was then (got trials that resolve "
+                          f"to other scenarios; expected this sweep's {len(trial_ids)} trials: a file it reads, "
+                          "the sweep or a base: scenario, was edited since; run it into a new folder)")
     if not same:
         theirs = f"{len(meta.get('trials') or [])} trials of sweep {meta.get('name')!r} from {meta.get('source')}"
         raise ConfigError(f"--resume: {out} belongs to another sweep (got {theirs}; expected this sweep's "
