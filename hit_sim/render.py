@@ -665,7 +665,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                     if not p.is_file():
                         raise HitSimError(f"{p}: missing (expected a run folder written by python -m hit_sim.run)")
                 out = check_video_path(out)
-                scenario = load_scenario(scenario_path)
+                scenario = load_scenario(scenario_path, import_plugins=False)  # the scene alone: no plug-in runs
                 trace = _load_trace(trace_path)
                 model = _resolve_model(scenario)
                 check_trace(trace, model)  # its arrays and its times, before any work

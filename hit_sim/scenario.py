@@ -433,12 +433,19 @@ def _check_geometry(scene: config.SceneConfig, source: str) -> None:
                      f"within {SHOULDER_REACH} m (horizontally) of every region")
 
 
-def _check_semantics(s: Scenario, source: str) -> None:
-    """Cross-field rules that the per-field metadata cannot express."""
+def _check_semantics(s: Scenario, source: str, *, import_plugins: bool = True) -> None:
+    """Cross-field rules that the per-field metadata cannot express (``import_plugins``: see
+    :func:`scenario_from_dict`)."""
     flat = {"system": s.system, "human.subject": s.human.subject, "tracking.low.kind": s.tracking.low.kind}
     for key, registry in _REGISTRY_KEYS.items():
         name = flat[key]
         if ":" in name:
+            module, _, attr = name.partition(":")
+            if not re.fullmatch(r"[A-Za-z_]\w*(\.[A-Za-z_]\w*)*", module) or not re.fullmatch(
+                    r"[A-Za-z_]\w*(\.[A-Za-z_]\w*)*", attr):
+                raise _error(source, key, "malformed import path", name, "'package.module:Name'")
+            if not import_plugins:
+                continue
             try:
                 import_object(name)
             except ConfigError as exc:
@@ -466,14 +473,19 @@ def _check_semantics(s: Scenario, source: str) -> None:
         raise _error(source, "output.views", "no camera", [], "at least one of top, side")
 
 
-def scenario_from_dict(data: Any, source: str = "<dict>") -> Scenario:
+def scenario_from_dict(data: Any, source: str = "<dict>", *, import_plugins: bool = True) -> Scenario:
     """Validate a plain mapping (as read from YAML) into a :class:`Scenario`.
+
+    A system, tracker or subject named by import path (``package.module:Name``) is a plug-in, and
+    resolving it imports its module, which runs that module's code (from the working directory
+    too). ``import_plugins=False`` checks such a path's form only and imports nothing: what
+    ``python -m hit_sim.scenario`` and ``render`` do, neither of which runs a trial.
 
     Raises:
         ConfigError: one line, ``<source>: <key.path>: ...``.
     """
     scenario: Scenario = _build(Scenario, data, "", source)
-    _check_semantics(scenario, source)
+    _check_semantics(scenario, source, import_plugins=import_plugins)
     return scenario
 
 
@@ -545,8 +557,11 @@ def apply_overrides(
     scenario: Scenario | Mapping[str, Any],
     overrides: Sequence[str] | Mapping[str, Any],
     source: str = "--set",
+    *,
+    import_plugins: bool = True,
 ) -> Scenario:
-    """Return ``scenario`` with dotted-key overrides applied and validated.
+    """Return ``scenario`` with dotted-key overrides applied and validated (``import_plugins``: see
+    :func:`scenario_from_dict`).
 
     Args:
         scenario: a :class:`Scenario` or a plain mapping (validated as well).
@@ -569,7 +584,7 @@ def apply_overrides(
                 current = current.get(part) if isinstance(current, Mapping) else None
             value = _merge(current if isinstance(current, Mapping) else {}, value)
         set_dotted(data, key, value)
-    return scenario_from_dict(data, source)
+    return scenario_from_dict(data, source, import_plugins=import_plugins)
 
 
 def _deep_copy(value: Any) -> Any:
@@ -629,17 +644,19 @@ def load_scenario_data(path: str | Path, _chain: tuple[Path, ...] = ()) -> dict[
     return data
 
 
-def load_scenario(path: str | Path, overrides: Sequence[str] | Mapping[str, Any] = ()) -> Scenario:
-    """Load, inherit (``base:``), override (``key=value`` strings) and validate a scenario file.
+def load_scenario(path: str | Path, overrides: Sequence[str] | Mapping[str, Any] = (), *,
+                  import_plugins: bool = True) -> Scenario:
+    """Load, inherit (``base:``), override (``key=value`` strings) and validate a scenario file
+    (``import_plugins``: see :func:`scenario_from_dict`).
 
     Raises:
         ConfigError: one line naming the file (or ``--set``), the key path and what is allowed.
     """
     data = load_scenario_data(path)
-    scenario = scenario_from_dict(data, str(path))
     if overrides:
-        scenario = apply_overrides(scenario, overrides)
-    return scenario
+        scenario = scenario_from_dict(data, str(path), import_plugins=False)
+        return apply_overrides(scenario, overrides, import_plugins=import_plugins)
+    return scenario_from_dict(data, str(path), import_plugins=import_plugins)
 
 
 # --------------------------------------------------------------------------
@@ -688,7 +705,8 @@ def reference_yaml() -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m hit_sim.scenario``: print the reference, or validate a file."""
+    """``python -m hit_sim.scenario``: print the reference, or validate a file (a plug-in named by
+    import path is checked for its form, not imported: validating a file runs none of its code)."""
     parser = OneLineParser(prog="python -m hit_sim.scenario", description=__doc__.splitlines()[0])
     parser.add_argument("file", nargs="?", help="scenario file to validate and print resolved")
     parser.add_argument("--reference", action="store_true", help="print the commented reference scenario")
@@ -699,7 +717,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.reference:
             text = reference_yaml()
         elif args.file:
-            text = dump_scenario(load_scenario(args.file, args.overrides))
+            text = dump_scenario(load_scenario(args.file, args.overrides, import_plugins=False))
         else:
             parser.error("give a scenario FILE or --reference")
     except ConfigError as exc:

@@ -91,7 +91,7 @@ def test_the_readme_is_a_users_document_under_16_kb() -> None:
     """The README stays the users' document: under 16 kB, with the sections a user reads in order;
     the study tables and the modelling notes live in docs/."""
     readme = (REPO / "README.md").read_bytes()
-    assert len(readme) < 16 * 1024, f"README.md is {len(readme)} bytes"
+    assert len(readme) < 16_000, f"README.md is {len(readme)} bytes"
     headings = [line[3:] for line in readme.decode("utf-8").splitlines() if line.startswith("## ")]
     assert headings[:2] == ["Quickstart", "What a trial is"] and "What hit_sim promises" in headings
     assert headings[-2].startswith("Results") and headings[-1] == "Layout"

@@ -72,3 +72,40 @@ def test_trial_runs_with_a_tracker_defined_in_this_file() -> None:
 def test_unknown_tracker_path_is_a_config_error() -> None:
     with pytest.raises(ConfigError, match="tracking.low.kind"):
         scenario_from_dict({"tracking": {"low": {"kind": "no_such_module:Tracker"}}})
+
+
+def test_validating_or_rendering_a_scenario_imports_no_plugin(tmp_path: Path) -> None:
+    """A plug-in's module is code: ``python -m hit_sim.scenario`` and ``render`` read a scenario that
+    names one without importing it (a module that leaves a mark when imported leaves none), while a
+    run imports it; a malformed path is still refused without an import."""
+    import os
+    import subprocess
+    import sys
+
+    (tmp_path / "marking_mod.py").write_text("import pathlib\npathlib.Path('imported').write_text('x')\n"
+                                             "from hit_sim.systems.hit import HitSystem as X\n")
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text("system: marking_mod:X\ntime_limit: 0.2\noutput: {figures: false}\n")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(__file__).resolve().parents[1]),
+                                                        os.environ.get("PYTHONPATH", "")])}
+
+    def cli(*args: str) -> subprocess.CompletedProcess[str]:
+        return subprocess.run([sys.executable, "-m", *args], cwd=tmp_path, env=env, capture_output=True, text=True,
+                              timeout=300)
+
+    checked = cli("hit_sim.scenario", "s.yaml")
+    assert checked.returncode == 0 and "system: marking_mod:X" in checked.stdout, checked.stderr
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    (run_dir / "scenario.resolved.yaml").write_text(checked.stdout)
+    (run_dir / "trace.npz").write_bytes(b"")  # refused after the scenario is read
+    rendered = cli("hit_sim.render", "run")
+    assert rendered.returncode == 2 and "not a readable trace.npz" in rendered.stderr, rendered.stderr
+    assert not (tmp_path / "imported").exists()
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("system: 'marking mod:X'\n")
+    refused = cli("hit_sim.scenario", "bad.yaml")
+    assert refused.returncode == 2 and "system: malformed import path" in refused.stderr
+    ran = cli("hit_sim.run", "s.yaml", "--out", "out")
+    assert ran.returncode == 0, ran.stderr
+    assert (tmp_path / "imported").exists()  # a run imports it: that is how plug-ins work
