@@ -672,12 +672,18 @@ def test_a_symlinked_out_is_resolved_or_refused_before_any_trial(tmp_path: Path,
 
 
 def test_a_bad_executor_option_writes_nothing(tmp_path: Path) -> None:
-    """``--ray-address`` with the process executor is refused before the folder is made, so the
-    corrected command runs into the same folder."""
+    """``--ray-address`` with the process executor, or an address where nothing answers, is refused
+    before the folder is made, so the corrected command runs into the same folder."""
     sweep = _sweep_file(tmp_path, "opt", [20.0])
     out = tmp_path / "o"
     proc = _cli(str(sweep), "--out", str(out), "--ray-address", "auto", "--runner", FAKE)
     assert proc.returncode == 2 and proc.stderr.splitlines() == [
         "hit_sim: error: --ray-address: only with --executor ray (got 'auto'; expected no address)"]
     assert not out.exists()
+    started = time.monotonic()
+    proc = _cli(str(sweep), "--out", str(out), "--executor", "ray", "--ray-address", "127.0.0.1:1", "--runner", FAKE)
+    assert proc.returncode == 2 and proc.stderr.splitlines() == [
+        "hit_sim: error: --ray-address: nothing answers at 127.0.0.1:1 (Connection refused; expected the address "
+        "of a running Ray cluster, as `ray start --head` prints it)"], proc.stderr
+    assert time.monotonic() - started < 60 and not out.exists()  # it hung for minutes, and left a folder
     assert _cli(str(sweep), "--out", str(out), "--workers", "0", "--runner", FAKE).returncode == 0

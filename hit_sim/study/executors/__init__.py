@@ -51,3 +51,7 @@ def check_executor(kind: str, workers: int | None = None, address: str | None = 
         raise ConfigError(f"--workers: must be >= 0 (got {workers}; expected a worker count, 0 = in-process)")
     if kind == "process" and address is not None:
         raise ConfigError(f"--ray-address: only with --executor ray (got {address!r}; expected no address)")
+    if kind == "ray" and address is not None:
+        from hit_sim.study.executors.ray import check_reachable
+
+        check_reachable(address)  # Ray would retry an address that does not answer for minutes

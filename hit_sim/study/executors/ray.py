@@ -8,7 +8,33 @@ from typing import Any
 from hit_sim.errors import ConfigError, HitSimError
 from hit_sim.study.executors.base import Executor, Task, WorkerLost
 
-__all__ = ["RayExecutor"]
+__all__ = ["RayExecutor", "check_reachable"]
+
+
+# How long to wait for a cluster's address to answer before giving up on it (chosen: a cluster on a
+# local network answers within milliseconds; Ray itself retries an address that does not answer
+# for minutes, printing as it goes).
+CONNECT_TIMEOUT = 5.0  # [s]
+
+
+def check_reachable(address: str) -> None:
+    """Refuse a ``host:port`` cluster address (``ray://host:port`` too) where nothing answers, before
+    Ray is asked to reach it; ``auto`` and other forms are left to Ray.
+
+    Raises:
+        ConfigError: one line naming the address and what went wrong.
+    """
+    import socket
+
+    hostport = address.removeprefix("ray://")
+    host, sep, port = hostport.rpartition(":")
+    if not sep or not host or not port.isdigit():
+        return
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=CONNECT_TIMEOUT).close()
+    except (OSError, ValueError, OverflowError) as exc:
+        raise ConfigError(f"--ray-address: nothing answers at {address} ({getattr(exc, 'strerror', None) or exc}; "
+                          "expected the address of a running Ray cluster, as `ray start --head` prints it)") from None
 
 
 class RayExecutor(Executor):
@@ -34,6 +60,8 @@ class RayExecutor(Executor):
                 "--executor ray: Ray is not installed (got executor 'ray'; expected "
                 "`pip install hit_sim[ray]` first, or --executor process)"
             ) from None
+        if address is not None:
+            check_reachable(address)
         self._ray = ray
         self.max_in_flight = max_in_flight
         self._owns = False
