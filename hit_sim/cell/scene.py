@@ -321,9 +321,29 @@ def _add_tracked_body(spec: mujoco.MjSpec) -> None:
 
 
 def build_spec(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
-    """The work cell as an editable :class:`mujoco.MjSpec`."""
+    """The work cell as an editable :class:`mujoco.MjSpec`, composed element by element (the order
+    fixes the model's indices)."""
     cfg = cfg or SceneConfig()
     lay = Layout.from_config(cfg)
+    spec = _robot_spec(lay)
+    _add_floor_and_lights(spec)
+    _add_table(spec, lay)
+    _add_regions(spec, lay)
+    geo = connectors.DEFAULT_GEOMETRY
+    _add_connector_meshes(spec)
+    _add_females(spec, lay, geo)
+    _add_males(spec, lay, geo)
+    _add_person(spec, lay, cfg)
+    _add_tracked_body(spec)
+    _add_part_welds(spec)
+    _add_contact_sensors(spec)
+    _add_cameras(spec, lay)
+    return spec
+
+
+def _robot_spec(lay: Layout) -> mujoco.MjSpec:
+    """The UR5e with the Hand-E (``assets/ur5e_handE``) as the cell's spec: its options (2 ms implicit
+    steps, sleeping parts), the offscreen buffer and light, the base at the table's near edge."""
     spec = mujoco.MjSpec.from_file(str(C.ROBOT_XML))
     spec.modelname = "hit_sim_workcell"
     for key in list(spec.keys):
@@ -341,8 +361,12 @@ def build_spec(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
     spec.stat.center = [0.0, 0.4, lay.table_z]
     spec.stat.extent = 1.2
     spec.body(C.ROBOT_BASE_BODY).pos = lay.base_pos
-    world = spec.worldbody
+    return spec
 
+
+def _add_floor_and_lights(spec: mujoco.MjSpec) -> None:
+    """A checkered floor and two lights."""
+    world = spec.worldbody
     tex = spec.add_texture(name="floor_tex", type=mujoco.mjtTexture.mjTEXTURE_2D,
                            builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER, width=256, height=256,
                            rgb1=[0.25, 0.3, 0.35], rgb2=[0.18, 0.22, 0.27])
@@ -356,6 +380,10 @@ def build_spec(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
     world.add_light(name="fill_light", pos=[-1.0, 1.5, 2.0], dir=[0.4, -0.5, -0.7], diffuse=[0.3, 0.3, 0.3],
                     castshadow=False)
 
+
+def _add_table(spec: mujoco.MjSpec, lay: Layout) -> None:
+    """The table: its top (colliding with the robot and the male parts) and four legs."""
+    world = spec.worldbody
     table = world.add_body(name=C.TABLE_BODY, pos=[0.0, TABLE_CENTER_Y, lay.table_z - TABLE_HALF[2]])
     table.add_geom(name=C.TABLE_TOP_GEOM, type=mujoco.mjtGeom.mjGEOM_BOX, size=TABLE_HALF, rgba=[0.55, 0.45, 0.35, 1],
                    contype=WORLD_BITS, conaffinity=ROBOT_BITS | MALE_BITS, friction=[0.6, 0.005, 0.0001])
@@ -366,16 +394,28 @@ def build_spec(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
                            pos=[sx * (TABLE_HALF[0] - 0.05), sy * (TABLE_HALF[1] - 0.05), -TABLE_HALF[2] - leg_h],
                            rgba=[0.3, 0.3, 0.3, 1], contype=0, conaffinity=0)
 
+
+def _add_regions(spec: mujoco.MjSpec, lay: Layout) -> None:
+    """The four task regions and the preparation area, as sites on the table top."""
+    world = spec.worldbody
     for i, center in enumerate(lay.region_centers):
         world.add_site(name=C.REGION_SITES[i], type=mujoco.mjtGeom.mjGEOM_BOX, pos=center + [0, 0, 0.0005],
                        size=[lay.region_half_size, lay.region_half_size, 0.0005], rgba=[0.2, 0.6, 0.9, 0.35])
     world.add_site(name=C.PREP_SITE, type=mujoco.mjtGeom.mjGEOM_BOX, pos=lay.prep_center + [0, 0, 0.0005],
                    size=[lay.prep_half_size[0], lay.prep_half_size[1], 0.0005], rgba=[0.9, 0.7, 0.2, 0.35])
 
-    geo = connectors.DEFAULT_GEOMETRY
+
+def _add_connector_meshes(spec: mujoco.MjSpec) -> None:
+    """The connectors' generated meshes (``assets/connectors``)."""
     mesh_files = connectors.mesh_paths()
     for name, path in mesh_files.items():
         spec.add_mesh(name=f"connector_{name}", file=str(path))
+
+
+def _add_females(spec: mujoco.MjSpec, lay: Layout, geo: connectors.ConnectorGeometry) -> None:
+    """A female part on each region: its housing, the sealed mouth (a locked slide) and the seat,
+    and the socket walls that guide a plug home."""
+    world = spec.worldbody
     fx, fy, fz = geo.female_size
     aligned_z = float(connectors.aligned_offset(geo)[2])
     seated_z = float(connectors.seated_offset(geo)[2])
@@ -423,6 +463,10 @@ def build_spec(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
                          priority=PART_PRIORITY)
         fem.add_site(name=f"female_{i + 1}_axis", pos=[0, 0, fz], size=[0.002, 0, 0], group=4)
 
+
+def _add_males(spec: mujoco.MjSpec, lay: Layout, geo: connectors.ConnectorGeometry) -> None:
+    """The four male parts in the preparation area, free bodies of collision boxes at the part's mass."""
+    world = spec.worldbody
     colors = ([0.85, 0.2, 0.2, 1], [0.2, 0.65, 0.25, 1], [0.2, 0.35, 0.85, 1], [0.9, 0.6, 0.1, 1])
     male_boxes = connectors.male_collision_boxes(geo)
     for i, start in enumerate(lay.male_start):
@@ -445,9 +489,9 @@ def build_spec(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
             if g.name.endswith(("_housing", "_plug", "_key_rib")):
                 g.density = geo.male_mass / total_volume
 
-    _add_person(spec, lay, cfg)
-    _add_tracked_body(spec)
 
+def _add_part_welds(spec: mujoco.MjSpec) -> None:
+    """Per part, the welds the insertion rules and the hand switch: carried, latched, guided."""
     for i in range(C.NUM_PARTS):
         spec.add_equality(name=C.CARRY_WELDS[i], type=mujoco.mjtEq.mjEQ_WELD, name1=C.HUMAN_ARM_BODY,
                           name2=C.MALE_BODIES[i], objtype=mujoco.mjtObj.mjOBJ_BODY, active=False,
@@ -459,8 +503,11 @@ def build_spec(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
                           name2=C.MALE_BODIES[i], objtype=mujoco.mjtObj.mjOBJ_BODY, active=False,
                           solref=list(GUIDE_SOLREF))
 
-    # Contact forces a part or the person would feel, measured inside mj_step on every physics step:
-    # the net force of the robot's contacts with each male part and with each of the person's geoms.
+
+def _add_contact_sensors(spec: mujoco.MjSpec) -> None:
+    """The contact forces a part or the person would feel, measured inside mj_step on every physics
+    step: the net force of the robot's contacts with each male part and with each of the person's
+    geoms."""
     for i, name in enumerate(C.PART_CONTACT_SENSORS):
         spec.add_sensor(name=name, type=mujoco.mjtSensor.mjSENS_CONTACT, objtype=mujoco.mjtObj.mjOBJ_XBODY,
                         objname=C.ROBOT_BASE_BODY, reftype=mujoco.mjtObj.mjOBJ_BODY, refname=C.MALE_BODIES[i],
@@ -470,6 +517,10 @@ def build_spec(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
                         objname=C.ROBOT_BASE_BODY, reftype=mujoco.mjtObj.mjOBJ_GEOM, refname=geom,
                         intprm=CONTACT_NETFORCE)
 
+
+def _add_cameras(spec: mujoco.MjSpec, lay: Layout) -> None:
+    """The two perception cameras (top, side) and an overview for videos."""
+    world = spec.worldbody
     cam_target = np.array([0.0, 0.45, lay.table_z])
     top_pos = np.array([0.0, 0.45, lay.table_z + 1.25])
     world.add_camera(name=C.TOP_CAMERA, pos=top_pos, xyaxes=[1, 0, 0, 0, 1, 0], fovy=58)
@@ -477,7 +528,6 @@ def build_spec(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
     world.add_camera(name=C.SIDE_CAMERA, pos=side_pos, xyaxes=look_at_xyaxes(side_pos, cam_target), fovy=60)
     world.add_camera(name="overview", pos=[1.3, -0.6, lay.table_z + 0.9],
                      xyaxes=look_at_xyaxes(np.array([1.3, -0.6, lay.table_z + 0.9]), cam_target), fovy=50)
-    return spec
 
 
 def _add_home_key(spec: mujoco.MjSpec, model: mujoco.MjModel) -> None:
