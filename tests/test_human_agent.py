@@ -302,7 +302,7 @@ def test_guidance_always_takes_hold_of_the_gripper_within_reach_and_guides_the_r
 def test_a_person_who_never_comes_near_the_gripper_gives_up_guiding() -> None:
     """guidance "always" gives up the reach for a gripper that never comes within reach after
     GRIP_PATIENCE times the subject's patience, and goes on with the next part."""
-    from hit_sim.human.agent import GRIP_PATIENCE
+    from hit_sim.human.routine.guide import GRIP_PATIENCE
 
     agent, _, data = _agent("always")
     done, t_place = _play(agent, data, 0.0, 30.0, until=lambda a: isinstance(a, PlacePart))
