@@ -359,6 +359,10 @@ def test_resume_trusts_no_field_of_a_record(tmp_path: Path) -> None:
     assert "(metric completion_time is 'fast', not a finite number >= 0)" in warnings[1]
     assert "(it holds what JSON cannot)" in warnings[2]
     assert _compared(_csv_rows(out / "results.csv")) == _compared(full)  # type: ignore[arg-type]
+    huge = out / "trials" / f"{ids[1]}.json"  # a record far larger than a sweep writes: not read whole
+    huge.write_bytes(b'{"trial_id": "' + b"x" * (2**20 + 10) + b'"}')
+    proc = _cli(str(sweep), "--out", str(out), "--workers", "0", "--runner", FAKE, "--resume")
+    assert proc.returncode == 0 and "(not a JSON object); running it again" in proc.stderr, proc.stderr
     record = out / "trials" / f"{ids[0]}.json"
     record.unlink()
     record.mkdir()

@@ -334,11 +334,26 @@ def _trial_path(out: Path, trial_id: str) -> Path:
     return out / TRIALS_DIR / f"{trial_id}.json"
 
 
-def _read_record(path: Path) -> dict[str, Any] | None:
+# The most a trial's record or a sweep's sweep.json is read of (chosen: a record holds a trial's
+# metrics and scenario, about 10 kB; sweep.json lists every trial's overrides, about 30 MB for the
+# 200,000 trials a sweep expands in seconds). A larger file is not one a sweep wrote.
+MAX_RECORD_BYTES = 2**20
+MAX_SWEEP_JSON_BYTES = 256 * 2**20
+
+
+def _read_json(path: Path, limit: int) -> Any:
+    """The JSON in ``path``, read no further than ``limit`` bytes; None if it is not there, too large,
+    or not JSON."""
+    from hit_sim.scenario import read_limited
+
     try:
-        record = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+        return json.loads(read_limited(path, limit, "a file a sweep wrote").decode("utf-8"))
+    except (OSError, ValueError, ConfigError):  # (UnicodeDecodeError is a ValueError)
         return None
+
+
+def _read_record(path: Path) -> dict[str, Any] | None:
+    record = _read_json(path, MAX_RECORD_BYTES)
     return record if isinstance(record, dict) and "trial_id" in record else None
 
 
@@ -531,10 +546,7 @@ def _check_resumable(out: Path, spec: SweepSpec, identity: str, trial_ids: list[
     """A folder to resume must be empty or this sweep's own (its sweep.json has the same identity)."""
     if not _holds_anything(out):
         return
-    try:
-        meta = json.loads((out / "sweep.json").read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        meta = None
+    meta = _read_json(out / "sweep.json", MAX_SWEEP_JSON_BYTES)
     if not isinstance(meta, dict):
         raise ConfigError(f"--resume: not a sweep folder (got {out} without a readable sweep.json; "
                           "expected a folder written by python -m hit_sim.sweep)")
