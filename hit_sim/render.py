@@ -668,8 +668,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                 scenario = load_scenario(scenario_path, import_plugins=False)  # the scene alone: no plug-in runs
                 trace = _load_trace(trace_path)
                 model = _resolve_model(scenario)
-                check_trace(trace, model)  # its arrays and its times, before any work
-                frame_indices(np.asarray(trace["t"], dtype=float), scenario.output.fps)
+                try:  # its arrays and its times, before any work
+                    check_trace(trace, model)
+                    frame_indices(np.asarray(trace["t"], dtype=float), scenario.output.fps)
+                except HitSimError as exc:
+                    raise HitSimError(f"{trace_path}: {exc}") from None
                 ensure_gl_backend()
                 out = write_video(model, trace, out, scenario.output)
             except HitSimError as exc:

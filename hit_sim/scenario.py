@@ -24,6 +24,7 @@ prints the resolved scenario.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import difflib
 import math
@@ -364,6 +365,8 @@ def _check_range(number: float, key: str, source: str, meta: Mapping[str, Any]) 
 def _unknown_key(source: str, key: str, name: Any, allowed: Sequence[str]) -> ConfigError:
     close = difflib.get_close_matches(str(name), allowed, n=1, cutoff=0.6)
     hint = f"; did you mean {close[0]!r}?" if close else ""
+    if key in ("grid", "list", "seeds"):  # a sweep's own keys at the top level
+        hint = "; this is a sweep file: run it with python -m hit_sim.sweep"
     return ConfigError(
         f"{source}: {key}: unknown key{hint} (got {_fmt(name)}; expected one of {', '.join(allowed)})"
     )
@@ -422,6 +425,15 @@ def _check_geometry(scene: config.SceneConfig, source: str) -> None:
     if not (abs(px) + hx <= x_max and y_min <= py - hy and py + hy <= y_max):
         raise _error(source, "scene.prep_center", "off the table", [px, py],
                      f"a preparation area of half sizes [{hx}, {hy}] m {table}")
+    centers = scene.region_centers
+    for i, (x, y) in enumerate(centers):
+        for j in range(i):
+            if abs(x - centers[j][0]) < 2 * h and abs(y - centers[j][1]) < 2 * h:
+                raise _error(source, f"scene.region_centers[{i}]", f"overlaps region {j + 1}", [x, y],
+                             f"regions apart by at least their side, {2 * h} m, in x or y")
+        if abs(x - px) < h + hx and abs(y - py) < h + hy:
+            raise _error(source, f"scene.region_centers[{i}]", "overlaps the preparation area", [x, y],
+                         f"clear of the area around {[px, py]} (half sizes [{hx}, {hy}] m)")
     sx, sy, sz = scene.human_shoulder
     if sy <= y_max or not scene.table_height < sz <= scene.table_height + SHOULDER_ABOVE_TABLE:
         raise _error(source, "scene.human_shoulder", "not where a person at the table stands", [sx, sy, sz],
@@ -653,10 +665,10 @@ def load_scenario(path: str | Path, overrides: Sequence[str] | Mapping[str, Any]
         ConfigError: one line naming the file (or ``--set``), the key path and what is allowed.
     """
     data = load_scenario_data(path)
+    scenario = scenario_from_dict(data, str(path), import_plugins=import_plugins)
     if overrides:
-        scenario = scenario_from_dict(data, str(path), import_plugins=False)
-        return apply_overrides(scenario, overrides, import_plugins=import_plugins)
-    return scenario_from_dict(data, str(path), import_plugins=import_plugins)
+        scenario = apply_overrides(scenario, overrides, import_plugins=import_plugins)
+    return scenario
 
 
 # --------------------------------------------------------------------------
@@ -730,7 +742,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             partial.write_text(text, encoding="utf-8")
             partial.replace(out)
         except OSError as exc:
-            partial.unlink(missing_ok=True)
+            with contextlib.suppress(OSError):  # (under a file, there is nothing to remove)
+                partial.unlink(missing_ok=True)
             print(f"hit_sim: error: cannot write {str(out)!r}: {exc.strerror or exc}", file=sys.stderr)
             return 2
     else:

@@ -91,7 +91,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return 2
     except HitSimError as exc:
-        print(f"{PROG}: error: {type(exc).__name__}: {exc}{_resume_hint(out)}", file=sys.stderr)
+        print(f"{PROG}: error: {exc}{_resume_hint(out)}", file=sys.stderr)
         return 1
     except OSError as exc:  # a full disk, a file size limit, the folder deleted meanwhile
         where = exc.filename or out

@@ -95,7 +95,7 @@ def display_problem() -> str | None:
 
 
 def _fail(message: str, status: int = 2) -> int:
-    print(f"{PROG}: error: {' '.join(str(message).split())}", file=sys.stderr)
+    print(f"hit_sim: error: {' '.join(str(message).split())}", file=sys.stderr)
     return status
 
 

@@ -104,3 +104,22 @@ def test_findings_reads_a_sweep_that_has_a_failed_trial(tmp_path: Path, capsys: 
     folder = _sweep_folder(tmp_path, _csv([_ROW, failed]))
     assert findings.main([str(folder)]) == 0
     assert "HIT System" in capsys.readouterr().out
+
+
+def test_scenario_output_under_a_file_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    (tmp_path / "afile").write_text("x")
+    out = tmp_path / "afile" / "x.yaml"
+    assert scenario.main(["--reference", "-o", str(out)]) == 2  # was a 27-line NotADirectoryError
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith(f"hit_sim: error: cannot write '{out}'"), err
+
+
+def test_a_sweep_read_as_a_scenario_and_back_says_which_it_is(capsys: pytest.CaptureFixture[str]) -> None:
+    from hit_sim import sweep
+
+    assert scenario.main(["ablation"]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and "grid: unknown key; this is a sweep file: run it with python -m hit_sim.sweep" in err[0]
+    assert sweep.main(["hit", "--out", "/nonexistent/never"]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and "unknown key; this is a scenario file: run it with python -m hit_sim.run" in err[0], err

@@ -154,6 +154,12 @@ BAD_DICTS = [
     ({"scene": {"region_centers": [[-0.24, 0.45], [-0.08, 0.45], [0.08, 0.45], [0.5, 0.85]]}},
      "f.yaml: scene.region_centers[3]: out of the robot's reach (got [0.5, 0.85]; expected within the UR5e's "
      "0.85 m of its base at (0, 0))"),
+    ({"scene": {"region_centers": [[-0.24, 0.45], [-0.24, 0.45], [0.08, 0.45], [0.24, 0.45]]}},
+     "f.yaml: scene.region_centers[1]: overlaps region 1 (got [-0.24, 0.45]; expected regions apart by at least "
+     "their side, 0.1 m, in x or y)"),
+    ({"scene": {"region_centers": [[-0.24, 0.45], [-0.08, 0.45], [0.08, 0.45], [0.0, 0.7]]}},
+     "f.yaml: scene.region_centers[3]: overlaps the preparation area (got [0.0, 0.7]; expected clear of the area "
+     "around [0.0, 0.72] (half sizes [0.16, 0.05] m))"),
     ({"scene": {"prep_center": [0.0, 5.0]}},
      "f.yaml: scene.prep_center: off the table (got [0.0, 5.0]; expected a preparation area of half sizes "
      "[0.16, 0.05] m inside the table top (x in [-0.6, 0.6], y in [-0.25, 0.95] m))"),

@@ -22,7 +22,7 @@ def test_viewer_without_display_exits_2_with_one_line(tmp_path: Path) -> None:
                           cwd=REPO, env=env, capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines() == [
-        "hit_sim.view: error: no display: DISPLAY is not set (run on a desktop, under Xvfb, or render offscreen "
+        "hit_sim: error: no display: DISPLAY is not set (run on a desktop, under Xvfb, or render offscreen "
         "with python -m hit_sim.run --video)"]
     assert not (tmp_path / "o").exists()
 

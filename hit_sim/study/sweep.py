@@ -165,6 +165,8 @@ def sweep_from_dict(data: Any, source: str = "<dict>", folder: Path = Path("."))
         if key not in SWEEP_KEYS:
             close = difflib.get_close_matches(str(key), SWEEP_KEYS, n=1)
             hint = f"; did you mean {close[0]!r}?" if close else ""
+            if key in ("system", "human", "control", "time_limit", "scene", "perception", "tracking"):
+                hint = "; this is a scenario file: run it with python -m hit_sim.run, or name it as a sweep's base:"
             raise _err(source, str(key), f"unknown key{hint}", key, "one of " + ", ".join(SWEEP_KEYS))
 
     base_value = data.get("base")

@@ -26,6 +26,19 @@ def check_reachable(address: str) -> None:
     """
     import socket
 
+    if address == "auto":  # where Ray itself would look: RAY_ADDRESS, then the last cluster started here
+        try:
+            from ray._private.services import canonicalize_bootstrap_address  # Ray's own resolver
+        except ImportError:  # (not installed: the executor says so; moved: left to Ray)
+            return
+        try:
+            found = canonicalize_bootstrap_address(address)
+        except Exception as exc:  # noqa: BLE001 - Ray raises ConnectionError, or worse, when none is found
+            raise ConfigError(f"--ray-address: auto finds no running Ray cluster ({' '.join(str(exc).split())[:150]}; "
+                              "expected one started with `ray start --head`, or an address)") from None
+        if not found:
+            return
+        address = found
     hostport = address.removeprefix("ray://")
     host, sep, port = hostport.rpartition(":")
     if not sep or not host or not port.isdigit():
