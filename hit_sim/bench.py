@@ -3,6 +3,11 @@ built on (:mod:`hit_sim.study.bench`: what it measures and the targets)."""
 
 from __future__ import annotations
 
+if __name__ == "__main__":  # a stop signal while this command loads waits for interrupt.command
+    from hit_sim.interrupt import hold_while_loading
+
+    hold_while_loading()
+
 import json
 import os
 import sys

@@ -3,6 +3,11 @@ sweep's results (:mod:`hit_sim.study.findings`)."""
 
 from __future__ import annotations
 
+if __name__ == "__main__":  # a stop signal while this command loads waits for interrupt.command
+    from hit_sim.interrupt import hold_while_loading
+
+    hold_while_loading()
+
 import sys
 from collections.abc import Sequence
 from pathlib import Path

@@ -20,8 +20,8 @@ from typing import Any
 
 from hit_sim.errors import Interrupted
 
-__all__ = ["STOP_SIGNALS", "command", "exit_status", "held_signals", "quiet_signals", "signal_name",
-           "stop_on_signals"]
+__all__ = ["STOP_SIGNALS", "command", "exit_status", "held_signals", "hold_while_loading", "quiet_signals",
+           "signal_name", "stop_on_signals"]
 
 STOP_SIGNALS: tuple[int, ...] = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
@@ -97,6 +97,21 @@ def exit_status(exc: KeyboardInterrupt) -> int:
     return 128 + int(getattr(exc, "signum", signal.SIGINT))
 
 
+_LOADING: list[int] = []  # stop signals that arrived while a command's modules loaded
+
+
+def _hold_early(signum: int, frame: FrameType | None) -> None:
+    _LOADING.append(signum)
+
+
+def hold_while_loading() -> None:
+    """For a command's ``__main__`` module, before its own imports: a stop signal that arrives while
+    the modules load (numpy, MuJoCo: up to a fifth of a second) is held, and :func:`command` acts on
+    it as soon as it runs, in one line, instead of a traceback from inside an import."""
+    for s in STOP_SIGNALS:
+        signal.signal(s, _hold_early)
+
+
 def command(main: Callable[[], int]) -> int:
     """Run a command line's ``main`` with the stop signals raising from its first line: a signal in
     its imports, parsing or set-up (before ``main``'s own handling of it, or after) is one line,
@@ -106,6 +121,8 @@ def command(main: Callable[[], int]) -> int:
 
     try:
         with stop_on_signals():
+            if _LOADING:  # it came while the command loaded
+                raise Interrupted(_LOADING[0])
             return main()
     except KeyboardInterrupt as exc:
         quiet_signals()

@@ -13,6 +13,11 @@ import time).
 
 from __future__ import annotations
 
+if __name__ == "__main__":  # a stop signal while this command loads waits for interrupt.command
+    from hit_sim.interrupt import hold_while_loading
+
+    hold_while_loading()
+
 import gc
 import importlib
 import os

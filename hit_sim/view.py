@@ -20,6 +20,11 @@ and says so.
 
 from __future__ import annotations
 
+if __name__ == "__main__":  # a stop signal while this command loads waits for interrupt.command
+    from hit_sim.interrupt import hold_while_loading
+
+    hold_while_loading()
+
 import argparse
 import os
 import sys

@@ -338,6 +338,16 @@ def test_a_signal_while_a_command_starts_is_one_line(tmp_path: Path, sig: int) -
     assert proc.returncode == 128 + sig, proc.stderr
     assert proc.stderr.splitlines() == [f"hit_sim: interrupted by {signal.Signals(sig).name}"]
     assert list(tmp_path.iterdir()) == []
+    # And for real, while `python -m hit_sim.sweep` loads its modules and expands its trials.
+    for delay in (0.3, 0.6, 1.0):  # (Python's own start, about 0.1 s, is before any of hit_sim runs)
+        live = subprocess.Popen([sys.executable, "-m", "hit_sim.sweep", "ablation", "--out", str(tmp_path / "o")],
+                                cwd=tmp_path, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        time.sleep(delay)
+        live.send_signal(sig)
+        _, stderr = live.communicate(timeout=60)
+        assert live.returncode == 128 + sig, stderr
+        lines = stderr.splitlines()
+        assert len(lines) == 1 and lines[0].startswith(f"hit_sim: interrupted by {signal.Signals(sig).name}"), stderr
 
 
 def test_default_out_dir_is_fresh(tmp_path: Path) -> None:
