@@ -55,7 +55,9 @@ CONTEXTS: dict[str, tuple[str, float]] = {
         "insertion.insertion_force", "insertion.capture_tolerance", "insertion.yaw_tolerance_deg",
         "insertion.seat_height_tolerance", "insertion.jam_offset", "insertion.knock_distance")},
     # The speed law's own keys act only where it is in charge (S_p's terms change every system's trace).
-    **{k: ("coexistence_ssm", 20.0) for k in ("ssm.max_tcp_speed", "ssm.crawl_speed", "ssm.resume_speed")},
+    **{k: ("coexistence_ssm", 20.0) for k in ("ssm.max_tcp_speed", "ssm.crawl_speed")},
+    # (the first stops that the hysteresis releases come after 20 s since the 500 Hz check's shorter T_r)
+    "ssm.resume_speed": ("hit_ssm", 30.0),
 }
 EXEMPT = ("(output only", "(rarely matters")
 
