@@ -190,3 +190,46 @@ def test_misuse_of_the_faces_is_a_clear_error() -> None:
     env.close()
     with pytest.raises(ConfigError, match=r"^seed must be a whole number >= 0 \(got -1;"):
         HitDmEnv(seed=-1)
+
+
+def test_reset_options_vary_one_episode_and_are_validated() -> None:
+    """``reset(options=...)`` sets this episode's subject, system and task order (it was silently
+    ignored); the next reset without options is the environment's scenario again; an unknown
+    option or a bad value is a one-line error."""
+    env = HitEnv(overrides={"time_limit": 1.0})
+    env.reset(seed=3, options={"subject": "s3", "system": "coexistence", "task_sequence": [4, 3, 2, 1]})
+    sc = env.cell.scenario
+    assert (sc.human.subject, sc.system, sc.human.task_sequence, sc.seed) == ("s3", "coexistence", (4, 3, 2, 1), 3)
+    assert env.cell.world.task_sequence == (4, 3, 2, 1)
+    env.reset(seed=3)
+    sc = env.cell.scenario
+    assert (sc.human.subject, sc.system, sc.human.task_sequence) == ("s1", "hit", None)
+    with pytest.raises(ConfigError, match=r"^reset options: unknown option 'subjekt' \(got \['subjekt'\]; "
+                                          r"expected some of subject, system, task_sequence\)$"):
+        env.reset(options={"subjekt": "s3"})
+    with pytest.raises(ConfigError, match=r"^reset options: human.task_sequence: not a permutation"):
+        env.reset(options={"task_sequence": [1, 1, 2, 3]})
+
+
+def test_the_flat_face_is_a_box_a_learner_can_take() -> None:
+    """``hit_sim/AssemblyFlat-v0``: a Box(-1, 1, (4,)) action (TCP velocity as a share of the
+    coexistence speed, and a push trigger) passes Gymnasium's checker; an action moves the TCP at
+    that share, and one out of the box is refused or clipped."""
+    from gymnasium.utils.env_checker import check_env
+
+    from hit_sim.env import FLAT_ENV_ID
+
+    env = gymnasium.make(FLAT_ENV_ID, overrides=["time_limit=2"]).unwrapped
+    assert env.action_space.shape == (4,) and float(env.action_space.low.min()) == -1.0
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*infinity.*")
+        warnings.filterwarnings("ignore", message=".*spec.*")
+        check_env(env, skip_render_check=True)
+    obs, _ = env.reset(seed=0)
+    speed = env.cell.world.coexistence_share  # [m/s] (the UR5e's 1 m/s times the share)
+    for _ in range(30):  # a second up at the full share
+        obs, *_ = env.step(np.array([0.0, 0.0, 1.0, -1.0]))
+    tcp_speed = float(env.cell.trace()["tcp_speed"][-5:].mean())
+    assert 0.8 * speed < tcp_speed <= 1.05 * speed
+    with pytest.raises(ValueError, match=r"^action must be 4 finite numbers"):
+        env.step(np.array([0.0, np.nan, 0.0, 0.0]))

@@ -22,6 +22,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from hit_sim import constants as C
 from hit_sim.config import Scenario
 from hit_sim.env.cell import CellEnv
 from hit_sim.env.interface import (
@@ -59,6 +60,27 @@ def load(scenario: str | Path | Scenario | None, overrides: Any = ()) -> Scenari
     return load_scenario(scenario, overrides)
 
 
+# What reset(options=...) may vary per episode, and the scenario key each sets.
+RESET_OPTIONS = {"subject": "human.subject", "system": "system", "task_sequence": "human.task_sequence"}
+
+
+def episode_scenario(scenario: Scenario, options: dict[str, Any] | None) -> Scenario:
+    """``scenario`` with a reset's ``options`` applied (:data:`RESET_OPTIONS`), validated.
+
+    Raises:
+        ConfigError: an unknown option, or a value its scenario key refuses (one line).
+    """
+    if not options:
+        return scenario
+    from hit_sim.scenario import apply_overrides
+
+    unknown = sorted(str(k) for k in options if k not in RESET_OPTIONS)
+    if unknown:
+        raise ConfigError(f"reset options: unknown option {unknown[0]!r} (got {sorted(map(str, options))}; "
+                          f"expected some of {', '.join(RESET_OPTIONS)})")
+    return apply_overrides(scenario, {RESET_OPTIONS[k]: v for k, v in options.items()}, source="reset options")
+
+
 class HitEnv(gym.Env):
     """Gymnasium face of the work cell.
 
@@ -86,10 +108,14 @@ class HitEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
               ) -> tuple[dict[str, Any], dict[str, Any]]:
         """A new episode: the trial of the scenario with ``seed`` (the scenario's own on the first
-        reset without one, then seeds drawn from the environment's generator)."""
+        reset without one, then seeds drawn from the environment's generator).
+
+        ``options`` varies this episode alone (:data:`RESET_OPTIONS`: ``subject``, ``system``,
+        ``task_sequence``), validated as the scenario's keys are; an unknown option is an error."""
         super().reset(seed=seed)
         if seed is None:
             seed = self.scenario.seed if self._episodes == 0 else int(self.np_random.integers(0, 2**63 - 1))
+        self.cell.scenario = episode_scenario(self.scenario, options)
         self._episodes += 1
         obs = self.cell.reset(seed=seed)
         self.reward = RewardTracker(self.cell, self.scenario.reward)
@@ -144,3 +170,31 @@ class DictPolicy:
 
 
 __all__ = ["DictPolicy", "HitEnv", "load"]
+
+
+class HitFlatEnv(HitEnv):
+    """``hit_sim/AssemblyFlat-v0``: the same episode with a flat action for learners.
+
+    The action is ``Box(-1, 1, (4,))``: the TCP's velocity as a share of the coexistence speed
+    limit in each axis (the scenario's fixed-speed share of ``control.nominal_tcp_speed``, the
+    only speed the fixed-speed systems move at) and a push trigger (a push runs while the fourth
+    component is above 0). The module is always coexistence: the person's guidance, the mode switch
+    and the targets of the Dict face are left out (chosen: the smallest action that can assemble the
+    parts; the Dict face keeps the rest). The observation, reward and ``info`` are the Dict face's.
+    """
+
+    def __init__(self, scenario: str | Path | Scenario | None = None, *, overrides: Any = (),
+                 render_mode: str | None = None) -> None:
+        super().__init__(scenario, overrides=overrides, render_mode=render_mode)
+        self.action_space = spaces.Box(low=-1.0, high=1.0, shape=(4,), dtype=np.float64)
+
+    def step(self, action: Any) -> tuple[dict[str, Any], float, bool, bool, dict[str, Any]]:
+        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        if a.shape != (4,) or not np.all(np.isfinite(a)):
+            raise ValueError(f"action must be 4 finite numbers in [-1, 1] (got {np.asarray(action).tolist()!r})")
+        a = np.clip(a, -1.0, 1.0)
+        speed = self.cell.world.coexistence_share * C.UR5E_MAX_TCP_SPEED
+        native = {"use_target": 0, "target": np.zeros(3), "velocity": a[:3] * speed, "speed": np.zeros(1),
+                  "push": int(a[3] > 0.0), "push_floor_z": np.zeros(1), "mode": 0, "busy": 0, "guided": 0,
+                  "guided_descent": np.zeros(1)}
+        return super().step(native)
