@@ -36,12 +36,22 @@ def result_versions() -> dict[str, str | None]:
 
 
 def machine() -> str:
-    """The processor and operating system, as one line (the CPU's model name where Linux gives it)."""
+    """The processor and operating system, as one line: the CPU's model name, and its family and model
+    numbers, where Linux gives them (one model name can cover processor generations whose vector
+    units round differently: an "AMD EPYC" of family 25 and one of family 26 differ in the last bits)."""
     cpu = platform.processor() or platform.machine()
     cpuinfo = Path("/proc/cpuinfo")
     if cpuinfo.is_file():
+        fields: dict[str, str] = {}
         for line in cpuinfo.read_text(encoding="utf-8", errors="replace").splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
+            key, _, value = line.partition(":")
+            key = key.strip()
+            if key in ("model name", "cpu family", "model") and key not in fields:
+                fields[key] = value.strip()
+            if not line.strip() and fields:  # the first processor's block is enough
                 break
+        if "model name" in fields:
+            cpu = fields["model name"]
+            if "cpu family" in fields and "model" in fields:
+                cpu += f" (family {fields['cpu family']}, model {fields['model']})"
     return f"{cpu}, {platform.machine()}, {platform.system()}"

@@ -65,7 +65,10 @@ def check_preload() -> None:
     """
     for name in PRELOAD:
         try:
-            importlib.import_module(name)
+            # A stop signal waits for the import (one cut inside a compiled module's initialisation
+            # comes out as its ImportError) and then acts, as an interruption.
+            with held_signals():
+                importlib.import_module(name)
         except Exception as exc:  # noqa: BLE001 - whatever the import raised, the trials cannot run
             detail = " ".join(str(exc).split())[:200] or type(exc).__name__
             raise ConfigError(f"the trial processes cannot import {name} ({type(exc).__name__}: {detail}; "
