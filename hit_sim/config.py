@@ -193,15 +193,23 @@ class OutputConfig:
 class RewardConfig:
     """The reward of the Gymnasium and dm_env environments (``hit_sim.env``), per 30 Hz tick.
 
-    r = assembled * (pairs latched this tick) - human_force * (the human's impulse on the robot
-    this tick [N s]) - human_energy * (the human's work on the robot this tick [J])
+    r = assembled * (pairs latched this tick) - time * (the tick's length [s], while a pair is left)
+    - failure * (pairs left, once, when the person gives up) - human_force * (the human's impulse
+    on the robot this tick [N s]) - human_energy * (the human's work on the robot this tick [J])
     - unintended_contact * (robot-human contacts begun while the human coexists)
-    - separation * max(0, separation_margin - separation [m]) while the human coexists.
-    The weights are chosen. Only the environments read them: a trial's metrics and trace
-    (``run``, ``sweep``) do not depend on them.
+    - separation * max(0, separation_margin - separation [m]) while the human coexists;
+    ``variant`` dense adds the potential-based progress term ``reach * (d_before - d_after)``, d the
+    TCP's distance [m] to the nearest part the person has aligned and the robot has not yet pushed
+    home (0 while none waits). The weights are chosen. Only the environments read them: a trial's
+    metrics and trace (``run``, ``sweep``) do not depend on them.
     """
 
     assembled: float = _f(1.0, "reward per pair latched home (chosen)", 0.0, 1e6)
+    time: float = _f(0.01, "cost per second while a pair is left to assemble (chosen: a pair latched is worth "
+                           "100 s of the cell's time, four times what the paper's slowest system takes a pair; "
+                           "waiting is never free)", 0.0, 1e6)
+    failure: float = _f(1.0, "cost per pair left when the person gives up (chosen: a pair left costs what a pair "
+                             "latched earns)", 0.0, 1e6)
     human_force: float = _f(0.01, "cost per N s of the human's force on the robot (chosen)", 0.0, 1e6)
     human_energy: float = _f(0.01, "cost per J the human spends on the robot (chosen)", 0.0, 1e6)
     unintended_contact: float = _f(1.0, "cost per robot-human contact begun while the human coexists (chosen)",
@@ -209,6 +217,29 @@ class RewardConfig:
     separation: float = _f(1.0, "cost per m the separation falls short of separation_margin, each tick (chosen)",
                            0.0, 1e6)
     separation_margin: float = _f(0.1, "separation below which the separation cost applies [m] (chosen)", 0.0, 2.0)
+    variant: str = _f("sparse", "sparse: the terms above; dense: with the potential-based progress term toward "
+                                "the aligned part (Ng, Harada and Russell 1999: it leaves the best policy as it is)",
+                      choices=("sparse", "dense"))
+    reach: float = _f(1.0, "dense: reward per m the TCP comes nearer the aligned part waiting for it (chosen: the "
+                           "approach to a part, about 0.3 m, earns a third of its latch)", 0.0, 1e6)
+
+
+@dataclass(frozen=True)
+class CostConfig:
+    """The safety cost of the Gymnasium and dm_env environments, ``info["cost"]`` each 30 Hz tick
+    (Safety-Gymnasium's convention: a cost beside the reward, for constrained learners).
+
+    cost = contact * [a robot-person contact over its ISO/TS 15066 region limit this tick]
+    + separation * [the separation below S_p while the robot moves toward the person]
+    + part_force * [a robot-part force over ``safety.tool_force_limit`` this tick], each [.] 0 or 1.
+    The weights are chosen; only the environments read them.
+    """
+
+    contact: float = _f(1.0, "cost of a tick with a robot-person contact over its ISO/TS 15066 limit (chosen)",
+                        0.0, 1e6)
+    separation: float = _f(1.0, "cost of a tick with the separation below S_p while the robot moves toward the "
+                                "person (chosen)", 0.0, 1e6)
+    part_force: float = _f(1.0, "cost of a tick with a robot-part force over the tool force limit (chosen)", 0.0, 1e6)
 
 
 @dataclass(frozen=True)
@@ -276,5 +307,6 @@ class Scenario:
     insertion: InsertionConfig = field(default_factory=InsertionConfig)
     output: OutputConfig = field(default_factory=OutputConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)
+    cost: CostConfig = field(default_factory=CostConfig)
     ssm: SSMConfig = field(default_factory=SSMConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)

@@ -170,6 +170,10 @@ output:
 reward:
   # reward per pair latched home (chosen) [float; 0.0 <= value <= 1000000.0]
   assembled: 1.0
+  # cost per second while a pair is left to assemble (chosen: a pair latched is worth 100 s of the cell's time, four times what the paper's slowest system takes a pair; waiting is never free) [float; 0.0 <= value <= 1000000.0]
+  time: 0.01
+  # cost per pair left when the person gives up (chosen: a pair left costs what a pair latched earns) [float; 0.0 <= value <= 1000000.0]
+  failure: 1.0
   # cost per N s of the human's force on the robot (chosen) [float; 0.0 <= value <= 1000000.0]
   human_force: 0.01
   # cost per J the human spends on the robot (chosen) [float; 0.0 <= value <= 1000000.0]
@@ -180,6 +184,18 @@ reward:
   separation: 1.0
   # separation below which the separation cost applies [m] (chosen) [float; 0.0 <= value <= 2.0]
   separation_margin: 0.1
+  # sparse: the terms above; dense: with the potential-based progress term toward the aligned part (Ng, Harada and Russell 1999: it leaves the best policy as it is) [string; one of sparse, dense]
+  variant: sparse
+  # dense: reward per m the TCP comes nearer the aligned part waiting for it (chosen: the approach to a part, about 0.3 m, earns a third of its latch) [float; 0.0 <= value <= 1000000.0]
+  reach: 1.0
+# The safety cost of the Gymnasium and dm_env environments, ``info["cost"]`` each 30 Hz tick
+cost:
+  # cost of a tick with a robot-person contact over its ISO/TS 15066 limit (chosen) [float; 0.0 <= value <= 1000000.0]
+  contact: 1.0
+  # cost of a tick with the separation below S_p while the robot moves toward the person (chosen) [float; 0.0 <= value <= 1000000.0]
+  separation: 1.0
+  # cost of a tick with a robot-part force over the tool force limit (chosen) [float; 0.0 <= value <= 1000000.0]
+  part_force: 1.0
 # Speed and separation monitoring (ISO/TS 15066:2016 §5.5.4; :mod:`hit_sim.safety.ssm`, docs/ssm.md).
 ssm:
   # the speed law sets the automated motion's speed for any system (the systems coexistence_ssm and hit_ssm monitor regardless) [true/false]

@@ -98,7 +98,8 @@ def test_the_system_as_a_policy_on_the_gym_face_is_run_trial(system: str) -> Non
         if term or trunc:
             break
     ref = run_trial(sc)
-    mine = {k: v for k, v in info["metrics"].items()}
+    assert policy.clipped == 0  # (no command faster than 1 m/s in this trial: nothing was scaled)
+    mine = {k: v for k, v in info["metrics"].items() if not k.startswith("cost")}
     assert mine == ref.metrics
     assert _same(env.cell.trace(), ref.trace)
 
@@ -107,8 +108,9 @@ def test_the_system_as_a_policy_on_the_gym_face_is_run_trial(system: str) -> Non
 def test_reward_terms_add_up_to_the_metrics() -> None:
     sc = load_scenario("scenarios/cooperation.yaml", ["time_limit=40", "seed=0"])
     totals = {}
-    for term in ("assembled", "human_force", "human_energy"):
-        weights = {k: 0.0 for k in ("assembled", "human_force", "human_energy", "unintended_contact", "separation")}
+    for term in ("assembled", "human_force", "human_energy", "time"):
+        weights = {k: 0.0 for k in ("assembled", "time", "failure", "human_force", "human_energy",
+                                    "unintended_contact", "separation")}
         weights[term] = 1.0
         env = HitEnv(sc, overrides={f"reward.{k}": v for k, v in weights.items()})
         obs, _ = env.reset()
@@ -124,6 +126,8 @@ def test_reward_terms_add_up_to_the_metrics() -> None:
     assert totals["assembled"] == 4 - metrics["failures"] > 0
     assert -totals["human_force"] == pytest.approx(metrics["human_force"] * metrics["sim_time"], rel=1e-9)
     assert -totals["human_energy"] == pytest.approx(metrics["human_energy"], rel=1e-9)
+    # The time is charged while a pair is left: to the episode's end, which is the last latch where it completed.
+    assert -totals["time"] == pytest.approx(metrics["sim_time"], abs=1e-9)
 
 
 def test_render_shows_both_views() -> None:

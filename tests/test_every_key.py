@@ -5,7 +5,7 @@ context where it acts (the system and trial length it needs), and the trial's
 fingerprint (metrics and every trace array, ``tests/data/key_probe.py``) must
 differ from the same context's baseline. Keys whose doc says "(output only" or
 "(rarely matters" are exempt, and the test checks which say so; so is the
-``reward`` section, which only the environments read (its docstring says so).
+``reward`` and ``cost`` sections, which only the environments read (their docstrings say so).
 """
 
 from __future__ import annotations
@@ -60,11 +60,12 @@ CONTEXTS: dict[str, tuple[str, float]] = {
     "ssm.resume_speed": ("hit_ssm", 30.0),
 }
 EXEMPT = ("(output only", "(rarely matters")
+ENV_ONLY = ("reward.", "cost.")  # the sections only the environments read
 
 
 def _exempt(key: str, f: dataclasses.Field[Any]) -> bool:
-    """Output-only or rare keys say so in their doc; the reward section only feeds the environments."""
-    return any(e in f.metadata["doc"] for e in EXEMPT) or key.startswith("reward.")
+    """Output-only or rare keys say so in their doc; the reward and cost sections only feed the environments."""
+    return any(e in f.metadata["doc"] for e in EXEMPT) or key.startswith(ENV_ONLY)
 
 
 def _scalar_keys(cls: type = config.Scenario, prefix: str = "") -> list[tuple[str, Any, dataclasses.Field[Any]]]:
@@ -98,7 +99,8 @@ def test_the_key_list_is_complete() -> None:
     assert len(keys) > 50 and {"perception.rate_hz", "tracking.low.goal_half_size", "control.push_force"} <= keys
     assert set(VALUES) <= keys and set(CONTEXTS) <= keys
     assert "do not depend on them" in " ".join((config.RewardConfig.__doc__ or "").split())
-    exempt = {k for k, _, f in _scalar_keys() if _exempt(k, f) and not k.startswith("reward.")}
+    assert "only the environments read them" in " ".join((config.CostConfig.__doc__ or "").split())
+    exempt = {k for k, _, f in _scalar_keys() if _exempt(k, f) and not k.startswith(ENV_ONLY)}
     assert exempt == {"name", "output.figures", "output.video", "output.fps", "output.width", "output.height",
                       "perception.occlusion", "control.contact_switch", "safety.tool_force_limit"}
 

@@ -8,6 +8,11 @@ the built-in systems give) and ``hit_sim/AssemblyFlat-v0`` (a flat ``Box(-1, 1)`
 
     env = gymnasium.make("hit_sim/Assembly-v0", scenario="scenarios/hit.yaml")
 
+Both are registered with ``max_episode_steps`` 7200, the default scenario's 240 s at 30 Hz (a
+scenario's own ``time_limit`` truncates the episode too; pass ``max_episode_steps`` to ``make``
+for a longer one). ``gymnasium.make`` passes ``subjects``, ``split`` and ``action_repeat`` (and
+``residual`` for the flat face) on to the environment.
+
 The dm_env face (:class:`hit_sim.env.dm.HitDmEnv`) is imported on its own, since it loads
 dm_control.
 """
@@ -20,9 +25,13 @@ from hit_sim.env.gym_env import DictPolicy, HitEnv, HitFlatEnv
 ENV_ID = "hit_sim/Assembly-v0"
 FLAT_ENV_ID = "hit_sim/AssemblyFlat-v0"  # a Box(-1, 1, (4,)) action: TCP velocity and push (HitFlatEnv)
 
-if ENV_ID not in gymnasium.registry:
-    gymnasium.register(id=ENV_ID, entry_point="hit_sim.env.gym_env:HitEnv")
-if FLAT_ENV_ID not in gymnasium.registry:
-    gymnasium.register(id=FLAT_ENV_ID, entry_point="hit_sim.env.gym_env:HitFlatEnv")
+# The default scenario's ticks: 240 s at 30 Hz (hit_sim.config.Scenario.time_limit).
+MAX_EPISODE_STEPS = 7200
 
-__all__ = ["ENV_ID", "FLAT_ENV_ID", "CellEnv", "DictPolicy", "HitEnv", "HitFlatEnv", "Step", "Timer"]
+if ENV_ID not in gymnasium.registry:
+    gymnasium.register(id=ENV_ID, entry_point="hit_sim.env.gym_env:HitEnv", max_episode_steps=MAX_EPISODE_STEPS)
+if FLAT_ENV_ID not in gymnasium.registry:
+    gymnasium.register(id=FLAT_ENV_ID, entry_point="hit_sim.env.gym_env:HitFlatEnv",
+                       max_episode_steps=MAX_EPISODE_STEPS)
+
+__all__ = ["ENV_ID", "FLAT_ENV_ID", "MAX_EPISODE_STEPS", "CellEnv", "DictPolicy", "HitEnv", "HitFlatEnv", "Step", "Timer"]

@@ -167,6 +167,7 @@ class CellEnv:
         self.tick = 0
         self.termination = None
         self._busy = False
+        self.separation_violated = False
         self._last_mode: int | None = None
         self._switch_tick = -10**9
         self._qdot_hist: list[np.ndarray] = []
@@ -354,7 +355,8 @@ class CellEnv:
         if coexisting:  # (the monitor's ground-truth query of this tick's state)
             acc.add_separation(self._true_separation)
         acc.add_contact_state(human_robot_contact(m, d, w.index), coexisting)
-        acc.add_ssm(self._true_violation and coexisting, self._ssm_state.tcp_speed, self.dt_tick,
+        self.separation_violated = bool(self._true_violation and coexisting)  # (the environments' cost)
+        acc.add_ssm(self.separation_violated, self._ssm_state.tcp_speed, self.dt_tick,
                     automated=action.mode != C.COOPERATION_MODE and w.system_cls.has_coexistence)
         self.timer.lap("logging")
 

@@ -9,6 +9,11 @@ names the state for users and dm_control tools (``physics.named.data.site_xpos["
 
 A time limit ends the episode with a LAST step whose discount is 1 (the episode
 could have gone on); completion, giving up and divergence end it with discount 0.
+
+The tick's safety cost (:class:`hit_sim.config.CostConfig`) is :attr:`HitDmEnv.cost` after each
+step (dm_env's time step has no field for it), the episode's in :meth:`HitDmEnv.metrics`.
+:attr:`HitDmEnv.physics` is there before the first reset (it builds the first episode, which
+that reset then starts), so ``dm_control.viewer.launch(environment_loader=...)`` can show it.
 """
 
 from __future__ import annotations
@@ -32,7 +37,7 @@ from hit_sim.env.interface import (
     action_from_dict,
     observation_to_dict,
 )
-from hit_sim.env.reward import RewardTracker
+from hit_sim.env.reward import CostTracker, RewardTracker
 from hit_sim.errors import ConfigError
 
 
@@ -64,24 +69,43 @@ class HitDmEnv(dm_env.Environment):
             raise ConfigError(f"seed must be a whole number >= 0 (got {self._seed}; expected a trial seed)")
         self._episode = 0
         self._need_reset = True
-        self.physics: Physics | None = None
+        self._physics: Physics | None = None
+        self._pending: dm_env.TimeStep | None = None  # a first episode built for ``physics``, not yet started
+        self.cost = 0.0  # the last tick's safety cost
         self._action_spec = {f.name: _spec(f) for f in ACTION_FIELDS}
         self._observation_spec = {f.name: _spec(f) for f in OBSERVATION_FIELDS}
 
+    @property
+    def physics(self) -> Physics:
+        """The episode's MuJoCo state as dm_control's ``Physics`` (the next episode's, before the first
+        reset)."""
+        if self._physics is None:
+            self._pending = self._new_episode()
+        return self._physics
+
     def reset(self) -> dm_env.TimeStep:
+        if self._pending is not None:  # built when physics was asked for before the first reset
+            first, self._pending = self._pending, None
+            return first
+        return self._new_episode()
+
+    def _new_episode(self) -> dm_env.TimeStep:
         obs = self.cell.reset(seed=self._seed + self._episode)
         self._episode += 1
         w = self.cell.world
-        self.physics = Physics(mj_wrapper.MjData(w.data))  # the episode's own MjModel and MjData, wrapped
+        self._physics = Physics(mj_wrapper.MjData(w.data))  # the episode's own MjModel and MjData, wrapped
         self.reward = RewardTracker(self.cell, self.scenario.reward)
+        self.costs = CostTracker(self.cell, self.scenario.cost, self.scenario.safety.tool_force_limit)
+        self.cost = 0.0
         self._need_reset = False
         return dm_env.restart(self._observation(obs))
 
     def step(self, action: Any) -> dm_env.TimeStep:
-        if self._need_reset:
+        if self._need_reset or self._pending is not None:
             return self.reset()
         result = self.cell.step(action_from_dict(action))
         reward = self.reward.step()
+        self.cost, _ = self.costs.step()
         obs = self._observation(result.observation)
         if result.terminated:
             self._need_reset = True
@@ -103,8 +127,6 @@ class HitDmEnv(dm_env.Environment):
 
     def render(self, camera: str = "top") -> np.ndarray:
         """One view of the current state, (output.height, output.width, 3) uint8, through dm_control."""
-        if self.physics is None:
-            raise RuntimeError("render() needs reset() first")
         out = self.scenario.output
         return self.physics.render(height=out.height, width=out.width, camera_id=camera)
 
@@ -114,8 +136,8 @@ class HitDmEnv(dm_env.Environment):
         return self.cell.termination
 
     def metrics(self) -> dict[str, Any]:
-        """The episode's ``metrics.json`` record so far."""
-        return self.cell.metrics()
+        """The episode's ``metrics.json`` record so far, with its safety cost (``cost``, ``cost_contact``, ...)."""
+        return {**self.cell.metrics(), **self.costs.episode()}
 
 
 __all__ = ["HitDmEnv"]
