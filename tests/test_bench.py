@@ -64,3 +64,16 @@ def test_fidelity_figures_report_each_fix_and_saturation() -> None:
     assert all(np.isfinite(v) for v in cost.values())
     assert fi["total_cost"] == sum(cost.values())
     assert isinstance(fi["saturated_steps"]["coexistence"], int) and fi["saturated_steps"]["coexistence"] >= 0
+
+
+def test_env_figures_cover_both_faces_in_one_process_and_two_async_workers() -> None:
+    """Both faces' steps/s under a random policy and the HIT system (the flat face as a zero
+    residual), and under 2 async workers, come from one run with the flat-over-Dict ratio."""
+    from hit_sim.study.bench import bench_env
+
+    r = bench_env(repeats=1, time_limit=1.0, vector_steps=20)
+    for key in ("random_policy_steps_per_s", "hit_policy_steps_per_s", "flat_random_policy_steps_per_s",
+                "flat_hit_residual_steps_per_s", "run_trial_ticks_per_s"):
+        assert r[key]["median"] > 0.0, key
+    assert r["dict_random_async2_steps_per_s"] > 0.0 and r["flat_random_async2_steps_per_s"] > 0.0
+    assert r["flat_over_dict_hit"] == r["flat_hit_residual_steps_per_s"]["median"] / r["hit_policy_steps_per_s"]["median"]

@@ -235,3 +235,45 @@ def test_a_zero_residual_on_the_hit_system_is_the_hit_system() -> None:
     assert not np.array_equal(nudged.cell.trace()["tcp"], ref.trace["tcp"][:150])
     with pytest.raises(ConfigError, match=r"^residual must be None or 'hit' \(got 'coop'\)$"):
         HitFlatEnv(residual="coop")
+
+
+def test_episodes_export_as_a_minari_dataset_that_loads_back(tmp_path, monkeypatch) -> None:  # noqa: ANN001
+    """HIT's and cooperation's episodes as Minari datasets: observations (one more than actions),
+    actions inside the action space, rewards, and the intentions and the cost in the step infos;
+    loaded back through Minari, with the environment they came from."""
+    import minari
+
+    from hit_sim.env.dataset import export_minari
+
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path))
+    for system in ("hit", "cooperation"):
+        export_minari(f"hit_sim/{system}-test-v0", system, seeds=[0, 1], subjects=["s2"], overrides=["time_limit=2"])
+        ds = minari.load_dataset(f"hit_sim/{system}-test-v0")
+        assert ds.total_episodes == 2 and ds.total_steps == 2 * 60
+        env = ds.recover_environment()
+        ep = next(ds.iterate_episodes())
+        assert ep.observations["tcp_pos"].shape == (61, 3) and ep.actions["velocity"].shape == (60, 3)
+        assert ep.rewards.shape == (60,) and bool(ep.truncations[-1]) and not ep.terminations.any()
+        assert set(ep.infos) == {"gt_low", "gt_high", "cost"} and ep.infos["gt_low"].shape == (61,)
+        assert ep.infos["gt_low"][0] == 4  # the person starts at rest (the preparation area)
+        first = {k: v[0] for k, v in ep.actions.items()}
+        assert env.action_space.contains({k: np.asarray(v, dtype=env.action_space[k].dtype).reshape(
+            env.action_space[k].shape) for k, v in first.items()})
+        # The same episode replayed from its seed gives the stored observations.
+        obs, _ = env.reset(seed=0, options={"subject": "s2"})
+        assert np.array_equal(obs["tcp_pos"], ep.observations["tcp_pos"][0])
+
+
+def test_ppo_trains_on_the_flat_face_from_the_example(tmp_path) -> None:  # noqa: ANN001
+    """The example's stable-baselines3 PPO trains a few hundred steps on the flat face without error,
+    saves its model and scores it on the test people."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    example = Path(__file__).resolve().parents[1] / "examples" / "train_ppo.py"
+    proc = subprocess.run([sys.executable, str(example), "--steps", "512", "--n-steps", "128", "--time-limit", "5",
+                           "--eval-episodes", "1", "--out", str(tmp_path)], capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.startswith("test people, 1 episodes: return ") and (tmp_path / "model.zip").is_file()

@@ -53,6 +53,36 @@ APPROACH_LAG = 1.5  # [ticks]
 _NO_LOWER = -1e30
 
 
+LIMIT_CACHE = 64  # speeds whose limits an ArmController keeps (chosen: the fixed-speed systems use two or three)
+
+
+@dataclass(frozen=True)
+class ConfigRows:
+    """mink's ``ConfigurationLimit`` rows of a model (hinges and slides): the part of
+    :class:`ArmLimits` that no speed changes, built once (a ``mink.Configuration`` costs about
+    0.6 ms; a policy that sets a new speed every tick paid it every tick)."""
+
+    dt: float
+    G: np.ndarray
+    h: np.ndarray
+    qadr: np.ndarray  # the limited joints' qpos addresses
+    gain: float
+    upper: np.ndarray
+    lower: np.ndarray
+
+    @classmethod
+    def of(cls, model: mujoco.MjModel, dt: float) -> ConfigRows:
+        limited = [j for j in range(model.njnt) if model.jnt_limited[j]]
+        scalar = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+        if any(int(model.jnt_type[j]) not in scalar for j in limited):
+            raise ConfigError("ArmLimits handles hinge and slide joints only")
+        lim = mink.ConfigurationLimit(model)
+        cfg = lim.compute_qp_inequalities(mink.Configuration(model), dt)
+        idx = lim.indices  # dof addresses; one qpos each for hinges and slides
+        qadr = np.array([model.jnt_qposadr[model.dof_jntid[i]] for i in idx])
+        return cls(dt, cfg.G, cfg.h, qadr, lim.gain, lim.upper[qadr], lim.lower[qadr])
+
+
 class ArmLimits(mink.Limit):
     """mink's ``ConfigurationLimit`` and ``VelocityLimit``, stacked as ``[config; velocity]``,
     for a model whose limited joints are hinges and slides (the UR5e and the Hand-E's fingers).
@@ -63,23 +93,17 @@ class ArmLimits(mink.Limit):
     hinge or a slide). The constraint is the one mink's two limits give, to the bit (tested).
     """
 
-    def __init__(self, model: mujoco.MjModel, velocities: dict[str, float], dt: float) -> None:
-        limited = [j for j in range(model.njnt) if model.jnt_limited[j]]
-        scalar = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
-        if any(int(model.jnt_type[j]) not in scalar for j in limited):
-            raise ConfigError("ArmLimits handles hinge and slide joints only")
-        lim = mink.ConfigurationLimit(model)
+    def __init__(self, model: mujoco.MjModel, velocities: dict[str, float], dt: float,
+                 config_rows: ConfigRows | None = None) -> None:
+        rows = config_rows if config_rows is not None else ConfigRows.of(model, dt)
+        if rows.dt != dt:
+            raise ValueError(f"the configuration rows were built for dt = {rows.dt} s, got {dt}")
         self._dt = dt
-        cfg = lim.compute_qp_inequalities(mink.Configuration(model), dt)
         vel = mink.VelocityLimit(model, velocities).compute_qp_inequalities(None, dt)
-        self._G = np.vstack([cfg.G, vel.G])
-        self._h = np.hstack([cfg.h, vel.h])
-        idx = lim.indices  # dof addresses; one qpos each for hinges and slides
-        self._qadr = np.array([model.jnt_qposadr[model.dof_jntid[i]] for i in idx])
-        self._gain = lim.gain
-        self._upper = lim.upper[self._qadr]
-        self._lower = lim.lower[self._qadr]
-        self._n = len(idx)
+        self._G = np.vstack([rows.G, vel.G])
+        self._h = np.hstack([rows.h, vel.h])
+        self._qadr, self._gain, self._upper, self._lower = rows.qadr, rows.gain, rows.upper, rows.lower
+        self._n = len(rows.qadr)
 
     def compute_qp_inequalities(self, configuration: mink.Configuration, dt: float) -> mink.Constraint:
         if dt != self._dt:
@@ -166,6 +190,7 @@ class ArmController:
         self._sense = np.zeros(0, dtype=c_int)  # DAQP's row kinds and lower bounds, sized to h
         self._blower = np.empty(0)
         self._limits_by_scale: dict[float, list[ArmLimits]] = {}
+        self._config_rows = ConfigRows.of(self.ik_model, dt)
         self.set_speed_scale(speed_scale)
 
     def set_speed_scale(self, speed_scale: float) -> None:
@@ -175,8 +200,10 @@ class ArmController:
         self.speed_scale = speed_scale
         vmax = C.UR5E_MAX_JOINT_SPEED * speed_scale
         if speed_scale not in self._limits_by_scale:  # built once per speed (modes switch often)
+            if len(self._limits_by_scale) >= LIMIT_CACHE:  # (the speed law sets a new speed every tick)
+                del self._limits_by_scale[next(iter(self._limits_by_scale))]
             self._limits_by_scale[speed_scale] = [
-                ArmLimits(self.ik_model, dict.fromkeys(C.ARM_JOINTS, vmax), self.dt)]
+                ArmLimits(self.ik_model, dict.fromkeys(C.ARM_JOINTS, vmax), self.dt, self._config_rows)]
         self.limits = self._limits_by_scale[speed_scale]
         self.max_tcp_speed = C.UR5E_MAX_TCP_SPEED * speed_scale
 

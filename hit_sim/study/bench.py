@@ -128,12 +128,19 @@ def bench_trials(repeats: int = 3, time_limit: float = 60.0,
     return out
 
 
-def bench_env(repeats: int = 3, time_limit: float = 30.0) -> dict[str, Any]:
-    """Environment steps (30 Hz ticks) per second of the Gymnasium face, under a random policy
-    (the action space's own seeded sampler) and under the HIT system through the mappings, and
-    of the native loop (``run_trial``) on the same HIT trials. Medians over ``repeats`` seeds."""
+def bench_env(repeats: int = 3, time_limit: float = 30.0, vector_steps: int = 600) -> dict[str, Any]:
+    """Environment steps (30 Hz ticks) per second of both Gymnasium faces, in one run: the Dict
+    face under a random policy (the action space's own seeded sampler) and under the HIT system
+    through the mappings; the flat face under a random policy and as a zero residual on the HIT
+    system (the same trial); the native loop (``run_trial``) on the same HIT trials; and each face's
+    random policy on ``gymnasium.make_vec(..., vectorization_mode="async")`` with 2 workers
+    (``vector_steps`` steps of the vector, counted as steps of its environments). Medians over
+    ``repeats`` seeds."""
+    import gymnasium
+
+    import hit_sim.env
     from hit_sim.config import Scenario
-    from hit_sim.env import HitEnv
+    from hit_sim.env import HitEnv, HitFlatEnv
     from hit_sim.trial import run_trial
 
     def episode(env: HitEnv, seed: int, policy: Callable[[Any], Any] | None) -> float:
@@ -146,16 +153,38 @@ def bench_env(repeats: int = 3, time_limit: float = 30.0) -> dict[str, Any]:
             if term or trunc:
                 return n / (time.perf_counter() - t0)
 
-    env = HitEnv(Scenario(system="hit", time_limit=time_limit))
-    env.action_space.seed(0)
-    random, hit, native = [], [], []
+    sc = Scenario(system="hit", time_limit=time_limit)
+    dict_env, flat_env, residual = HitEnv(sc), HitFlatEnv(sc), HitFlatEnv(sc, residual="hit")
+    dict_env.action_space.seed(0)
+    flat_env.action_space.seed(0)
+    zero = np.zeros(4)
+    out: dict[str, list[float]] = {k: [] for k in ("random_policy_steps_per_s", "hit_policy_steps_per_s",
+                                                   "flat_random_policy_steps_per_s", "flat_hit_residual_steps_per_s",
+                                                   "run_trial_ticks_per_s")}
     for seed in range(repeats):
-        random.append(episode(env, seed, lambda _obs: env.action_space.sample()))
-        hit.append(episode(env, seed, None))
+        out["random_policy_steps_per_s"].append(episode(dict_env, seed, lambda _obs: dict_env.action_space.sample()))
+        out["hit_policy_steps_per_s"].append(episode(dict_env, seed, None))
+        out["flat_random_policy_steps_per_s"].append(
+            episode(flat_env, seed, lambda _obs: flat_env.action_space.sample()))
+        out["flat_hit_residual_steps_per_s"].append(episode(residual, seed, lambda _obs: zero))
         r = run_trial(Scenario(system="hit", seed=seed, time_limit=time_limit))
-        native.append(r.metrics["ticks"] / r.timings["wall"])
-    return {"random_policy_steps_per_s": _stats(random), "hit_policy_steps_per_s": _stats(hit),
-            "run_trial_ticks_per_s": _stats(native)}
+        out["run_trial_ticks_per_s"].append(r.metrics["ticks"] / r.timings["wall"])
+    report: dict[str, Any] = {k: _stats(v) for k, v in out.items()}
+    for face, env_id in (("dict", hit_sim.env.ENV_ID), ("flat", hit_sim.env.FLAT_ENV_ID)):
+        vec = gymnasium.make_vec(env_id, num_envs=2, vectorization_mode="async",
+                                 overrides=[f"time_limit={time_limit}"])
+        try:
+            vec.action_space.seed(0)
+            vec.reset(seed=0)
+            t0 = time.perf_counter()
+            for _ in range(vector_steps):
+                vec.step(vec.action_space.sample())
+            report[f"{face}_random_async2_steps_per_s"] = 2 * vector_steps / (time.perf_counter() - t0)
+        finally:
+            vec.close()
+    report["flat_over_dict_hit"] = (report["flat_hit_residual_steps_per_s"]["median"]
+                                    / report["hit_policy_steps_per_s"]["median"])
+    return report
 
 
 def _step_cost(strip: Callable[[Any], None], n: int = 3000) -> float:
@@ -417,7 +446,8 @@ def run_all(quick: bool = False, progress: Callable[[str], None] | None = None) 
     say("ssm")
     report["ssm"] = bench_ssm(repeats=1 if quick else 3, time_limit=20.0 if quick else 60.0)
     say("environment")
-    report["env"] = bench_env(repeats=1 if quick else 3, time_limit=10.0 if quick else 30.0)
+    report["env"] = bench_env(repeats=1 if quick else 3, time_limit=10.0 if quick else 30.0,
+                              vector_steps=150 if quick else 600)
     say("fidelity")
     report["fidelity"] = bench_fidelity(time_limit=20.0 if quick else 60.0)
     say("trackers")
@@ -454,6 +484,10 @@ def _targets(report: dict[str, Any]) -> dict[str, Any]:
     if "ssm" in report:
         share = report["ssm"]["ssm_share"]["hit_ssm"]["median"]
         t["ssm_monitoring_le_15pct"] = {"value": share, "met": share <= 0.15}
+    env = report.get("env", {})
+    if "flat_over_dict_hit" in env:
+        t["flat_face_costs_no_more_than_dict"] = {"value": env["flat_over_dict_hit"],
+                                                  "met": env["flat_over_dict_hit"] >= 0.95}
     if "speedup" in report.get("sweep", {}):
         sp = report["sweep"]["speedup"]
         t["sweep_speedup_1_to_2"] = {"value": sp, "met": sp >= 1.8}
@@ -484,6 +518,12 @@ def format_report(r: dict[str, Any]) -> str:
     lines.append(f"environment: {ev['random_policy_steps_per_s']['median']:.0f} steps/s under a random policy, "
                  f"{ev['hit_policy_steps_per_s']['median']:.0f} under the HIT system (Gymnasium face); "
                  f"run_trial {ev['run_trial_ticks_per_s']['median']:.0f} ticks/s")
+    if "flat_random_policy_steps_per_s" in ev:
+        lines.append(f"flat face: {ev['flat_random_policy_steps_per_s']['median']:.0f} steps/s under a random policy, "
+                     f"{ev['flat_hit_residual_steps_per_s']['median']:.0f} as a zero residual on HIT "
+                     f"({ev['flat_over_dict_hit']:.2f}x the Dict face's HIT); 2 async workers, random: Dict "
+                     f"{ev['dict_random_async2_steps_per_s']:.0f}, flat {ev['flat_random_async2_steps_per_s']:.0f} "
+                     "steps/s")
     fi = r.get("fidelity")
     if fi:
         cost = ", ".join(f"{k} {100 * v:.1f}%" for k, v in fi["cost_share_of_hit_trial"].items())
