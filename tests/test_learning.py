@@ -256,9 +256,10 @@ def test_episodes_export_as_a_minari_dataset_that_loads_back(tmp_path, monkeypat
         assert ep.rewards.shape == (60,) and bool(ep.truncations[-1]) and not ep.terminations.any()
         assert set(ep.infos) == {"gt_low", "gt_high", "cost"} and ep.infos["gt_low"].shape == (61,)
         assert ep.infos["gt_low"][0] == 4  # the person starts at rest (the preparation area)
-        first = {k: v[0] for k, v in ep.actions.items()}
-        assert env.action_space.contains({k: np.asarray(v, dtype=env.action_space[k].dtype).reshape(
-            env.action_space[k].shape) for k, v in first.items()})
+        space = env.action_space
+        for t in range(60):  # every stored action lies in the action space
+            a = {k: np.asarray(v[t], dtype=space[k].dtype).reshape(space[k].shape) for k, v in ep.actions.items()}
+            assert space.contains(a), (t, a)
         # The same episode replayed from its seed gives the stored observations.
         obs, _ = env.reset(seed=0, options={"subject": "s2"})
         assert np.array_equal(obs["tcp_pos"], ep.observations["tcp_pos"][0])
