@@ -52,8 +52,12 @@ class HumanConfig:
 
     subject: str = _f("s1", "subject profile name (s1..s5) or import path module:Class")
     task_sequence: tuple[int, ...] | None = _f(
-        None, "order of parts 1..4; null draws a permutation from the trial seed and subject"
+        None, "order of parts 1..4; null draws one from the trial seed and subject, by order_model"
     )
+    order_model: str = _f("uniform", "how a trial's order is drawn where task_sequence is null: uniform (every order "
+                                     "alike; the Table I study's, as the paper hid the order from the robot) or habit "
+                                     "(the subject's Plackett-Luce task-order habit, docs/models.md)",
+                          choices=("uniform", "habit"))
     variation: float = _f(0.1, "relative per-trial spread of the subject's parameters", 0.0, 0.5)
     align_error_scale: float = _f(1.0, "multiplies the subject's alignment error (align_error_std), clipped to its "
                                        "range: the paper gives no placement error of its people (1.0 = the profiles)",

@@ -79,6 +79,7 @@ class Registry(Generic[T]):
         self.kind = kind
         self._modules = tuple(modules)
         self._entries: dict[str, T] = {}
+        self._resolvers: list[tuple[Callable[[str], T | None], str]] = []
         self._loaded = False
 
     # -- registration ------------------------------------------------------
@@ -103,6 +104,25 @@ class Registry(Generic[T]):
 
         return decorator
 
+    def add_resolver(self, resolve: Callable[[str], T | None], what: str) -> None:
+        """Names outside the registered ones that ``resolve`` makes an object for (None for the rest),
+        e.g. a generated population's people; ``what`` describes them in messages."""
+        if all(r is not resolve for r, _ in self._resolvers):
+            self._resolvers.append((resolve, what))
+
+    @property
+    def generated(self) -> tuple[str, ...]:
+        """What the resolvers' names are, for messages (``"a generated person pop<seed>-<index>"``)."""
+        self._load()
+        return tuple(what for _, what in self._resolvers)
+
+    def _resolve(self, name: str) -> T | None:
+        for resolve, _ in self._resolvers:
+            obj = resolve(name)
+            if obj is not None:
+                return obj
+        return None
+
     # -- lookup ------------------------------------------------------------
     def _load(self) -> None:
         if self._loaded:
@@ -118,7 +138,7 @@ class Registry(Generic[T]):
 
     def __contains__(self, name: object) -> bool:
         self._load()
-        return name in self._entries
+        return name in self._entries or (isinstance(name, str) and self._resolve(name) is not None)
 
     def __iter__(self) -> Iterator[str]:
         return iter(self.names())
@@ -141,6 +161,9 @@ class Registry(Generic[T]):
         try:
             return self._entries[name_or_path]
         except KeyError:
+            obj = self._resolve(name_or_path)
+            if obj is not None:
+                return obj
             raise ConfigError(
                 f"unknown {self.kind} {_shown(name_or_path)}; {self.describe_allowed()}"
             ) from None
@@ -148,7 +171,8 @@ class Registry(Generic[T]):
     def describe_allowed(self) -> str:
         """Human-readable list of what ``get`` accepts, for error messages."""
         names = ", ".join(self.names()) or "none registered"
-        return f"registered {self.kind}s: {names}, or an import path 'package.module:Name'"
+        more = "".join(f", {what}" for _, what in self._resolvers)
+        return f"registered {self.kind}s: {names}{more}, or an import path 'package.module:Name'"
 
     def __repr__(self) -> str:
         return f"Registry({self.kind!r}, names={list(self._entries)})"
@@ -160,4 +184,4 @@ def _qualname(obj: Any) -> str:
 
 SYSTEMS: Registry[Any] = Registry("system", modules=("hit_sim.systems",))
 LOW_TRACKERS: Registry[Any] = Registry("low-level tracker", modules=("hit_sim.intention.mif",))
-SUBJECTS: Registry[Any] = Registry("subject", modules=("hit_sim.human.subjects",))
+SUBJECTS: Registry[Any] = Registry("subject", modules=("hit_sim.human.subjects", "hit_sim.human.population"))

@@ -472,7 +472,8 @@ def _check_semantics(s: Scenario, source: str, *, import_plugins: bool = True) -
             close = difflib.get_close_matches(name, registry.names(), n=1)
             hint = f"; did you mean {close[0]!r}?" if close else ""
             raise _error(source, key, f"unknown {registry.kind}{hint}", name,
-                         "one of " + ", ".join(registry.names()) + " or an import path 'package.module:Name'")
+                         "one of " + ", ".join(registry.names() + registry.generated)
+                         + " or an import path 'package.module:Name'")
     n_regions = len(s.scene.region_centers)
     if n_regions != NUM_PARTS:
         raise _error(source, "scene.region_centers", f"wrong number of regions {n_regions}",

@@ -198,7 +198,8 @@ def build_world(scenario: Scenario) -> World:
     if scenario.human.align_error_scale != 1.0:
         subject = scale_alignment_error(subject, scenario.human.align_error_scale)
     seq = scenario.human.task_sequence
-    task_sequence = tuple(seq) if seq is not None else draw_task_sequence(human_rng)
+    task_sequence = tuple(seq) if seq is not None else draw_task_sequence(human_rng, subject,
+                                                                                 scenario.human.order_model)
     system_cls = resolve_system(scenario.system)
     # TCP heights when the fingertips rest on a part's top (aligned / seated).
     part_tops = np.array([insertion.aligned_pose(data, i) + [0, 0, insertion.geometry.male_height]

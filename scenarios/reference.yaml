@@ -29,8 +29,10 @@ scene:
 human:
   # subject profile name (s1..s5) or import path module:Class [string]
   subject: s1
-  # order of parts 1..4; null draws a permutation from the trial seed and subject [a list of int or null]
+  # order of parts 1..4; null draws one from the trial seed and subject, by order_model [a list of int or null]
   task_sequence: null
+  # how a trial's order is drawn where task_sequence is null: uniform (every order alike; the Table I study's, as the paper hid the order from the robot) or habit (the subject's Plackett-Luce task-order habit, docs/models.md) [string; one of uniform, habit]
+  order_model: uniform
   # relative per-trial spread of the subject's parameters [float; 0.0 <= value <= 0.5]
   variation: 0.1
   # multiplies the subject's alignment error (align_error_std), clipped to its range: the paper gives no placement error of its people (1.0 = the profiles) [float; 0.0 <= value <= 10.0]

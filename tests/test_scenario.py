@@ -128,7 +128,7 @@ def _msg(data: object) -> str:
 BAD_DICTS = [
     ({"human": {"subjekt": "s1"}},
      "f.yaml: human.subjekt: unknown key; did you mean 'subject'? (got 'subjekt'; expected one of "
-     "subject, task_sequence, variation, align_error_scale, guidance, react_to_robot, max_adjustments, "
+     "subject, task_sequence, order_model, variation, align_error_scale, guidance, react_to_robot, max_adjustments, "
      "max_guided_adjustments)"),
     ({"human": {"guidance": "sometimes"}},
      "f.yaml: human.guidance: not an allowed value (got 'sometimes'; expected one of none, recovery, always)"),

@@ -106,6 +106,7 @@ def subject_pool(subjects: str | Sequence[str] | None, split: str | None) -> tup
     """The pool a reset samples its subject from: None (the scenario's subject), ``"all"`` (the
     built-in profiles) or a sequence of subject names, then ``split``."""
     from hit_sim.human.subjects import SUBJECTS
+    from hit_sim.registry import SUBJECTS as REGISTERED
 
     if subjects is None:
         if split is not None:
@@ -114,9 +115,10 @@ def subject_pool(subjects: str | Sequence[str] | None, split: str | None) -> tup
     names = tuple(sorted(SUBJECTS)) if subjects == "all" else subjects
     if isinstance(names, str) or not all(isinstance(n, str) for n in names) or not names:
         raise ConfigError(f"subjects must be 'all' or a non-empty list of subject names (got {subjects!r})")
-    unknown = sorted(set(names) - set(SUBJECTS))
+    unknown = [n for n in names if n not in REGISTERED]
     if unknown:
-        raise ConfigError(f"subjects: unknown subject {unknown[0]!r} (expected some of {', '.join(sorted(SUBJECTS))})")
+        raise ConfigError(f"subjects: unknown subject {unknown[0]!r} (expected some of {', '.join(sorted(SUBJECTS))}, "
+                          "or generated people pop<seed>-<index>: hit_sim.human.population.population_names)")
     return split_subjects(names, split)
 
 
@@ -146,8 +148,9 @@ class HitEnv(gym.Env):
         render_mode: ``"rgb_array"`` for :meth:`render`, the scenario's ``output.views`` side by side
             at ``output.width`` x ``output.height`` each (offscreen; ``MUJOCO_GL`` or EGL).
         subjects: None (every episode meets the scenario's subject), ``"all"`` (the built-in
-            profiles) or a list of subject names: each reset samples one from the environment's
-            generator, unless its options name one.
+            profiles) or a list of subject names (a generated population's among them:
+            :func:`hit_sim.human.population.population_names`): each reset samples one from the
+            environment's generator, unless its options name one.
         split: with ``subjects``, ``"train"`` or ``"test"`` keeps that part of the pool
             (:func:`split_subjects`).
         action_repeat: ticks each action is played for (1: one 30 Hz tick a step); the reward and

@@ -2,8 +2,9 @@
 
 The paper's pilot study had five subjects (§V). ``s1`` ... ``s5`` are five
 invented profiles spanning a realistic spread (fast/slow, skilled/sloppy,
-patient/impatient); every number is chosen, within the ranges in each field's
-metadata, but for the alignment dwell: its mean and std (in the ratios the profiles
+patient/impatient), each with a task-order habit (used where ``human.order_model`` is
+``habit``); every number is chosen, within the ranges in each field's metadata, but for the
+alignment dwell: its mean and std (in the ratios the profiles
 chose) are calibrated on the cooperation baseline, where the person sets the pace
 (``docs/calibration.md``: 0.4 times the first choices). A trial draws its own variant of the profile with
 :func:`sample_trial_subject` (``HumanConfig.variation``).
@@ -40,6 +41,11 @@ def _p(lo: float, hi: float, doc: str) -> Any:
     return field(metadata={"lo": lo, "hi": hi, "doc": doc})
 
 
+def _habit(default: float, lo: float, hi: float, doc: str) -> Any:
+    """A trait of the person, not of the trial: the same in every trial (no per-trial variation)."""
+    return field(default=default, metadata={"lo": lo, "hi": hi, "doc": doc, "per_person": True})
+
+
 @dataclass(frozen=True)
 class SubjectProfile:
     """One simulated subject. Units in brackets; ranges in each field's metadata."""
@@ -62,6 +68,11 @@ class SubjectProfile:
     guide_force_limit: float = _p(5.0, 25.0, "largest guiding force [N] (F/T range is 50 N)")
     patience: float = _p(2.0, 120.0, "how long the human waits for the robot before re-aligning / giving up [s]")
     slowdown_distance: float = _p(0.0, 1.0, "the human waits while the robot, at work or moving, is closer than this to where the hand must go [m]")
+    # The task-order habit (human.order_model habit): Plackett-Luce log-worth -consistency x
+    # direction x (i - 1) for part i, so direction +1 prefers parts 1, 2, 3, 4 in turn, -1 the reverse.
+    order_direction: float = _habit(1.0, -1.0, 1.0, "the habit's sense: +1 from part 1 to 4, -1 from 4 to 1 [-]")
+    order_consistency: float = _habit(0.0, 0.0, 5.0, "how strongly the person keeps to the habit: 0 any order "
+                                                     "alike, 2 the habit's first part first in 86 % of trials [-]")
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
@@ -155,6 +166,7 @@ SUBJECTS: dict[str, SubjectProfile] = {
             align_error_std=0.00035, correction_rate=1.2, hesitation_prob=0.05, hesitation_time=0.6,
             change_of_mind_prob=0.05, guide_stiffness=400.0, guide_damping=25.0,
             guide_force_limit=15.0, patience=30.0, slowdown_distance=0.25,
+            order_direction=1.0, order_consistency=2.0,
         ),
         # Average on every count.
         SubjectProfile(
@@ -163,6 +175,7 @@ SUBJECTS: dict[str, SubjectProfile] = {
             align_error_std=0.00045, correction_rate=1.0, hesitation_prob=0.10, hesitation_time=0.8,
             change_of_mind_prob=0.10, guide_stiffness=300.0, guide_damping=20.0,
             guide_force_limit=12.0, patience=25.0, slowdown_distance=0.30,
+            order_direction=1.0, order_consistency=1.0,
         ),
         # Slow and careful, very patient, keeps well away from the robot.
         SubjectProfile(
@@ -171,6 +184,7 @@ SUBJECTS: dict[str, SubjectProfile] = {
             align_error_std=0.0003, correction_rate=0.8, hesitation_prob=0.15, hesitation_time=1.0,
             change_of_mind_prob=0.05, guide_stiffness=250.0, guide_damping=20.0,
             guide_force_limit=10.0, patience=45.0, slowdown_distance=0.40,
+            order_direction=-1.0, order_consistency=1.5,
         ),
         # Fast and impatient, curved paths, pushes the robot hard.
         SubjectProfile(
@@ -179,6 +193,7 @@ SUBJECTS: dict[str, SubjectProfile] = {
             align_error_std=0.0005, correction_rate=1.5, hesitation_prob=0.05, hesitation_time=0.5,
             change_of_mind_prob=0.20, guide_stiffness=600.0, guide_damping=30.0,
             guide_force_limit=22.0, patience=12.0, slowdown_distance=0.15,
+            order_direction=1.0, order_consistency=0.5,
         ),
         # Sloppy and hesitant: the one whose placements often miss the fit tolerance.
         SubjectProfile(
@@ -187,6 +202,7 @@ SUBJECTS: dict[str, SubjectProfile] = {
             align_error_std=0.0007, correction_rate=1.0, hesitation_prob=0.30, hesitation_time=1.2,
             change_of_mind_prob=0.15, guide_stiffness=350.0, guide_damping=20.0,
             guide_force_limit=18.0, patience=20.0, slowdown_distance=0.30,
+            order_direction=-1.0, order_consistency=0.3,
         ),
     )
 }
@@ -201,8 +217,14 @@ def get_subject(name: str) -> SubjectProfile:
     try:
         return SUBJECTS[name]
     except (KeyError, TypeError):
+        from hit_sim.human.population import resolve
+
+        person = resolve(name)
+        if person is not None:
+            return person
         raise ConfigError(
-            f"unknown subject {name!r}; valid subjects: {', '.join(sorted(SUBJECTS))}"
+            f"unknown subject {name!r}; valid subjects: {', '.join(sorted(SUBJECTS))}, or a generated person "
+            "pop<seed>-<index>"
         ) from None
 
 
@@ -210,7 +232,7 @@ def sample_trial_subject(profile: SubjectProfile, variation: float,
                          rng: np.random.Generator) -> SubjectProfile:
     """Per-trial variant of ``profile``.
 
-    Every numeric parameter is multiplied by ``exp(variation * z)``, ``z``
+    Every numeric parameter but the task-order habit is multiplied by ``exp(variation * z)``, ``z``
     standard normal (median-preserving log-normal with relative spread
     ``variation``), then clipped to the parameter's physical range. The draws
     happen in field order, so the same generator state gives the same variant.
@@ -219,7 +241,7 @@ def sample_trial_subject(profile: SubjectProfile, variation: float,
         raise ConfigError(f"variation must be in [0, 1], got {variation!r}")
     changes: dict[str, float] = {}
     for f in fields(profile):
-        if f.name == "name":
+        if f.name == "name" or f.metadata.get("per_person"):  # (a habit is the person's, in every trial)
             continue
         z = rng.standard_normal()
         value = getattr(profile, f.name) * math.exp(variation * z)
@@ -227,6 +249,47 @@ def sample_trial_subject(profile: SubjectProfile, variation: float,
     return replace(profile, **changes)
 
 
-def draw_task_sequence(rng: np.random.Generator) -> tuple[int, ...]:
-    """A uniformly random order of the parts 1..4, e.g. ``(2, 3, 1, 4)``."""
-    return tuple(int(i) + 1 for i in rng.permutation(NUM_PARTS))
+ORDER_MODELS = ("uniform", "habit")
+
+
+def order_log_worths(profile: SubjectProfile) -> FloatArray:
+    """(4,) the Plackett-Luce log-worths of parts 1..4 under ``profile``'s habit."""
+    return -profile.order_consistency * profile.order_direction * np.arange(NUM_PARTS, dtype=float)
+
+
+def order_probability(order: tuple[int, ...], profile: SubjectProfile) -> float:
+    """The probability of the order ``order`` (parts 1..4) under ``profile``'s habit (Plackett-Luce)."""
+    w = np.exp(order_log_worths(profile))
+    left = list(range(NUM_PARTS))
+    p = 1.0
+    for part in order:
+        p *= w[part - 1] / w[left].sum()
+        left.remove(part - 1)
+    return float(p)
+
+
+def draw_task_sequence(rng: np.random.Generator, profile: SubjectProfile | None = None,
+                       model: str = "uniform") -> tuple[int, ...]:
+    """An order of the parts 1..4, e.g. ``(2, 3, 1, 4)``.
+
+    ``uniform``: every order alike (a random permutation). ``habit``: the person's habit, a
+    Plackett-Luce model (Luce 1959, Plackett 1975) with the log-worths of
+    :func:`order_log_worths`: the next part is drawn from those left with probability in
+    proportion to its worth, one uniform draw a part.
+    """
+    if model == "uniform" or profile is None:
+        return tuple(int(i) + 1 for i in rng.permutation(NUM_PARTS))
+    if model not in ORDER_MODELS:
+        raise ConfigError(f"order model must be one of {', '.join(ORDER_MODELS)} (got {model!r})")
+    if not hasattr(profile, "order_consistency"):
+        raise ConfigError(f"human.order_model habit: the subject {type(profile).__name__} has no task-order habit "
+                          "(expected a SubjectProfile with order_direction and order_consistency)")
+    w = np.exp(order_log_worths(profile))
+    left = list(range(NUM_PARTS))
+    order = []
+    for _ in range(NUM_PARTS - 1):
+        p = w[left] / w[left].sum()
+        k = min(int(np.searchsorted(np.cumsum(p), rng.random(), side="right")), len(left) - 1)
+        order.append(left.pop(k) + 1)
+    order.append(left[0] + 1)
+    return tuple(order)
