@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import copy
 import pickle
+import warnings
 
 import gymnasium
 import numpy as np
@@ -278,3 +279,69 @@ def test_ppo_trains_on_the_flat_face_from_the_example(tmp_path) -> None:  # noqa
                           timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert proc.stdout.startswith("test people, 1 episodes: return ") and (tmp_path / "model.zip").is_file()
+
+
+@pytest.mark.slow
+def test_a_zero_residual_is_the_hit_system_at_any_action_repeat() -> None:
+    """The HIT system decides every tick also inside an action repeat: with action_repeat 3 a zero
+    residual is still run_trial's HIT trial, and residual_ticks counts ticks, not steps."""
+    sc = load_scenario("scenarios/hit.yaml", ["time_limit=20", "seed=0"])
+    env = HitFlatEnv(sc, residual="hit", action_repeat=3)
+    env.reset()
+    steps = 0
+    while True:
+        _, _, term, trunc, info = env.step(np.zeros(4))
+        steps += 1
+        if term or trunc:
+            break
+    ref = run_trial(sc)
+    assert {k: v for k, v in info["metrics"].items() if not k.startswith("cost")} == ref.metrics
+    assert steps == 200 and info["residual_ticks"] > steps
+
+
+def test_the_faces_refuse_what_they_cannot_honour_in_one_line() -> None:
+    """A registered step limit shorter than the scenario's episode (it cut a 300 s trial at 240 s
+    without its record: now warned), a flat step before reset or with a mapping, Dict actions outside the space,
+    and a bad override named as the environment's own."""
+    from hit_sim.errors import HitSimError
+
+    env = gymnasium.make(FLAT_ENV_ID, overrides=["time_limit=300"])
+    with pytest.warns(UserWarning, match=r"^time_limit 300 s is 9000 steps, more than the registered "
+                                         r"max_episode_steps 7200: unless gymnasium.make got max_episode_steps=9000"):
+        env.reset(seed=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        gymnasium.make(FLAT_ENV_ID, overrides=["time_limit=300"], action_repeat=2).reset(seed=0)  # 4500 steps
+        HitFlatEnv(overrides=["time_limit=300"]).reset(seed=0)  # not made by make: no TimeLimit to cut it
+    flat = HitFlatEnv(overrides={"time_limit": 1.0})
+    with pytest.raises(HitSimError, match=r"^step\(\) needs reset\(\) first$"):
+        flat.step(np.zeros(4))
+    flat.reset(seed=0)
+    with pytest.raises(ValueError, match=r"^action must be 4 finite numbers in \[-1, 1\] \(got \{"):
+        flat.step({"velocity": np.zeros(3)})
+    dict_env = HitEnv(overrides={"time_limit": 1.0})
+    dict_env.reset(seed=0)
+    good = _idle()
+    for bad, message in (({**good, "bogus": 1}, r"^action has an unknown field 'bogus'"),
+                         ({**good, "use_target": 0.7}, r"^action use_target must be a whole number, got 0.7$"),
+                         ({**good, "target": np.array([100.0, 0.0, 0.0])}, r"^action target must lie in \[-2.0, 2.0\]"),
+                         ({**good, "push_floor_z": np.array([-1.0])}, r"^action push_floor_z must lie in \[0.0, 2.0\]"),
+                         (np.zeros(4), r"^action must be a mapping of use_target, target")):
+        with pytest.raises(ValueError, match=message):
+            dict_env.step(bad)
+    with pytest.raises(ConfigError, match=r"^overrides: foo: unknown key"):
+        HitEnv(overrides=["foo=1"])
+
+
+def test_a_first_reset_without_a_seed_is_the_scenarios_episode() -> None:
+    """The environment's generator starts from the scenario's seed when the first reset names none,
+    so a pool's first person and every later seed are the same in every process."""
+    draws = []
+    for _ in range(2):
+        env = HitEnv(overrides={"time_limit": 0.5}, subjects="all")
+        people = []
+        for _ in range(4):
+            env.reset()
+            people.append((env.cell.scenario.human.subject, env.cell.scenario.seed))
+        draws.append(people)
+    assert draws[0] == draws[1] and draws[0][0][1] == 0

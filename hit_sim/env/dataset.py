@@ -64,6 +64,12 @@ def export_minari(dataset_id: str, system: str, *, seeds: Iterable[int] = range(
         raise ConfigError("export_minari needs Minari (expected: pip install -e \".[rl]\")") from None
     from minari.data_collector import EpisodeBuffer
 
+    from hit_sim.registry import SUBJECTS
+
+    for subject in subjects:  # all of them before the first episode is recorded
+        if subject not in SUBJECTS:
+            raise ConfigError(f"export_minari: unknown subject {subject!r} (expected s1..s5 or pop<seed>-<index>)")
+
     import hit_sim.env
     from hit_sim import __version__
 

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -50,6 +51,7 @@ from hit_sim.env.interface import (
 from hit_sim.env.reward import CostTracker, RewardTracker
 from hit_sim.errors import ConfigError, HitSimError
 from hit_sim.intention.two_level import HIGH_LABELS, LOW_LABELS
+from hit_sim.registry import _shown
 from hit_sim.systems import SystemPolicy
 
 
@@ -62,15 +64,18 @@ def _space(f: Field) -> spaces.Space:
 
 
 def load(scenario: str | Path | Scenario | None, overrides: Any = ()) -> Scenario:
-    """A scenario from a path (with ``--set``-style overrides), a :class:`Scenario`, or the defaults."""
+    """A scenario from a path (with ``--set``-style overrides), a :class:`Scenario`, or the defaults.
+
+    A bad override is a ConfigError that names it as the environment's ``overrides``."""
     from hit_sim.scenario import apply_overrides, load_scenario
 
     if scenario is None:
         sc = Scenario()
-        return apply_overrides(sc, overrides) if overrides else sc
-    if isinstance(scenario, Scenario):
-        return apply_overrides(scenario, overrides) if overrides else scenario
-    return load_scenario(scenario, overrides)
+    elif isinstance(scenario, Scenario):
+        sc = scenario
+    else:
+        sc = load_scenario(scenario)
+    return apply_overrides(sc, overrides, source="overrides") if overrides else sc
 
 
 # What reset(options=...) may vary per episode, and the scenario key each sets.
@@ -178,6 +183,7 @@ class HitEnv(gym.Env):
         self._episodes = 0
         self._renderer: Any = None
         self._log: dict[str, Any] | None = None  # the running episode: its seed, options and actions
+        self._warned_length = False
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
               ) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -187,7 +193,10 @@ class HitEnv(gym.Env):
         ``options`` varies this episode alone (:data:`RESET_OPTIONS`: ``subject``, ``system``,
         ``task_sequence``), validated as the scenario's keys are; an unknown option is an error.
         With a pool of ``subjects``, an episode whose options name none meets one drawn from it."""
-        super().reset(seed=seed)
+        self._check_length()
+        # The environment's generator (later episodes' seeds, the pool's draws) starts from the
+        # scenario's seed where the first reset names none: same scenario, same episodes.
+        super().reset(seed=self.scenario.seed if seed is None and self._np_random is None else seed)
         if seed is None:
             seed = self.scenario.seed if self._episodes == 0 else int(self.np_random.integers(0, 2**63 - 1))
         options = dict(options or {})
@@ -195,10 +204,24 @@ class HitEnv(gym.Env):
             options["subject"] = self.subjects[int(self.np_random.integers(len(self.subjects)))]
         return self._start(seed, options)
 
+    def _check_length(self) -> None:
+        """Made by gymnasium.make (a spec on the environment), a scenario longer than the registered
+        step limit is cut by make's TimeLimit before its own end and its record unless make was given
+        a longer ``max_episode_steps`` (which the environment cannot see): warned once."""
+        from hit_sim.env import MAX_EPISODE_STEPS
+
+        steps = -(-self.cell.n_ticks // self.action_repeat)
+        if self.spec is not None and steps > MAX_EPISODE_STEPS and not self._warned_length:
+            self._warned_length = True
+            warnings.warn(f"time_limit {self.scenario.time_limit:g} s is {steps} steps, more than the registered "
+                          f"max_episode_steps {MAX_EPISODE_STEPS}: unless gymnasium.make got "
+                          f"max_episode_steps={steps} or more, its TimeLimit ends the episode first, without the "
+                          "episode's metrics record", stacklevel=3)
+
     def _start(self, seed: int, options: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
         self.cell.scenario = episode_scenario(self.scenario, options)
         self._episodes += 1
-        obs = self.cell.reset(seed=seed)
+        obs = self._native_obs = self.cell.reset(seed=seed)
         self._log = {"seed": seed, "options": options, "actions": []}
         self.reward = RewardTracker(self.cell, self.scenario.reward)
         self.cost = CostTracker(self.cell, self.scenario.cost, self.scenario.safety.tool_force_limit)
@@ -209,14 +232,20 @@ class HitEnv(gym.Env):
         return self._step_native(action_from_dict(action), action)
 
     def _step_native(self, native: Any, logged: Any) -> tuple[dict[str, Any], float, bool, bool, dict[str, Any]]:
-        """Play ``native`` (a :class:`RobotAction`) for ``action_repeat`` ticks; ``logged`` is what a
-        copy replays (the step's own argument)."""
-        if self._log is not None and self.cell.termination is None:
+        """Play ``native`` (a :class:`RobotAction`, or a callable that makes each tick's from the
+        tick's native observation) for ``action_repeat`` ticks; ``logged`` is what a copy replays
+        (the step's own argument)."""
+        if self._log is None:
+            raise HitSimError("step() needs reset() first")
+        if self.cell.termination is None:
             self._log["actions"].append(_copy_action(logged))
         reward, cost = 0.0, 0.0
-        costs = dict.fromkeys(self.cost.totals, 0.0) if self._log is not None else {}
+        costs = dict.fromkeys(self.cost.totals, 0.0)
+        tick_action = native if callable(native) else (lambda _obs: native)
+        obs = self._native_obs
         for _ in range(self.action_repeat):
-            result = self.cell.step(native)
+            result = self.cell.step(tick_action(obs))
+            obs = self._native_obs = result.observation
             reward += self.reward.step()
             c, terms = self.cost.step()
             cost += c
@@ -334,7 +363,8 @@ class HitFlatEnv(HitEnv):
     decides as it does alone; where it moves the TCP on its own (not pushing, not guided) the
     action's velocity is added to a velocity command and moves a pose target by up to
     ``RESIDUAL_OFFSET`` in each axis, and the action's trigger may start a push; its pushes and
-    the guided ticks stand as the system gives them. A zero action is then the HIT system itself
+    the guided ticks stand as the system gives them. The system decides every tick, also within an
+    ``action_repeat``, so a zero action is the HIT system itself at any repeat
     (``info["residual_ticks"]`` counts the ticks the action acted on).
     """
 
@@ -352,33 +382,40 @@ class HitFlatEnv(HitEnv):
     def _start(self, seed: int, options: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
         if self.residual == "hit":
             options = {**options, "system": "hit"}
+        self._base = None
         obs, info = super()._start(seed, options)
         self._base = SystemPolicy(self.cell.world.make_system(), self.cell.dt_tick) if self.residual else None
-        self._obs = obs
         self.residual_ticks = 0
         info["residual_ticks"] = 0
         return obs, info
 
     def step(self, action: Any) -> tuple[dict[str, Any], float, bool, bool, dict[str, Any]]:
-        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        if self._log is None:
+            raise HitSimError("step() needs reset() first")
+        try:
+            a = np.asarray(action, dtype=np.float64).reshape(-1)
+        except (TypeError, ValueError):
+            a = np.full(1, np.nan)
         if a.shape != (4,) or not np.all(np.isfinite(a)):
-            raise ValueError(f"action must be 4 finite numbers in [-1, 1] (got {np.asarray(action).tolist()!r})")
+            raise ValueError(f"action must be 4 finite numbers in [-1, 1] (got {_shown(action)})")
         a = np.clip(a, -1.0, 1.0)
         speed = self.cell.world.coexistence_share * C.UR5E_MAX_TCP_SPEED
         if self._base is None:
-            native = RobotAction(TcpCommand(velocity=a[:3] * speed, pushing=bool(a[3] > 0.0)), C.COEXISTENCE_MODE,
-                                 False)
+            native: Any = RobotAction(TcpCommand(velocity=a[:3] * speed, pushing=bool(a[3] > 0.0)),
+                                      C.COEXISTENCE_MODE, False)
         else:
-            native = self._base(observation_from_dict(self._obs))
-            cmd = native.command
-            if not cmd.guided and not cmd.pushing:
+            def native(obs: Any, a: np.ndarray = a, speed: float = speed) -> RobotAction:
+                """The HIT system's decision at this tick, corrected by the action."""
+                act = self._base(obs)
+                cmd = act.command
+                if cmd.guided or cmd.pushing:
+                    return act
                 if cmd.target is not None:
                     cmd = dataclasses.replace(cmd, target=np.asarray(cmd.target) + a[:3] * RESIDUAL_OFFSET)
                 else:
                     cmd = dataclasses.replace(cmd, velocity=np.asarray(cmd.velocity) + a[:3] * speed)
-                native = native._replace(command=dataclasses.replace(cmd, pushing=bool(a[3] > 0.0)))
                 self.residual_ticks += 1
+                return act._replace(command=dataclasses.replace(cmd, pushing=bool(a[3] > 0.0)))
         obs, reward, term, trunc, info = self._step_native(native, a)
-        self._obs = obs
         info["residual_ticks"] = self.residual_ticks
         return obs, reward, term, trunc, info

@@ -120,6 +120,10 @@ OBSERVATION_FIELDS: tuple[Field, ...] = (
 )
 
 
+_ACTION_NAMES = frozenset(f.name for f in ACTION_FIELDS)
+_BOUNDS = {f.name: (f.low, f.high) for f in ACTION_FIELDS}
+
+
 def action_to_dict(action: RobotAction) -> dict[str, Any]:
     """A native action as the faces' mapping (exact: :func:`action_from_dict` gives it back)."""
     cmd = action.command
@@ -144,32 +148,46 @@ def action_from_dict(action: Any) -> RobotAction:
     """The faces' action mapping as a native :class:`RobotAction`.
 
     Values are taken as given (exactly): the controller limits the TCP speed and the IK the
-    joints, as for the built-in systems' commands, whose attraction velocities may exceed the
-    velocity field's nominal bounds.
+    joints, as for the built-in systems' commands. A field the space does not have, a flag that is
+    not 0 or 1 (0.7 is not truncated to 0), a pose target or push floor outside the space's
+    bounds are ValueErrors; a velocity above the field's 1 m/s is capped by the controller's speed
+    limit, as a built-in command's is.
     """
+    names = ", ".join(f.name for f in ACTION_FIELDS)
+    if not hasattr(action, "keys"):
+        raise ValueError(f"action must be a mapping of {names} (got {type(action).__name__})")
+    extra = sorted(str(k) for k in action.keys() if k not in _ACTION_NAMES)
+    if extra:
+        raise ValueError(f"action has an unknown field {extra[0]!r} (expected the fields {names})")
     try:
-        flags = {name: int(np.asarray(action[name]).reshape(())) for name in ("use_target", "push", "guided", "busy")}
+        raw = {name: np.asarray(action[name]).reshape(()) for name in ("use_target", "push", "guided", "busy", "mode")}
     except (KeyError, TypeError, ValueError) as exc:
-        names = ", ".join(f.name for f in ACTION_FIELDS)
         raise ValueError(f"action must map {names} to arrays of their shapes ({exc})") from None
+    for name, v in raw.items():
+        if v.dtype.kind not in "biuf" or not np.isfinite(v) or float(v) != int(v):
+            raise ValueError(f"action {name} must be a whole number, got {v.item()!r}")
+    flags = {name: int(v) for name, v in raw.items() if name != "mode"}
     odd = {name: v for name, v in flags.items() if v not in (0, 1)}
     if odd:
         name, v = next(iter(odd.items()))
         raise ValueError(f"action {name} must be 0 or 1, got {v}")
     try:
-        use_target = bool(int(np.asarray(action["use_target"]).reshape(())))
+        use_target = bool(flags["use_target"])
         target = np.array(action["target"], dtype=np.float64).reshape(3)
         velocity = np.array(action["velocity"], dtype=np.float64).reshape(3)
         speed = float(np.asarray(action["speed"], dtype=np.float64).reshape(1)[0])
-        push = bool(int(np.asarray(action["push"]).reshape(())))
+        push = bool(flags["push"])
         floor = float(np.asarray(action["push_floor_z"], dtype=np.float64).reshape(1)[0])
-        guided = bool(int(np.asarray(action["guided"]).reshape(())))
+        guided = bool(flags["guided"])
         descent = float(np.asarray(action["guided_descent"], dtype=np.float64).reshape(1)[0])
-        mode = int(np.asarray(action["mode"]).reshape(()))
-        busy = bool(int(np.asarray(action["busy"]).reshape(())))
+        mode = int(raw["mode"])
+        busy = bool(flags["busy"])
     except (KeyError, TypeError, ValueError) as exc:
-        names = ", ".join(f.name for f in ACTION_FIELDS)
         raise ValueError(f"action must map {names} to arrays of their shapes ({exc})") from None
+    for f, value in (("target", target), ("push_floor_z", floor)):
+        lo, hi = _BOUNDS[f]
+        if np.any(np.asarray(value) < lo) or np.any(np.asarray(value) > hi):
+            raise ValueError(f"action {f} must lie in [{lo}, {hi}] (got {np.asarray(value).tolist()})")
     if mode not in (C.COEXISTENCE_MODE, C.COOPERATION_MODE):
         raise ValueError(f"action mode must be 0 or 1, got {mode}")
     if not (np.isfinite(descent) and descent >= 0.0):
