@@ -195,6 +195,12 @@ class CellEnv:
         return Step(self._sense(outcome), False, False)
 
     @property
+    def keypoint_estimate(self) -> Any:
+        """The tracked keypoints as last sensed (a :class:`~hit_sim.perception.perception.KeypointEstimate`,
+        None where perception tracks none)."""
+        return self._est.keypoints
+
+    @property
     def p_high(self) -> np.ndarray:
         """(2,) the high-level posterior as last sensed."""
         return self._p_high
