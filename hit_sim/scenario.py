@@ -474,6 +474,14 @@ def _check_semantics(s: Scenario, source: str, *, import_plugins: bool = True) -
             raise _error(source, key, f"unknown {registry.kind}{hint}", name,
                          "one of " + ", ".join(registry.names() + registry.generated)
                          + " or an import path 'package.module:Name'")
+    if s.tracking.low.transition != "uniform":
+        from hit_sim.intention.prior import TaskPrior
+
+        try:
+            TaskPrior.load(s.tracking.low.transition)
+        except ConfigError as exc:
+            raise _error(source, "tracking.low.transition", f"not a task prior: {exc}", s.tracking.low.transition,
+                         "uniform, or the path of a task prior's JSON file (hit_sim.intention.prior)") from None
     n_regions = len(s.scene.region_centers)
     if n_regions != NUM_PARTS:
         raise _error(source, "scene.region_centers", f"wrong number of regions {n_regions}",

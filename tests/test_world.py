@@ -25,9 +25,11 @@ def _scenario(system: str = "hit", subject: str = "s1", seed: int = 0) -> Scenar
 
 
 def _variation(world_subject: object, name: str) -> np.ndarray:
-    """The per-trial log-normal factors of a world's subject, field by field (before clipping)."""
+    """The per-trial log-normal factors of a world's subject, field by field (before clipping; the
+    task-order habit is the person's and not varied)."""
     profile = get_subject(name)
-    keys = [f.name for f in dataclasses.fields(profile) if f.name != "name" and getattr(profile, f.name) > 0]
+    keys = [f.name for f in dataclasses.fields(profile)
+            if f.name != "name" and not f.metadata.get("per_person") and getattr(profile, f.name) > 0]
     return np.array([getattr(world_subject, k) / getattr(profile, k) for k in keys])
 
 

@@ -167,6 +167,7 @@ class CellEnv:
         self.tick = 0
         self.termination = None
         self._busy = False
+        self._task_prior = self.scenario.tracking.low.transition != "uniform"
         self.separation_violated = False
         self._last_mode: int | None = None
         self._switch_tick = -10**9
@@ -228,6 +229,8 @@ class CellEnv:
         if est.valid:
             # The failure-recovery goal is a neighbourhood of the end effector (paper §IV-D): the
             # Hand-E body, which the hand takes hold of, is its centre.
+            if self._task_prior:  # a learned transition reads the pairs assembled (the robot is told)
+                w.tracker.set_task_state(tuple(w.insertion.assembled))
             w.tracker.step(wrist, d.site_xpos[idx.grasp_site])
         timer.lap("tracking")
         self._tcp, self._wrist, self._f_ext = tcp, wrist, f_ext

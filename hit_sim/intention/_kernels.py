@@ -32,6 +32,33 @@ def mutate_into(intent: np.ndarray, u: np.ndarray, p: float, k: int, out: np.nda
 
 
 @numba.njit(cache=True, error_model="numpy")
+def mutate_weighted_into(intent: np.ndarray, u: np.ndarray, p: float, weights: np.ndarray, out: np.ndarray) -> None:
+    """Eq. 2 generalised: entry n switches when ``u[n] < p`` to another intention j with probability
+    ``weights[g, j] / sum_{l != g} weights[g, l]`` (g its intention; ``weights`` (k, k) >= 0, its
+    diagonal unused). The others are taken in the order (g + 1) mod k, (g + 2) mod k, ... and
+    ``x = u[n] (k - 1) / p``, uniform on [0, k - 1) given the switch, picks the first whose
+    cumulative weight, scaled to k - 1, exceeds it: with equal weights exactly :func:`mutate_into`."""
+    k = weights.shape[0]
+    scale = (k - 1) / p if p > 0.0 else 0.0
+    for n in range(intent.shape[0]):
+        g = intent[n]
+        if k > 1 and u[n] < p:
+            x = u[n] * scale
+            total = 0.0
+            for s in range(1, k):
+                total += weights[g, (g + s) % k]
+            cum = 0.0
+            pick = k - 1
+            for s in range(1, k):
+                cum += weights[g, (g + s) % k]
+                if x < (k - 1) * cum / total:
+                    pick = s
+                    break
+            g = (g + pick) % k
+        out[n] = g
+
+
+@numba.njit(cache=True, error_model="numpy")
 def mif_step(buf: np.ndarray, intent: np.ndarray, u: np.ndarray, boxes: np.ndarray, p: float,
              tau: float, extra_lo: int, extra_count: int, min_step: float, use_weights: bool,
              new_intent: np.ndarray, prob: np.ndarray) -> None:

@@ -25,6 +25,8 @@ One filter update (every ``update_every`` samples once ``window + 1`` samples ar
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from hit_sim.errors import ConfigError
@@ -35,7 +37,8 @@ from hit_sim.intention._checks import (
     check_int,
     check_range,
 )
-from hit_sim.intention._kernels import mif_step, mutate_into
+from hit_sim.intention._kernels import mif_step, mutate_into, mutate_weighted_into
+from hit_sim.intention.prior import N_GOALS
 from hit_sim.registry import LOW_TRACKERS
 
 #: Extra ILM steps U{2..9} added to floor(d / v̄) (the heuristic of the authors' mifwlstm code).
@@ -60,6 +63,9 @@ class MutableIntentionFilter:
         update_every: filter update every this many samples (default 2).
         tau: weight temperature [1/m] (default 10).
         estimate: ``"weights"`` (default) or ``"share"``, see module docstring.
+        transition: a learned task prior (:class:`hit_sim.intention.prior.TaskPrior`): a particle
+            that mutates goes to intention j with probability P(j | its intention, the task state
+            of :meth:`set_task_state`); None (default): uniformly among the others, Eq. 2.
 
     Before ``window + 1`` samples have arrived, ``update`` returns the current
     probabilities (uniform after construction or ``reset``).
@@ -77,6 +83,7 @@ class MutableIntentionFilter:
         update_every: int = 2,
         tau: float = 10.0,
         estimate: str = "weights",
+        transition: Any = None,
     ) -> None:
         self._centers = as_points(goal_centers, "goal_centers")
         k = self._centers.shape[0]
@@ -92,6 +99,12 @@ class MutableIntentionFilter:
         if estimate not in ESTIMATES:
             raise ConfigError(f"estimate must be one of {ESTIMATES}, got {estimate!r}")
         self.estimate = estimate
+        # A learned task prior (hit_sim.intention.prior.TaskPrior): the mutation's time-varying
+        # transition; None is Eq. 2 (uniform among the others).
+        if transition is not None and k != N_GOALS:
+            raise ConfigError(f"a task prior needs the {N_GOALS} goals of the work cell (got {k})")
+        self.transition = transition
+        self._task_state: tuple[bool, ...] = (False,) * (N_GOALS - 1)
         self._k = k
         self._n = k * self.particles_per_intention
         self._buf = np.zeros((self.window + 1, 3))
@@ -166,12 +179,22 @@ class MutableIntentionFilter:
         mutate_into(g, u, p, self._k, out)
         return out
 
+    def set_task_state(self, assembled: tuple[bool, ...]) -> None:
+        """The pairs assembled now (what the robot is told), for a learned transition's next goal."""
+        self._task_state = tuple(bool(a) for a in assembled)
+
     def _filter_step(self) -> None:
         # One block of uniforms per update: mutation, goal sample (3), extra ILM steps, resampling.
         u = self._rng.random((self._n, 6))
         new_intent = np.empty_like(self._intent)
         prob = np.empty(self._k)
-        mif_step(self._buf, self._intent, u, self._boxes, self.mutation_prob, self.tau,
+        intent, p = self._intent, self.mutation_prob
+        if self.transition is not None and p > 0.0:  # Eq. 2 generalised, then the rest as before
+            intent = np.empty_like(self._intent)
+            mutate_weighted_into(self._intent, np.ascontiguousarray(u[:, 0]), p,
+                                 self.transition.weights(self._task_state), intent)
+            p = 0.0
+        mif_step(self._buf, intent, u, self._boxes, p, self.tau,
                  ILM_EXTRA_STEPS[0], ILM_EXTRA_STEPS[1] - ILM_EXTRA_STEPS[0] + 1, MIN_STEP_M,
                  self.estimate == "weights", new_intent, prob)
         self._intent = new_intent

@@ -113,8 +113,16 @@ class TwoLevelTracker:
         rate_hz = check_range(high.rate_hz, "rate_hz", 1e-6, np.inf)
         low_rate_hz = check_range(low_rate_hz, "low_rate_hz", rate_hz, np.inf)
         self.period_ticks = max(1, int(round(low_rate_hz / rate_hz)))
+        extra = {}
+        if low.transition != "uniform":  # a learned task prior: the MIF's time-varying transition
+            if low_cls is not None and low_cls is not MutableIntentionFilter:
+                raise ConfigError(f"tracking.low.transition: a learned task prior needs the MIF (got tracking.low.kind "
+                                  f"{low.kind!r})")
+            from hit_sim.intention.prior import TaskPrior
+
+            extra["transition"] = TaskPrior.load(low.transition)
         self.mif = (MutableIntentionFilter if low_cls is None else low_cls)(
-            centers, halfs, rng=rng, **low_tracker_params(low))
+            centers, halfs, rng=rng, **low_tracker_params(low), **extra)
         self.gilm = GaussianILM(centers, halfs, sigma=high.sigma, fr_radius=high.fr_radius,
                                 min_step=high.min_speed / low_rate_hz, n_predict=self.period_ticks)
         self.alpha_low = check_range(high.alpha_low, "alpha_low", 0.0, 1.0)
@@ -150,6 +158,12 @@ class TwoLevelTracker:
     def high_posterior(self) -> np.ndarray:
         """(2,) posterior over ``HIGH_LABELS``."""
         return self.hierarchy.top_posterior
+
+    def set_task_state(self, assembled: tuple[bool, ...]) -> None:
+        """The pairs assembled now, for a low-level tracker with a learned transition (others ignore it)."""
+        setter = getattr(self.mif, "set_task_state", None)
+        if setter is not None:
+            setter(assembled)
 
     def reset(self) -> None:
         """Forget everything: MIF, hierarchy and the internal wrist history."""
