@@ -110,6 +110,8 @@ class LowTrackerConfig:
     goal_half_size: float | None = _f(
         None, "half size of the goal box sampled per intention [m]; null: each region's own box "
               "(scene.region_half_size, scene.prep_half_size; 0.05 m high)", 0.0, 0.5)
+    model: str | None = _f(None, "a learned tracker's model file (kind hmm: hit_sim.intention.hmm.learn_hmm's); null "
+                                 "for the MIF (rarely matters: only a learned tracker reads it)")
     transition: str = _f("uniform", "the MIF's mutation: uniform (Eq. 2: to any other intention alike) or the path "
                                     "of a learned task prior's JSON file (hit_sim.intention.prior: to the next goal "
                                     "the recordings' people turned to, given the pairs assembled)")

@@ -183,5 +183,5 @@ def _qualname(obj: Any) -> str:
 
 
 SYSTEMS: Registry[Any] = Registry("system", modules=("hit_sim.systems",))
-LOW_TRACKERS: Registry[Any] = Registry("low-level tracker", modules=("hit_sim.intention.mif",))
+LOW_TRACKERS: Registry[Any] = Registry("low-level tracker", modules=("hit_sim.intention.mif", "hit_sim.intention.hmm"))
 SUBJECTS: Registry[Any] = Registry("subject", modules=("hit_sim.human.subjects", "hit_sim.human.population"))

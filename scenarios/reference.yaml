@@ -80,6 +80,8 @@ tracking:
     tau: 60.0
     # half size of the goal box sampled per intention [m]; null: each region's own box (scene.region_half_size, scene.prep_half_size; 0.05 m high) [float or null; 0.0 <= value <= 0.5]
     goal_half_size: null
+    # a learned tracker's model file (kind hmm: hit_sim.intention.hmm.learn_hmm's); null for the MIF (rarely matters: only a learned tracker reads it) [string or null]
+    model: null
     # the MIF's mutation: uniform (Eq. 2: to any other intention alike) or the path of a learned task prior's JSON file (hit_sim.intention.prior: to the next goal the recordings' people turned to, given the pairs assembled) [string]
     transition: uniform
   # High-level tracker: Bayes filter with the Gaussian ILM (paper §IV-D, Eq. 12).

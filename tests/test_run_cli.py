@@ -323,7 +323,7 @@ def test_a_signal_while_a_command_starts_is_one_line(tmp_path: Path, sig: int) -
     """A stop signal in a command's first moments (its imports, parsing and set-up, before its own
     handling of the work: a sweep's expansion of 200k trials takes seconds) is one line and 128 +
     the signal, not a traceback or a silent death; every command's __main__ runs under it."""
-    for name in ("run", "sweep", "render", "findings", "scenario", "bench", "view", "record"):
+    for name in ("run", "sweep", "render", "findings", "scenario", "bench", "view", "record", "trackers"):
         text = (REPO / "hit_sim" / f"{name}.py").read_text(encoding="utf-8")
         assert "command(main)" in text.split('if __name__ == "__main__":', 1)[1], name
     probe = ("import os, signal, sys\n"

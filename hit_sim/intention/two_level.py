@@ -113,7 +113,9 @@ class TwoLevelTracker:
         rate_hz = check_range(high.rate_hz, "rate_hz", 1e-6, np.inf)
         low_rate_hz = check_range(low_rate_hz, "low_rate_hz", rate_hz, np.inf)
         self.period_ticks = max(1, int(round(low_rate_hz / rate_hz)))
-        extra = {}
+        extra: dict[str, object] = {}
+        if low.model is not None:  # a learned tracker's model (tracking.low.kind hmm)
+            extra["model"] = low.model
         if low.transition != "uniform":  # a learned task prior: the MIF's time-varying transition
             if low_cls is not None and low_cls is not MutableIntentionFilter:
                 raise ConfigError(f"tracking.low.transition: a learned task prior needs the MIF (got tracking.low.kind "

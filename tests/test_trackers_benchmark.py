@@ -1,0 +1,102 @@
+"""The learned HMM tracker, the nearest-goal baseline and the open-loop benchmark of the trackers."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hit_sim.errors import ConfigError
+from hit_sim.intention.hmm import HMMModel, LearnedHMM, NearestGoal, learn_hmm
+from hit_sim.scenario import load_scenario
+from hit_sim.study import trackers as bench
+from hit_sim.study.recordings import load, record_sweep
+from hit_sim.trial import run_trial
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def recordings(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """12 HIT trials of 20 s, habit people of a generated population (train and test people both)."""
+    tmp = tmp_path_factory.mktemp("rec")
+    names = [f"pop0-{i:03d}" for i in range(12)]
+    sweep = tmp / "s.yaml"
+    sweep.write_text(f"name: s\nbase:\n  base: {REPO / 'scenarios' / 'hit.yaml'}\n  time_limit: 20\n"
+                     f"  human: {{order_model: habit}}\ngrid:\n  human.subject: [{', '.join(names)}]\nseeds: [0]\n",
+                     encoding="utf-8")
+    record_sweep(sweep, tmp / "r.h5", workers=0)
+    return tmp / "r.h5"
+
+
+def test_the_hmm_learns_each_intentions_emission_and_filters_toward_it(recordings: Path) -> None:
+    """Learned from labelled recordings, the HMM's emission means lie at the goals the hand visits,
+    its transition rows are distributions, and its filter names the goal a hand rests in."""
+    model = learn_hmm(load(recordings, "train"))
+    assert np.allclose(model.transition.sum(axis=1), 1.0) and np.all(np.diag(model.transition) > 0.9)
+    goals, halfs = bench._goals()
+    assert np.all(np.linalg.norm(model.means[:, :2] - goals[:, :2], axis=1) < 0.15)
+    hmm = LearnedHMM(goals, halfs, model=model)
+    for _ in range(30):
+        p = hmm.update(goals[2] + np.array([0.0, 0.0, 0.05]))
+    assert int(np.argmax(p)) == 2 and p.sum() == pytest.approx(1.0)
+    assert int(np.argmax(NearestGoal(goals, halfs).update(goals[4]))) == 4
+
+
+def test_a_learned_hmm_saves_loads_and_runs_a_trial(recordings: Path, tmp_path: Path) -> None:
+    model = learn_hmm(load(recordings, "train"))
+    path = tmp_path / "hmm.json"
+    model.save(path)
+    again = HMMModel.load(path)
+    assert np.array_equal(again.covs, model.covs) and np.array_equal(again.transition, model.transition)
+    r = run_trial(load_scenario("hit", {"time_limit": 8.0, "tracking.low.kind": "hmm", "tracking.low.model": str(path)}))
+    assert r.metrics["ticks"] == 240 and np.isfinite(r.trace["p_low"]).all()
+    with pytest.raises(ConfigError, match=r"needs a learned model"):
+        LearnedHMM(*bench._goals())
+
+
+def test_the_benchmark_scores_every_tracker_on_held_out_people(recordings: Path,
+                                                               monkeypatch: pytest.MonkeyPatch) -> None:
+    """The prior and the HMM learn from the train split alone, and every tracker is scored on the test
+    people only, with intervals and paired differences from the MIF."""
+    seen: list[set[str]] = []
+    real_prior, real_hmm = bench.learn_prior, bench.learn_hmm
+    monkeypatch.setattr(bench, "learn_prior", lambda recs: (seen.append({r["subject"] for r in recs}),
+                                                            real_prior(recs))[1])
+    monkeypatch.setattr(bench, "learn_hmm", lambda recs: (seen.append({r["subject"] for r in recs}),
+                                                          real_hmm(recs))[1])
+    report = bench.benchmark(recordings)
+    test_people = {r["subject"] for r in load(recordings, "test")}
+    assert seen and all(s and not (s & test_people) for s in seen)
+    assert set(report["trackers"]) == set(bench.TRACKERS) and report["test_people"] == len(test_people) > 0
+    mif = report["trackers"]["mif"]
+    assert 0.3 < mif["accuracy"][0] <= 1.0 and mif["accuracy"][1] <= mif["accuracy"][0] <= mif["accuracy"][2]
+    for name in ("mif_prior", "hmm", "nearest"):
+        assert set(report["trackers"][name]["vs_mif"]) == set(bench.METRICS)
+    text = bench.format_report(report)
+    assert text.splitlines()[2].startswith("| tracker | accuracy |") and "| hmm |" in text
+    # The command prints the same, or JSON; a file without test people is one line, exit 2.
+    proc = subprocess.run([sys.executable, "-m", "hit_sim.trackers", str(recordings), "--json"],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0 and set(json.loads(proc.stdout)["trackers"]) == set(bench.TRACKERS)
+
+
+def test_replay_feeds_the_tracker_as_the_cell_does() -> None:
+    """A replay feeds the tracker one sample a tick where the wrist is tracked (none before its first
+    track, where the probabilities are uniform), as the cell does."""
+    rec = {"wrist_tracked": np.array([[np.nan] * 3, [0.0, 0.5, 0.9], [0.0, 0.5, 0.9]]), "t": np.arange(3) / 30,
+           "push_t": np.zeros(0), "push_part": np.zeros(0, int), "push_success": np.zeros(0, bool)}
+
+    class Count:
+        n = 0
+
+        def update(self, x: np.ndarray) -> np.ndarray:
+            Count.n += 1
+            return np.eye(5)[Count.n % 5]
+
+    p = bench.replay(rec, Count())
+    assert Count.n == 2 and np.allclose(p[0], 0.2) and p[1, 1] == 1.0 and p[2, 2] == 1.0
