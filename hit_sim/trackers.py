@@ -26,6 +26,8 @@ def build_parser():  # noqa: ANN201 - an OneLineParser
     parser = OneLineParser(prog="python -m hit_sim.trackers",
                            description="Score the low-level trackers on held-out people's recordings.")
     parser.add_argument("recordings", type=Path, help="a file python -m hit_sim.record wrote")
+    parser.add_argument("--learn-from", type=Path, default=None,
+                        help="learn the prior and the HMM from this file's train split (default: the same file's)")
     parser.add_argument("--json", action="store_true", help="print the report as JSON")
     return parser
 
@@ -38,7 +40,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     try:
         with stop_on_signals():
-            report = benchmark(args.recordings)
+            report = benchmark(args.recordings, learn_from=args.learn_from)
     except ConfigError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return 2

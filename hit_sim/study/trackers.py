@@ -90,15 +90,16 @@ def _interval(x: np.ndarray) -> tuple[float, float, float]:
     return float(x.mean()), float(x.mean() - half), float(x.mean() + half)
 
 
-def benchmark(path: str | Path, low: LowTrackerConfig | None = None) -> dict[str, Any]:
-    """Every tracker on the test split of ``path``, learned from its train split (see the module
-    docstring): per tracker and metric the mean and 95 % interval, and the paired difference from
-    the MIF; the counts of recordings and people."""
+def benchmark(path: str | Path, low: LowTrackerConfig | None = None,
+              learn_from: str | Path | None = None) -> dict[str, Any]:
+    """Every tracker on the test split of ``path``, learned from the train split of ``learn_from``
+    (default ``path``; see the module docstring): per tracker and metric the mean and 95 % interval,
+    and the paired difference from the MIF; the counts of recordings and people."""
     from hit_sim.errors import ConfigError
     from hit_sim.study.recordings import load
 
     low = low or LowTrackerConfig()
-    train, test = load(path, "train"), load(path, "test")
+    train, test = load(path if learn_from is None else learn_from, "train"), load(path, "test")
     if not train or not test:
         raise ConfigError(f"{path}: the benchmark needs train and test recordings (got {len(train)} and {len(test)}; "
                           "expected a sweep over enough people, e.g. a generated population)")
