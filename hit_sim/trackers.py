@@ -28,6 +28,8 @@ def build_parser():  # noqa: ANN201 - an OneLineParser
     parser.add_argument("recordings", type=Path, help="a file python -m hit_sim.record wrote")
     parser.add_argument("--learn-from", type=Path, default=None,
                         help="learn the prior and the HMM from this file's train split (default: the same file's)")
+    parser.add_argument("--save-models", type=Path, default=None, metavar="DIR",
+                        help="write the learned task_prior.json and hmm.json here (for closed-loop sweeps)")
     parser.add_argument("--json", action="store_true", help="print the report as JSON")
     return parser
 
@@ -40,7 +42,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     try:
         with stop_on_signals():
-            report = benchmark(args.recordings, learn_from=args.learn_from)
+            report = benchmark(args.recordings, learn_from=args.learn_from, save_models=args.save_models)
     except ConfigError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return 2

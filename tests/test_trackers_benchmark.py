@@ -77,7 +77,11 @@ def test_the_benchmark_scores_every_tracker_on_held_out_people(recordings: Path,
     assert 0.3 < mif["accuracy"][0] <= 1.0 and mif["accuracy"][1] <= mif["accuracy"][0] <= mif["accuracy"][2]
     for name in ("mif_prior", "hmm", "nearest"):
         assert set(report["trackers"][name]["vs_mif"]) == set(bench.METRICS)
-    assert bench.benchmark(recordings, learn_from=recordings) == report  # the same file's train split
+    models = recordings.parent / "models"
+    assert bench.benchmark(recordings, learn_from=recordings, save_models=models) == report  # the same split
+    assert load_scenario("hit", {"tracking.low.kind": "hmm", "tracking.low.model": str(models / "hmm.json"),
+                                 "tracking.low.transition": "uniform"}).tracking.low.kind == "hmm"
+    assert load_scenario("hit", {"tracking.low.transition": str(models / "task_prior.json")})
     text = bench.format_report(report)
     assert text.splitlines()[2].startswith("| tracker | accuracy |") and "| hmm |" in text
     # The command prints the same, or JSON; a file without test people is one line, exit 2.

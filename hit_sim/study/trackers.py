@@ -67,10 +67,16 @@ def score(recording: Mapping[str, Any], probabilities: np.ndarray) -> dict[str, 
     return {"accuracy": acc, "delay": float("nan") if delay is None else delay, "missed": float(missed)}
 
 
-def _factories(train: Sequence[Mapping[str, Any]], low: LowTrackerConfig) -> dict[str, Callable[[int], Any]]:
+def _factories(train: Sequence[Mapping[str, Any]], low: LowTrackerConfig,
+               save_models: str | Path | None = None) -> dict[str, Callable[[int], Any]]:
     goals, halfs = _goals()
     prior = learn_prior(train)
     hmm = learn_hmm(train)
+    if save_models is not None:
+        folder = Path(save_models)
+        folder.mkdir(parents=True, exist_ok=True)
+        prior.save(folder / "task_prior.json")
+        hmm.save(folder / "hmm.json")
     params = low_tracker_params(low)
     return {
         "mif": lambda seed: MutableIntentionFilter(goals, halfs, rng=np.random.default_rng(seed), **params),
@@ -91,10 +97,12 @@ def _interval(x: np.ndarray) -> tuple[float, float, float]:
 
 
 def benchmark(path: str | Path, low: LowTrackerConfig | None = None,
-              learn_from: str | Path | None = None) -> dict[str, Any]:
+              learn_from: str | Path | None = None, save_models: str | Path | None = None) -> dict[str, Any]:
     """Every tracker on the test split of ``path``, learned from the train split of ``learn_from``
     (default ``path``; see the module docstring): per tracker and metric the mean and 95 % interval,
-    and the paired difference from the MIF; the counts of recordings and people."""
+    and the paired difference from the MIF; the counts of recordings and people. ``save_models``: a
+    folder to write the learned ``task_prior.json`` and ``hmm.json`` into, for closed-loop trials
+    (``tracking.low.transition``, ``tracking.low.kind: hmm`` with ``tracking.low.model``)."""
     from hit_sim.errors import ConfigError
     from hit_sim.study.recordings import load
 
@@ -103,7 +111,7 @@ def benchmark(path: str | Path, low: LowTrackerConfig | None = None,
     if not train or not test:
         raise ConfigError(f"{path}: the benchmark needs train and test recordings (got {len(train)} and {len(test)}; "
                           "expected a sweep over enough people, e.g. a generated population)")
-    factories = _factories(train, low)
+    factories = _factories(train, low, save_models)
     per: dict[str, dict[str, np.ndarray]] = {}
     for name, make in factories.items():
         rows = [score(rec, replay(rec, make(i), prior=name == "mif_prior")) for i, rec in enumerate(test)]
