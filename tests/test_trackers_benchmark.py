@@ -47,6 +47,32 @@ def test_the_hmm_learns_each_intentions_emission_and_filters_toward_it(recording
     assert int(np.argmax(NearestGoal(goals, halfs).update(goals[4]))) == 4
 
 
+def test_em_refines_the_labelled_hmm_from_the_wrist_alone(recordings: Path) -> None:
+    """Baum-Welch from the labelled start, without labels: the states keep their goals (each mean
+    still nearest its own goal), the parameters change, and the data's likelihood does not fall."""
+    from hit_sim.intention.hmm import _segments, refine_em
+
+    train = load(recordings, "train")
+    start = learn_hmm(train)
+    refined = refine_em(start, train, 2)
+    goals, _ = bench._goals()
+    nearest = np.argmin(np.linalg.norm(refined.means[:, None, :2] - goals[None, :, :2], axis=2), axis=1)
+    assert list(nearest) == [0, 1, 2, 3, 4] and not np.allclose(refined.means, start.means)
+
+    def loglik(m: HMMModel) -> float:
+        total = 0.0
+        for x in _segments(train):
+            d = x[:, None, :] - m.means[None]
+            log_b = -0.5 * (np.einsum("tki,kij,tkj->tk", d, m._inv, d) + m._logdet)
+            a = np.log(m.start) + log_b[0]
+            for t in range(1, len(x)):
+                a = np.logaddexp.reduce(a[:, None] + np.log(m.transition), axis=0) + log_b[t]
+            total += np.logaddexp.reduce(a)
+        return total
+
+    assert loglik(refined) >= loglik(start) - 1e-6
+
+
 def test_a_learned_hmm_saves_loads_and_runs_a_trial(recordings: Path, tmp_path: Path) -> None:
     model = learn_hmm(load(recordings, "train"))
     path = tmp_path / "hmm.json"
@@ -75,7 +101,7 @@ def test_the_benchmark_scores_every_tracker_on_held_out_people(recordings: Path,
     assert set(report["trackers"]) == set(bench.TRACKERS) and report["test_people"] == len(test_people) > 0
     mif = report["trackers"]["mif"]
     assert 0.3 < mif["accuracy"][0] <= 1.0 and mif["accuracy"][1] <= mif["accuracy"][0] <= mif["accuracy"][2]
-    for name in ("mif_prior", "hmm", "nearest"):
+    for name in ("mif_prior", "hmm", "hmm_em", "nearest"):
         assert set(report["trackers"][name]["vs_mif"]) == set(bench.METRICS)
     models = recordings.parent / "models"
     assert bench.benchmark(recordings, learn_from=recordings, save_models=models) == report  # the same split

@@ -10,11 +10,12 @@ a 5 x 5 matrix per sample. It filters online (the forward recursion: predict wit
 weigh by the emission, normalise).
 
 Learning (:func:`learn_hmm`) is maximum likelihood from labelled recordings (the training split's
-ground truth; chosen over EM or variational inference: the simulated person's intentions are
-known at every tick of the training data, so the labelled estimate is exact and needs no
-iteration): each intention's emission mean and covariance (with a small ridge), and the
-transition's counts with a pseudo-count of 1 (Laplace's rule). The emissions are in the work
-cell's frame: a model learned on one layout tracks that layout.
+ground truth: the simulated person's intentions are known at every tick of the training data):
+each intention's emission mean and covariance (with a small ridge), and the transition's counts
+with a pseudo-count of 1 (Laplace's rule). :func:`refine_em` then runs Baum-Welch (EM) on the
+recordings' wrist tracks alone, without labels, from that start: latent states learned from the
+motion, as the paper's future work has them. The emissions are in the work cell's frame: a
+model learned on one layout tracks that layout.
 
 :class:`NearestGoal` (``nearest``) is the baseline a learned tracker must beat: a softmax of the
 negative distance from the wrist to each goal's centre.
@@ -114,6 +115,73 @@ def learn_hmm(recordings: Iterable[Mapping[str, Any]]) -> HMMModel:
     return HMMModel(means, covs, trans / trans.sum(axis=1, keepdims=True), start / start.sum())
 
 
+def _segments(recordings: Iterable[Mapping[str, Any]]) -> list[np.ndarray]:
+    """The (T, 6) feature runs of every recording's tracked stretches (two tracked samples each)."""
+    out = []
+    for rec in recordings:
+        w = np.asarray(rec["wrist_tracked"], float)
+        ok = np.all(np.isfinite(w), axis=1)
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], ok.astype(int), [0]])))
+        for a, b in zip(edges[::2], edges[1::2], strict=True):
+            if b - a >= 2:
+                out.append(_features(w[a:b])[1:])  # (the first sample has no velocity)
+    return out
+
+
+def refine_em(model: HMMModel, recordings: Iterable[Mapping[str, Any]], iterations: int = 5) -> HMMModel:
+    """Baum-Welch (EM) on the recordings' tracked wrist alone, no labels, from ``model``: the latent
+    states are then what best explains the motion, started from the labelled intentions (the
+    paper's "latent human states"; chosen: 5 iterations, where the likelihood has levelled off)."""
+    runs = _segments(recordings)
+    if not runs:
+        raise ConfigError("refine_em: no tracked wrist in the recordings")
+    m = model
+    for _ in range(iterations):
+        k = N_GOALS
+        s0 = np.zeros(k)
+        s1 = np.zeros((k, 6))
+        n_k = np.zeros(k)
+        xi = np.zeros((k, k))
+        gammas = []
+        for x in runs:
+            d = x[:, None, :] - m.means[None]
+            log_b = -0.5 * (np.einsum("tki,kij,tkj->tk", d, m._inv, d) + m._logdet)
+            b = np.exp(log_b - log_b.max(axis=1, keepdims=True))
+            t_len = len(x)
+            alpha = np.empty((t_len, k))
+            c = np.empty(t_len)
+            a = m.start * b[0]
+            c[0] = a.sum()
+            alpha[0] = a / c[0]
+            for t in range(1, t_len):
+                a = (alpha[t - 1] @ m.transition) * b[t]
+                c[t] = a.sum()
+                alpha[t] = a / c[t]
+            beta = np.empty((t_len, k))
+            beta[-1] = 1.0
+            for t in range(t_len - 2, -1, -1):
+                beta[t] = (m.transition @ (b[t + 1] * beta[t + 1])) / c[t + 1]
+            gamma = alpha * beta
+            gamma /= gamma.sum(axis=1, keepdims=True)
+            gammas.append((x, gamma))
+            s0 += gamma[0]
+            n_k += gamma.sum(axis=0)
+            s1 += gamma.T @ x
+            for t in range(1, t_len):
+                xi += np.outer(alpha[t - 1], b[t] * beta[t]) * m.transition / c[t]
+        means = s1 / n_k[:, None]
+        covs = np.empty((k, 6, 6))
+        for j in range(k):
+            acc = np.zeros((6, 6))
+            for x, gamma in gammas:
+                d = x - means[j]
+                acc += (gamma[:, j, None] * d).T @ d
+            covs[j] = acc / n_k[j] + RIDGE * np.eye(6)
+        trans = xi + 1.0  # Laplace, as the labelled estimate
+        m = HMMModel(means, covs, trans / trans.sum(axis=1, keepdims=True), (s0 + 1.0) / (s0 + 1.0).sum())
+    return m
+
+
 @LOW_TRACKERS.register("hmm")
 class LearnedHMM:
     """The HMM's forward filter as a low-level tracker (the MIF's interface: ``update``, ``reset``,
@@ -165,4 +233,4 @@ class NearestGoal:
         return self.probabilities.copy()
 
 
-__all__ = ["HMMModel", "LearnedHMM", "NearestGoal", "learn_hmm"]
+__all__ = ["HMMModel", "LearnedHMM", "NearestGoal", "learn_hmm", "refine_em"]

@@ -4,7 +4,8 @@
 (:mod:`hit_sim.intention.prior`) and the HMM (:mod:`hit_sim.intention.hmm`) from its training
 split, and replays every test recording's tracked wrist through each tracker as the cell feeds it
 (a sample each tick the wrist is tracked; the prior told the pairs assembled by then): the MIF with
-Eq. 2, the MIF with the learned prior, the learned HMM and the nearest-goal baseline. Each is
+Eq. 2, the MIF with the learned prior, the learned HMM (labelled), the HMM refined by EM on the
+wrist alone, and the nearest-goal baseline. Each is
 scored against the ground truth over the ticks whose intention is one of the five goals (failure
 recovery, which the low level cannot name, is left out): frame-wise accuracy, the delay after a
 change (the median per trial, as the study's metrics) and the changes missed; then the mean over
@@ -21,13 +22,14 @@ import numpy as np
 from scipy import stats
 
 from hit_sim.config import LowTrackerConfig, SceneConfig
-from hit_sim.intention.hmm import LearnedHMM, NearestGoal, learn_hmm
+from hit_sim.intention.hmm import LearnedHMM, NearestGoal, learn_hmm, refine_em
 from hit_sim.intention.mif import MutableIntentionFilter
 from hit_sim.intention.prior import N_GOALS, learn_prior
 from hit_sim.intention.two_level import low_tracker_params
 from hit_sim.study.metrics import tracking_delay
 
-TRACKERS = ("mif", "mif_prior", "hmm", "nearest")
+TRACKERS = ("mif", "mif_prior", "hmm", "hmm_em", "nearest")
+EM_ITERATIONS = 5  # Baum-Welch iterations of hmm_em (chosen: the likelihood has levelled off by then)
 METRICS = ("accuracy", "delay", "missed")
 
 
@@ -72,17 +74,20 @@ def _factories(train: Sequence[Mapping[str, Any]], low: LowTrackerConfig,
     goals, halfs = _goals()
     prior = learn_prior(train)
     hmm = learn_hmm(train)
+    hmm_em = refine_em(hmm, train, EM_ITERATIONS)
     if save_models is not None:
         folder = Path(save_models)
         folder.mkdir(parents=True, exist_ok=True)
         prior.save(folder / "task_prior.json")
         hmm.save(folder / "hmm.json")
+        hmm_em.save(folder / "hmm_em.json")
     params = low_tracker_params(low)
     return {
         "mif": lambda seed: MutableIntentionFilter(goals, halfs, rng=np.random.default_rng(seed), **params),
         "mif_prior": lambda seed: MutableIntentionFilter(goals, halfs, rng=np.random.default_rng(seed),
                                                          transition=prior, **params),
         "hmm": lambda seed: LearnedHMM(goals, halfs, model=hmm),
+        "hmm_em": lambda seed: LearnedHMM(goals, halfs, model=hmm_em),
         "nearest": lambda seed: NearestGoal(goals, halfs),
     }
 
