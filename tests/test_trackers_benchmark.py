@@ -100,16 +100,19 @@ def test_the_benchmark_scores_every_tracker_on_held_out_people(recordings: Path,
     assert seen and all(s and not (s & test_people) for s in seen)
     assert set(report["trackers"]) == set(bench.TRACKERS) and report["test_people"] == len(test_people) > 0
     mif = report["trackers"]["mif"]
-    assert 0.3 < mif["accuracy"][0] <= 1.0 and mif["accuracy"][1] <= mif["accuracy"][0] <= mif["accuracy"][2]
+    for level in ("low", "high"):
+        acc = mif[f"accuracy_{level}"]
+        assert 0.3 < acc[0] <= 1.0 and acc[1] <= acc[0] <= acc[2]
     for name in ("mif_prior", "hmm", "hmm_em", "nearest"):
         assert set(report["trackers"][name]["vs_mif"]) == set(bench.METRICS)
     models = recordings.parent / "models"
-    assert bench.benchmark(recordings, learn_from=recordings, save_models=models) == report  # the same split
+    again = bench.benchmark(recordings, learn_from=recordings, save_models=models)  # the same split
+    assert json.dumps(again, sort_keys=True) == json.dumps(report, sort_keys=True)  # (NaN where no change)
     assert load_scenario("hit", {"tracking.low.kind": "hmm", "tracking.low.model": str(models / "hmm.json"),
                                  "tracking.low.transition": "uniform"}).tracking.low.kind == "hmm"
     assert load_scenario("hit", {"tracking.low.transition": str(models / "task_prior.json")})
     text = bench.format_report(report)
-    assert text.splitlines()[2].startswith("| tracker | accuracy |") and "| hmm |" in text
+    assert text.count("| tracker | accuracy |") == 2 and "| hmm_em |" in text and "high level:" in text
     # The command prints the same, or JSON; a file without test people is one line, exit 2.
     proc = subprocess.run([sys.executable, "-m", "hit_sim.trackers", str(recordings), "--json"],
                           capture_output=True, text=True, timeout=300)
@@ -117,17 +120,22 @@ def test_the_benchmark_scores_every_tracker_on_held_out_people(recordings: Path,
 
 
 def test_replay_feeds_the_tracker_as_the_cell_does() -> None:
-    """A replay feeds the tracker one sample a tick where the wrist is tracked (none before its first
-    track, where the probabilities are uniform), as the cell does."""
-    rec = {"wrist_tracked": np.array([[np.nan] * 3, [0.0, 0.5, 0.9], [0.0, 0.5, 0.9]]), "t": np.arange(3) / 30,
-           "push_t": np.zeros(0), "push_part": np.zeros(0, int), "push_success": np.zeros(0, bool)}
+    """A replay feeds the two-level tracker one sample a tick where the wrist is tracked (none before
+    its first track), with the grasp point, and reads both posteriors every tick."""
+    rec = {"wrist_tracked": np.array([[np.nan] * 3, [0.0, 0.5, 0.9], [0.1, 0.5, 0.9]]), "t": np.arange(3) / 30,
+           "grasp": np.full((3, 3), 0.3), "push_t": np.zeros(0), "push_part": np.zeros(0, int),
+           "push_success": np.zeros(0, bool)}
 
     class Count:
-        n = 0
+        calls: list = []
+        low_posterior = np.full(6, 1 / 6)
+        high_posterior = np.array([0.5, 0.5])
 
-        def update(self, x: np.ndarray) -> np.ndarray:
-            Count.n += 1
-            return np.eye(5)[Count.n % 5]
+        def step(self, wrist: np.ndarray, grasp: np.ndarray) -> None:
+            Count.calls.append((wrist.copy(), grasp.copy()))
+            self.low_posterior = np.eye(6)[len(Count.calls)]
+            self.high_posterior = np.array([0.0, 1.0])
 
-    p = bench.replay(rec, Count())
-    assert Count.n == 2 and np.allclose(p[0], 0.2) and p[1, 1] == 1.0 and p[2, 2] == 1.0
+    low, high = bench.replay(rec, Count())
+    assert len(Count.calls) == 2 and np.array_equal(Count.calls[1][0], [0.1, 0.5, 0.9])
+    assert np.allclose(low[0], 1 / 6) and low[1, 1] == 1.0 and low[2, 2] == 1.0 and high[2, 1] == 1.0

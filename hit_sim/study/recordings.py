@@ -18,6 +18,7 @@ Minari for the robot's side):
   datasets over its T ticks: ``t`` (T,), ``wrist_tracked`` (T, 3; NaN until tracked),
   ``keypoints_tracked`` (T, K, 3; NaN where not yet tracked), ``gt_low`` / ``gt_high`` (T,)
   indices into the labels (-1 none), ``p_low`` (T, 6), ``p_high`` (T, 2), ``tcp`` (T, 3),
+  ``grasp`` (T, 3: the Hand-E body's site, the failure-recovery goal's centre),
   ``joint_pos`` (T, 6), ``mode`` (T,); events ``event_t``, ``event_kind`` (bytes), ``event_part``
   (0-based, -1 none), pushes ``push_t``, ``push_part``, ``push_success``.
 
@@ -42,7 +43,7 @@ FORMAT = "hit_sim-recordings"
 VERSION = 1
 SPLITS = ("train", "validation", "test")
 TICK_ARRAYS = ("t", "wrist_tracked", "keypoints_tracked", "gt_low", "gt_high", "p_low", "p_high", "tcp",
-               "joint_pos", "mode")
+               "grasp", "joint_pos", "mode")
 
 
 def subject_split(name: str) -> str:
@@ -64,10 +65,12 @@ def record_trial(scenario_dict: Mapping[str, Any]) -> dict[str, Any]:
     obs = env.reset()
     policy = SystemPolicy(env.world.make_system(), env.dt_tick)
     k = len(C.HUMAN_KEYPOINTS)
-    keypoints = []
+    keypoints, grasp = [], []
+    grasp_site = env.world.index.grasp_site
     while True:
         est = env.keypoint_estimate  # what the cameras' tracks said at this tick
         keypoints.append(est.positions.copy() if est is not None else np.full((k, 3), np.nan))
+        grasp.append(env.world.data.site_xpos[grasp_site].copy())  # the failure-recovery goal's centre
         step = env.step(policy(obs))
         if step.terminated or step.truncated:
             break
@@ -80,7 +83,8 @@ def record_trial(scenario_dict: Mapping[str, Any]) -> dict[str, Any]:
     arrays = {
         "t": trace["t"], "wrist_tracked": trace["wrist_tracked"], "keypoints_tracked": np.stack(keypoints),
         "gt_low": trace["gt_low"], "gt_high": trace["gt_high"], "p_low": trace["p_low"], "p_high": trace["p_high"],
-        "tcp": trace["tcp"], "joint_pos": trace["qpos"][:, w.arm.qpos], "mode": trace["mode"],
+        "tcp": trace["tcp"], "grasp": np.stack(grasp), "joint_pos": trace["qpos"][:, w.arm.qpos],
+        "mode": trace["mode"],
         "event_t": np.array([e.t for e in human_events], float),
         "event_kind": np.array([e.kind.encode() for e in human_events], dtype="S16"),
         "event_part": np.array([-1 if e.part is None else e.part for e in human_events], np.int64),

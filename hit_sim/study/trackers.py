@@ -1,36 +1,36 @@
 """The low-level trackers on one benchmark: held-out people's recordings, open loop.
 
 :func:`benchmark` takes a recordings file (:mod:`hit_sim.study.recordings`), learns the task prior
-(:mod:`hit_sim.intention.prior`) and the HMM (:mod:`hit_sim.intention.hmm`) from its training
-split, and replays every test recording's tracked wrist through each tracker as the cell feeds it
-(a sample each tick the wrist is tracked; the prior told the pairs assembled by then): the MIF with
-Eq. 2, the MIF with the learned prior, the learned HMM (labelled), the HMM refined by EM on the
-wrist alone, and the nearest-goal baseline. Each is
-scored against the ground truth over the ticks whose intention is one of the five goals (failure
-recovery, which the low level cannot name, is left out): frame-wise accuracy, the delay after a
-change (the median per trial, as the study's metrics) and the changes missed; then the mean over
-trials with its 95 % t-interval, and each tracker's paired difference from the MIF.
+(:mod:`hit_sim.intention.prior`) and the HMMs (:mod:`hit_sim.intention.hmm`) from its training
+split, and replays every test recording through the two-level tracker with each low-level tracker
+in it, as the cell feeds it (the tracked wrist and the failure-recovery goal's centre each tick the
+wrist is tracked; the prior told the pairs assembled by then): the MIF with Eq. 2, the MIF with the
+learned prior, the HMM learned from labels, the HMM refined by EM on the wrist alone, and the
+nearest-goal baseline. Both levels' posteriors are scored against the ground truth as the study's
+metrics score a trial: frame-wise accuracy, the delay after a change (the median per trial) and
+the changes missed; then the mean over trials with its 95 % t-interval, and each tracker's paired
+difference from the MIF.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from scipy import stats
 
-from hit_sim.config import LowTrackerConfig, SceneConfig
-from hit_sim.intention.hmm import LearnedHMM, NearestGoal, learn_hmm, refine_em
-from hit_sim.intention.mif import MutableIntentionFilter
-from hit_sim.intention.prior import N_GOALS, learn_prior
-from hit_sim.intention.two_level import low_tracker_params
+from hit_sim.config import HighTrackerConfig, LowTrackerConfig, SceneConfig
+from hit_sim.intention.hmm import learn_hmm, refine_em
+from hit_sim.intention.prior import learn_prior
+from hit_sim.intention.two_level import LOW_LABELS, TwoLevelTracker
 from hit_sim.study.metrics import tracking_delay
 
 TRACKERS = ("mif", "mif_prior", "hmm", "hmm_em", "nearest")
 EM_ITERATIONS = 5  # Baum-Welch iterations of hmm_em (chosen: the likelihood has levelled off by then)
-METRICS = ("accuracy", "delay", "missed")
+METRICS = ("accuracy_low", "delay_low", "missed_low", "accuracy_high", "delay_high", "missed_high")
 
 
 def _goals() -> tuple[np.ndarray, np.ndarray]:
@@ -40,56 +40,52 @@ def _goals() -> tuple[np.ndarray, np.ndarray]:
     return tracker_goals(Layout.from_config(SceneConfig()))
 
 
-def replay(recording: Mapping[str, Any], tracker: Any, prior: bool = False) -> np.ndarray:
-    """(T, 5) the tracker's probabilities at each tick of ``recording`` (uniform before the wrist's
-    first track), fed as the cell feeds the low level."""
+def replay(recording: Mapping[str, Any], tracker: Any, prior: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """The two-level tracker's low (T, 6) and high (T, 2) posteriors at each tick of ``recording``,
+    fed as the cell feeds it: the tracked wrist and the failure-recovery goal's centre (``grasp``)
+    each tick the wrist is tracked (the prior told the pairs assembled by then); the posteriors as
+    they stand on the other ticks."""
     w = np.asarray(recording["wrist_tracked"], float)
+    grasp = np.asarray(recording["grasp"], float)
     t = np.asarray(recording["t"], float)
     latched = [(float(pt), int(pp)) for pt, pp, ok in zip(recording["push_t"], recording["push_part"],
                                                           recording["push_success"], strict=True) if ok]
-    out = np.empty((len(t), N_GOALS))
-    p = np.full(N_GOALS, 1.0 / N_GOALS)
+    low, high = np.empty((len(t), len(LOW_LABELS))), np.empty((len(t), 2))
     for k in range(len(t)):
         if np.all(np.isfinite(w[k])):
             if prior:
                 tracker.set_task_state(tuple(any(pp == i and pt <= t[k] for pt, pp in latched) for i in range(4)))
-            p = tracker.update(w[k])
-        out[k] = p
+            tracker.step(w[k], grasp[k])
+        low[k], high[k] = tracker.low_posterior, tracker.high_posterior
+    return low, high
+
+
+def score(recording: Mapping[str, Any], low: np.ndarray, high: np.ndarray) -> dict[str, float]:
+    """Accuracy, delay [s] (NaN where none) and changes missed at each level, as the study's metrics
+    score a trial (:func:`hit_sim.study.metrics.tracking_metrics`)."""
+    t = np.asarray(recording["t"])
+    out: dict[str, float] = {}
+    for level, p in (("low", low), ("high", high)):
+        gt = np.asarray(recording[f"gt_{level}"])
+        known = gt >= 0
+        out[f"accuracy_{level}"] = float(np.mean(np.argmax(p[known], axis=1) == gt[known])) if known.any() else np.nan
+        delay, missed = tracking_delay(t, gt, p)
+        out[f"delay_{level}"] = np.nan if delay is None else float(delay)
+        out[f"missed_{level}"] = float(missed)
     return out
 
 
-def score(recording: Mapping[str, Any], probabilities: np.ndarray) -> dict[str, float]:
-    """Accuracy over the goal-labelled ticks, the delay [s] (NaN where none) and the changes missed."""
-    gt = np.asarray(recording["gt_low"])
-    scored = (gt >= 0) & (gt < N_GOALS)
-    acc = float(np.mean(np.argmax(probabilities[scored], axis=1) == gt[scored])) if scored.any() else float("nan")
-    padded = np.hstack([probabilities, np.zeros((len(gt), 1))])  # failure recovery: never said
-    gt_goal = np.where(scored, gt, -1)
-    delay, missed = tracking_delay(np.asarray(recording["t"]), gt_goal, padded)
-    return {"accuracy": acc, "delay": float("nan") if delay is None else delay, "missed": float(missed)}
-
-
-def _factories(train: Sequence[Mapping[str, Any]], low: LowTrackerConfig,
-               save_models: str | Path | None = None) -> dict[str, Callable[[int], Any]]:
-    goals, halfs = _goals()
-    prior = learn_prior(train)
+def _settings(train: Sequence[Mapping[str, Any]], folder: Path, base: LowTrackerConfig) -> dict[str, LowTrackerConfig]:
+    """Each tracker as the scenario's ``tracking.low`` section, its learned models saved in ``folder``."""
+    folder.mkdir(parents=True, exist_ok=True)
+    learn_prior(train).save(folder / "task_prior.json")
     hmm = learn_hmm(train)
-    hmm_em = refine_em(hmm, train, EM_ITERATIONS)
-    if save_models is not None:
-        folder = Path(save_models)
-        folder.mkdir(parents=True, exist_ok=True)
-        prior.save(folder / "task_prior.json")
-        hmm.save(folder / "hmm.json")
-        hmm_em.save(folder / "hmm_em.json")
-    params = low_tracker_params(low)
-    return {
-        "mif": lambda seed: MutableIntentionFilter(goals, halfs, rng=np.random.default_rng(seed), **params),
-        "mif_prior": lambda seed: MutableIntentionFilter(goals, halfs, rng=np.random.default_rng(seed),
-                                                         transition=prior, **params),
-        "hmm": lambda seed: LearnedHMM(goals, halfs, model=hmm),
-        "hmm_em": lambda seed: LearnedHMM(goals, halfs, model=hmm_em),
-        "nearest": lambda seed: NearestGoal(goals, halfs),
-    }
+    hmm.save(folder / "hmm.json")
+    refine_em(hmm, train, EM_ITERATIONS).save(folder / "hmm_em.json")
+    return {"mif": base, "mif_prior": replace(base, transition=str(folder / "task_prior.json")),
+            "hmm": replace(base, kind="hmm", model=str(folder / "hmm.json")),
+            "hmm_em": replace(base, kind="hmm", model=str(folder / "hmm_em.json")),
+            "nearest": replace(base, kind="nearest")}
 
 
 def _interval(x: np.ndarray) -> tuple[float, float, float]:
@@ -106,8 +102,9 @@ def benchmark(path: str | Path, low: LowTrackerConfig | None = None,
     """Every tracker on the test split of ``path``, learned from the train split of ``learn_from``
     (default ``path``; see the module docstring): per tracker and metric the mean and 95 % interval,
     and the paired difference from the MIF; the counts of recordings and people. ``save_models``: a
-    folder to write the learned ``task_prior.json`` and ``hmm.json`` into, for closed-loop trials
-    (``tracking.low.transition``, ``tracking.low.kind: hmm`` with ``tracking.low.model``)."""
+    folder to write the learned ``task_prior.json``, ``hmm.json`` and ``hmm_em.json`` into, for
+    closed-loop trials (``tracking.low.transition``, ``tracking.low.kind: hmm`` with
+    ``tracking.low.model``). ``low``: the MIF's parameters (the scenario's defaults)."""
     from hit_sim.errors import ConfigError
     from hit_sim.study.recordings import load
 
@@ -116,15 +113,26 @@ def benchmark(path: str | Path, low: LowTrackerConfig | None = None,
     if not train or not test:
         raise ConfigError(f"{path}: the benchmark needs train and test recordings (got {len(train)} and {len(test)}; "
                           "expected a sweep over enough people, e.g. a generated population)")
-    factories = _factories(train, low, save_models)
+    import tempfile
+
+    from hit_sim.registry import LOW_TRACKERS
+
+    goals, halfs = _goals()
+    high = HighTrackerConfig()
     per: dict[str, dict[str, np.ndarray]] = {}
-    for name, make in factories.items():
-        rows = [score(rec, replay(rec, make(i), prior=name == "mif_prior")) for i, rec in enumerate(test)]
-        per[name] = {m: np.array([r[m] for r in rows]) for m in METRICS}
+    with tempfile.TemporaryDirectory() as tmp:
+        settings = _settings(train, Path(save_models) if save_models is not None else Path(tmp), low)
+        for name, cfg in settings.items():
+            rows = []
+            for i, rec in enumerate(test):
+                tracker = TwoLevelTracker.from_config(cfg, high, goals, halfs, np.random.default_rng(i),
+                                                      low_cls=LOW_TRACKERS.get(cfg.kind))
+                rows.append(score(rec, *replay(rec, tracker, prior=cfg.transition != "uniform")))
+            per[name] = {m: np.array([r[m] for r in rows]) for m in METRICS}
     report: dict[str, Any] = {"test_recordings": len(test), "train_recordings": len(train),
                               "test_people": len({r["subject"] for r in test}),
                               "train_people": len({r["subject"] for r in train}), "trackers": {}}
-    for name in factories:
+    for name in per:
         entry = {m: _interval(per[name][m]) for m in METRICS}
         if name != "mif":
             entry["vs_mif"] = {m: _interval(per[name][m] - per["mif"][m]) for m in METRICS}
@@ -133,16 +141,22 @@ def benchmark(path: str | Path, low: LowTrackerConfig | None = None,
 
 
 def format_report(report: Mapping[str, Any]) -> str:
-    """The report as a Markdown table."""
+    """The report as Markdown tables, one per level."""
+    def cell(v: Sequence[float], fmt: str) -> str:
+        return f"{v[0]:{fmt}} [{v[1]:{fmt}}, {v[2]:{fmt}}]"
+
     lines = [f"{report['test_recordings']} held-out recordings of {report['test_people']} people; learned from "
-             f"{report['train_recordings']} recordings of {report['train_people']} others.", "",
-             "| tracker | accuracy | delay (s) | missed | accuracy - MIF | delay - MIF (s) |", "|---|:---:|:---:|:---:|:---:|:---:|"]
-    for name, e in report["trackers"].items():
-        def cell(v: tuple[float, float, float], fmt: str = ".3f") -> str:
-            return f"{v[0]:{fmt}} [{v[1]:{fmt}}, {v[2]:{fmt}}]"
-        vs = e.get("vs_mif")
-        lines.append(f"| {name} | {cell(e['accuracy'])} | {cell(e['delay'], '.2f')} | {e['missed'][0]:.1f} | "
-                     f"{cell(vs['accuracy'], '+.3f') if vs else '–'} | {cell(vs['delay'], '+.2f') if vs else '–'} |")
+             f"{report['train_recordings']} recordings of {report['train_people']} others."]
+    for level in ("low", "high"):
+        lines += ["", f"{level} level:", "",
+                  "| tracker | accuracy | delay (s) | missed | accuracy - MIF | delay - MIF (s) |",
+                  "|---|:---:|:---:|:---:|:---:|:---:|"]
+        for name, e in report["trackers"].items():
+            vs = e.get("vs_mif")
+            lines.append(f"| {name} | {cell(e[f'accuracy_{level}'], '.3f')} | {cell(e[f'delay_{level}'], '.2f')} | "
+                         f"{e[f'missed_{level}'][0]:.1f} | "
+                         f"{cell(vs[f'accuracy_{level}'], '+.3f') if vs else '–'} | "
+                         f"{cell(vs[f'delay_{level}'], '+.2f') if vs else '–'} |")
     return "\n".join(lines)
 
 
