@@ -25,7 +25,7 @@ REPO = Path(__file__).resolve().parents[1]
 # Values far enough from the default to act within the context's trial.
 VALUES: dict[str, Any] = {
     "system": "coexistence", "seed": 1, "human.subject": "s3", "human.order_model": "habit",
-    "tracking.low.transition": "tests/data/task_prior.json",
+    "tracking.low.transition": str(REPO / "tests" / "data" / "task_prior.json"),
     "tracking.low.kind": "tests.data.key_probe:NearestGoalTracker", "tracking.low.goal_half_size": 0.1,
     "human.max_adjustments": 0, "human.max_guided_adjustments": 0, "perception.rate_hz": 15.0,
     "control.detect_prob": 0.99, "control.detect_hold": 10.0, "control.finish_prob": 0.05, "control.coop_prob": 0.02,
