@@ -474,6 +474,21 @@ def _check_semantics(s: Scenario, source: str, *, import_plugins: bool = True) -
             raise _error(source, key, f"unknown {registry.kind}{hint}", name,
                          "one of " + ", ".join(registry.names() + registry.generated)
                          + " or an import path 'package.module:Name'")
+    low = s.tracking.low
+    if low.model is not None and low.kind != "hmm":
+        raise _error(source, "tracking.low.model", f"only a learned tracker reads it (tracking.low.kind is {low.kind!r})",
+                     low.model, "null, or tracking.low.kind hmm")
+    if low.kind == "hmm":
+        from hit_sim.intention.hmm import HMMModel
+
+        if low.model is None:
+            raise _error(source, "tracking.low.model", "the hmm tracker needs its learned model", None,
+                         "the path of a file hit_sim.intention.hmm.learn_hmm(...).save wrote")
+        try:
+            HMMModel.load(low.model)
+        except ConfigError as exc:
+            raise _error(source, "tracking.low.model", f"not an HMM model: {exc}", low.model,
+                         "the path of a file hit_sim.intention.hmm.learn_hmm(...).save wrote") from None
     if s.tracking.low.transition != "uniform":
         from hit_sim.intention.prior import TaskPrior
 

@@ -29,7 +29,7 @@ def build_parser():  # noqa: ANN201 - an OneLineParser
     parser.add_argument("--learn-from", type=Path, default=None,
                         help="learn the prior and the HMM from this file's train split (default: the same file's)")
     parser.add_argument("--save-models", type=Path, default=None, metavar="DIR",
-                        help="write the learned task_prior.json and hmm.json here (for closed-loop sweeps)")
+                        help="write the learned task_prior.json, hmm.json and hmm_em.json here (for closed-loop sweeps)")
     parser.add_argument("--json", action="store_true", help="print the report as JSON")
     return parser
 
@@ -38,7 +38,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``python -m hit_sim.trackers``; returns the exit status."""
     args = build_parser().parse_args(argv)
     from hit_sim.interrupt import exit_status, signal_name, stop_on_signals
-    from hit_sim.study.trackers import benchmark, format_report
+    from hit_sim.study.trackers import benchmark, format_report, jsonable
 
     try:
         with stop_on_signals():
@@ -49,7 +49,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt as exc:
         print(f"hit_sim: interrupted by {signal_name(exc)}", file=sys.stderr)
         return exit_status(exc)
-    print(json.dumps(report, indent=1) if args.json else format_report(report))
+    print(json.dumps(jsonable(report), indent=1, allow_nan=False) if args.json else format_report(report))
     return 0
 
 

@@ -117,6 +117,7 @@ def test_the_benchmark_scores_every_tracker_on_held_out_people(recordings: Path,
     proc = subprocess.run([sys.executable, "-m", "hit_sim.trackers", str(recordings), "--json"],
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0 and set(json.loads(proc.stdout)["trackers"]) == set(bench.TRACKERS)
+    assert "NaN" not in proc.stdout  # strict JSON: a delay with no change is null
 
 
 def test_replay_feeds_the_tracker_as_the_cell_does() -> None:
@@ -139,3 +140,52 @@ def test_replay_feeds_the_tracker_as_the_cell_does() -> None:
     low, high = bench.replay(rec, Count())
     assert len(Count.calls) == 2 and np.array_equal(Count.calls[1][0], [0.1, 0.5, 0.9])
     assert np.allclose(low[0], 1 / 6) and low[1, 1] == 1.0 and low[2, 2] == 1.0 and high[2, 1] == 1.0
+
+
+def test_bad_models_files_and_names_are_one_line_errors(recordings: Path, tmp_path: Path) -> None:
+    """What the review found: a person under another spelling, malformed or out-of-version model files,
+    a model for a tracker that reads none, a recording missing a dataset, an unwritable models folder;
+    each refused in one line when the scenario loads or the command starts."""
+    import h5py
+
+    from hit_sim.human.population import parse
+
+    assert parse("pop0-17") is None and parse("pop00-017") is None and parse("pop0-017") == (0, 17)
+    with pytest.raises(ConfigError, match=r"unknown subject"):
+        load_scenario("hit", {"human.subject": "pop0-17"})
+    good = learn_hmm(load(recordings, "train"))
+    good.save(tmp_path / "hmm.json")
+    data = json.loads((tmp_path / "hmm.json").read_text())
+    cases = {"nokeys": {"format": "hit_sim-hmm", "version": 1},
+             "version": {**data, "version": 7},
+             "negative": {**data, "transition": (-np.asarray(data["transition"])).tolist()},
+             "singular": {**data, "covs": np.zeros((5, 6, 6)).tolist()}}
+    for name, content in cases.items():
+        (tmp_path / f"{name}.json").write_text(json.dumps(content))
+        with pytest.raises(ConfigError, match=r"^--set: tracking.low.model: not an HMM model: HMM model "):
+            load_scenario("hit", {"tracking.low.kind": "hmm", "tracking.low.model": str(tmp_path / f"{name}.json")})
+    with pytest.raises(ConfigError, match=r"tracking.low.model: only a learned tracker reads it"):
+        load_scenario("hit", {"tracking.low.model": str(tmp_path / "hmm.json")})
+    with pytest.raises(ConfigError, match=r"tracking.low.model: the hmm tracker needs its learned model"):
+        load_scenario("hit", {"tracking.low.kind": "hmm"})
+    from hit_sim.intention.prior import TaskPrior, learn_prior
+
+    learn_prior(load(recordings, "train")).save(tmp_path / "p.json")
+    prior = json.loads((tmp_path / "p.json").read_text())
+    for bad in ({**prior, "version": 7}, {**prior, "pseudo": "x"}):
+        (tmp_path / "bad_prior.json").write_text(json.dumps(bad))
+        with pytest.raises(ConfigError, match=r"^task prior .*bad_prior.json: (version 7|malformed)"):
+            TaskPrior.load(tmp_path / "bad_prior.json")
+    broken = tmp_path / "broken.h5"
+    broken.write_bytes(recordings.read_bytes())
+    with h5py.File(broken, "a") as f:
+        second = sorted(f["trials"])[1]
+        del f[f"trials/{second}/gt_low"]
+    with pytest.raises(ConfigError, match=rf"broken.h5: trials/{second} lacks 'gt_low'"):
+        load(broken)
+    with pytest.raises(ConfigError, match=r"nope.h5: no such file"):
+        load(tmp_path / "nope.h5")
+    (tmp_path / "a_file").write_text("x")
+    proc = subprocess.run([sys.executable, "-m", "hit_sim.trackers", str(recordings), "--save-models",
+                           str(tmp_path / "a_file")], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2 and len(proc.stderr.splitlines()) == 1 and "--save-models" in proc.stderr

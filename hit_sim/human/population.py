@@ -31,9 +31,14 @@ MAX_CONSISTENCY = 3.0  # the habit's consistency is uniform in [0, 3] (chosen)
 
 
 def parse(name: str) -> tuple[int, int] | None:
-    """(seed, index) of a population name, None for any other name."""
+    """(seed, index) of a population name in its one spelling (``pop0-017``: no leading zeros in the
+    seed, the index zero-padded to 3 digits), None for any other name: ``pop0-17`` is not the same
+    person under another name (a split is decided by the name)."""
     m = NAME.fullmatch(name) if isinstance(name, str) else None
-    return (int(m.group(1)), int(m.group(2))) if m else None
+    if not m:
+        return None
+    seed, index = int(m.group(1)), int(m.group(2))
+    return (seed, index) if person_name(seed, index) == name else None
 
 
 def person_name(seed: int, index: int) -> str:

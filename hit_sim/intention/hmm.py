@@ -59,6 +59,14 @@ class HMMModel:
             arr = getattr(self, name)
             if arr.shape != shape or not np.all(np.isfinite(arr)):
                 raise ConfigError(f"HMM model: {name} must be {shape} finite numbers (got shape {arr.shape})")
+        rows = self.transition.sum(axis=1)
+        if self.transition.min() < 0 or not np.allclose(rows, 1.0) or self.start.min() < 0 \
+                or not np.isclose(self.start.sum(), 1.0):
+            raise ConfigError("HMM model: transition rows and start must be probability distributions")
+        try:
+            np.linalg.cholesky(self.covs)
+        except np.linalg.LinAlgError:
+            raise ConfigError("HMM model: every emission covariance must be symmetric positive definite") from None
         self._inv = np.linalg.inv(self.covs)
         self._logdet = np.linalg.slogdet(self.covs)[1]
 
@@ -80,7 +88,15 @@ class HMMModel:
             raise ConfigError(f"HMM model {path}: cannot read it ({exc})") from None
         if not isinstance(data, Mapping) or data.get("format") != FORMAT:
             raise ConfigError(f"HMM model {path}: not a hit_sim HMM (expected format {FORMAT!r})")
-        return cls(data["means"], data["covs"], data["transition"], data["start"])
+        if data.get("version") != 1:
+            raise ConfigError(f"HMM model {path}: version {data.get('version')!r} (expected 1)")
+        try:
+            return cls(data["means"], data["covs"], data["transition"], data["start"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ConfigError(f"HMM model {path}: malformed ({type(exc).__name__}: {' '.join(str(exc).split())[:200]}; "
+                              "expected means, covs, transition and start as learn_hmm writes them)") from None
+        except ConfigError as exc:
+            raise ConfigError(f"HMM model {path}: {str(exc).removeprefix('HMM model: ')}") from None
 
 
 def learn_hmm(recordings: Iterable[Mapping[str, Any]]) -> HMMModel:

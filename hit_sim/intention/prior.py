@@ -71,7 +71,13 @@ class TaskPrior:
                               "hit_sim.intention.prior.TaskPrior.save wrote)") from None
         if not isinstance(data, Mapping) or data.get("format") != FORMAT:
             raise ConfigError(f"task prior {path}: not a hit_sim task prior (expected format {FORMAT!r})")
-        return cls(np.asarray(data.get("counts"), dtype=float), float(data.get("pseudo", DIRICHLET)))
+        if data.get("version") != 1:
+            raise ConfigError(f"task prior {path}: version {data.get('version')!r} (expected 1)")
+        try:
+            return cls(np.asarray(data.get("counts"), dtype=float), float(data.get("pseudo", DIRICHLET)))
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(f"task prior {path}: malformed ({' '.join(str(exc).split())[:200]}; expected counts "
+                              f"({N_STATES}, {N_GOALS}, {N_GOALS}) and a positive pseudo-count)") from None
 
 
 def goal_changes(recording: Mapping[str, Any]) -> Iterable[tuple[int, int, int]]:

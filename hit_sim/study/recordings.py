@@ -42,6 +42,8 @@ from hit_sim.errors import ConfigError, OutputError
 FORMAT = "hit_sim-recordings"
 VERSION = 1
 SPLITS = ("train", "validation", "test")
+EVENT_ARRAYS = ("event_t", "event_kind", "event_part", "push_t", "push_part", "push_success")
+TRIAL_ATTRS = ("trial_id", "system", "subject", "seed", "split", "task_sequence", "termination", "completion_time")
 TICK_ARRAYS = ("t", "wrist_tracked", "keypoints_tracked", "gt_low", "gt_high", "p_low", "p_high", "tcp",
                "grasp", "joint_pos", "mode")
 
@@ -171,10 +173,12 @@ def load(path: str | Path, split: str | None = None) -> list[dict[str, Any]]:
 
     if split is not None and split not in SPLITS:
         raise ConfigError(f"split must be one of {', '.join(SPLITS)} or None (got {split!r})")
+    if not Path(path).is_file():
+        raise ConfigError(f"{path}: no such file (expected a file python -m hit_sim.record wrote)")
     try:
         f = h5py.File(path, "r")
     except OSError as exc:
-        raise ConfigError(f"{path}: not an HDF5 file ({exc})") from None
+        raise ConfigError(f"{path}: not an HDF5 file ({' '.join(str(exc).split())[:200]})") from None
     with f:
         if f.attrs.get("format") != FORMAT:
             raise ConfigError(f"{path}: not a hit_sim recordings file (expected format {FORMAT!r})")
@@ -184,6 +188,11 @@ def load(path: str | Path, split: str | None = None) -> list[dict[str, Any]]:
         for name in sorted(f["trials"]):
             g = f["trials"][name]
             attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in g.attrs.items()}
+            missing = [k for k in (*TICK_ARRAYS, *EVENT_ARRAYS) if k not in g] + \
+                [k for k in TRIAL_ATTRS if k not in attrs]
+            if missing:
+                raise ConfigError(f"{path}: trials/{name} lacks {missing[0]!r} (expected the layout of "
+                                  f"{FORMAT} version {VERSION}, docs/outputs.md)")
             if split is not None and attrs["split"] != split:
                 continue
             out.append({**{k: g[k][()] for k in g}, **attrs})

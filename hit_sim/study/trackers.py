@@ -77,11 +77,18 @@ def score(recording: Mapping[str, Any], low: np.ndarray, high: np.ndarray) -> di
 
 def _settings(train: Sequence[Mapping[str, Any]], folder: Path, base: LowTrackerConfig) -> dict[str, LowTrackerConfig]:
     """Each tracker as the scenario's ``tracking.low`` section, its learned models saved in ``folder``."""
-    folder.mkdir(parents=True, exist_ok=True)
-    learn_prior(train).save(folder / "task_prior.json")
-    hmm = learn_hmm(train)
-    hmm.save(folder / "hmm.json")
-    refine_em(hmm, train, EM_ITERATIONS).save(folder / "hmm_em.json")
+    from hit_sim.errors import ConfigError
+
+    prior, hmm = learn_prior(train), learn_hmm(train)
+    hmm_em = refine_em(hmm, train, EM_ITERATIONS)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        prior.save(folder / "task_prior.json")
+        hmm.save(folder / "hmm.json")
+        hmm_em.save(folder / "hmm_em.json")
+    except OSError as exc:
+        raise ConfigError(f"--save-models {folder}: cannot write the models there ({exc.strerror or exc}; expected a "
+                          "folder, or a path where one can be made)") from None
     return {"mif": base, "mif_prior": replace(base, transition=str(folder / "task_prior.json")),
             "hmm": replace(base, kind="hmm", model=str(folder / "hmm.json")),
             "hmm_em": replace(base, kind="hmm", model=str(folder / "hmm_em.json")),
@@ -109,10 +116,11 @@ def benchmark(path: str | Path, low: LowTrackerConfig | None = None,
     from hit_sim.study.recordings import load
 
     low = low or LowTrackerConfig()
-    train, test = load(path if learn_from is None else learn_from, "train"), load(path, "test")
+    source = path if learn_from is None else learn_from
+    train, test = load(source, "train"), load(path, "test")
     if not train or not test:
-        raise ConfigError(f"{path}: the benchmark needs train and test recordings (got {len(train)} and {len(test)}; "
-                          "expected a sweep over enough people, e.g. a generated population)")
+        raise ConfigError(f"the benchmark needs train recordings (in {source}: {len(train)}) and test recordings (in "
+                          f"{path}: {len(test)}) (expected a sweep over enough people, e.g. a generated population)")
     import tempfile
 
     from hit_sim.registry import LOW_TRACKERS
@@ -140,6 +148,17 @@ def benchmark(path: str | Path, low: LowTrackerConfig | None = None,
     return report
 
 
+def jsonable(report: Any) -> Any:
+    """``report`` with NaN (a delay where no change was followed) as None, for strict JSON."""
+    if isinstance(report, Mapping):
+        return {k: jsonable(v) for k, v in report.items()}
+    if isinstance(report, (list, tuple)):
+        return [jsonable(v) for v in report]
+    if isinstance(report, float) and not np.isfinite(report):
+        return None
+    return report
+
+
 def format_report(report: Mapping[str, Any]) -> str:
     """The report as Markdown tables, one per level."""
     def cell(v: Sequence[float], fmt: str) -> str:
@@ -160,4 +179,4 @@ def format_report(report: Mapping[str, Any]) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["METRICS", "TRACKERS", "benchmark", "format_report", "replay", "score"]
+__all__ = ["METRICS", "TRACKERS", "benchmark", "format_report", "jsonable", "replay", "score"]
