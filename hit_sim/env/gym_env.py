@@ -25,7 +25,6 @@ deterministic, so the copy is the same episode to the bit).
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
@@ -81,15 +80,15 @@ def load(scenario: str | Path | Scenario | None, overrides: Any = ()) -> Scenari
 # What reset(options=...) may vary per episode, and the scenario key each sets.
 RESET_OPTIONS = {"subject": "human.subject", "system": "system", "task_sequence": "human.task_sequence"}
 SPLITS = ("train", "test")
-TEST_SHARE = 5  # one person in five is a test person (chosen: sklearn-style 80/20, by a stable hash)
 
 
 def split_subjects(names: Sequence[str], split: str | None) -> tuple[str, ...]:
     """The subjects of ``names`` in ``split`` (None: all of them).
 
-    A person is a test person where the first 8 bytes of the SHA-256 of its name, as an integer,
-    are divisible by 5, and a train person otherwise: a split that a person's name alone decides,
-    so it stays the same as a population grows (the built-in s1-s5: test s1 and s3).
+    A person is a test person where :func:`hit_sim.human.population.person_split` says so (the
+    recordings' test people), and a train person otherwise (the recordings' validation people
+    among them): a split that a person's name alone decides, so it stays the same as a population
+    grows (the built-in s1-s5: test s1 and s3).
 
     Raises:
         ConfigError: an unknown split, or a split with no person of ``names`` in it.
@@ -98,12 +97,14 @@ def split_subjects(names: Sequence[str], split: str | None) -> tuple[str, ...]:
         return tuple(names)
     if split not in SPLITS:
         raise ConfigError(f"split must be one of {', '.join(SPLITS)} or None (got {split!r})")
-    test = {n for n in names if int.from_bytes(hashlib.sha256(n.encode()).digest()[:8], "big") % TEST_SHARE == 0}
+    from hit_sim.human.population import SPLIT_SHARE, person_split
+
+    test = {n for n in names if person_split(n) == "test"}
     chosen = tuple(n for n in names if (n in test) == (split == "test"))
     if not chosen:
         raise ConfigError(f"split {split!r} holds none of the subjects {list(names)} (expected a pool with a "
                           f"{split} person; the test persons are those whose name's hash is divisible by "
-                          f"{TEST_SHARE})")
+                          f"{SPLIT_SHARE})")
     return chosen
 
 

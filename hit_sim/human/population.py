@@ -30,6 +30,17 @@ SALT = int.from_bytes(hashlib.sha256(b"hit_sim.human.population").digest()[:4], 
 MAX_CONSISTENCY = 3.0  # the habit's consistency is uniform in [0, 3] (chosen)
 
 
+SPLIT_SHARE = 5  # one person in five is a test person, one in five a validation person (chosen: 60/20/20)
+
+
+def person_split(name: str) -> str:
+    """The split of a person, decided by its name alone: the first 8 bytes of its SHA-256, as an
+    integer, modulo 5: 0 test, 1 validation, the rest train. A person keeps its split as a
+    population grows (the built-in s1 and s3 are test people)."""
+    k = int.from_bytes(hashlib.sha256(name.encode()).digest()[:8], "big") % SPLIT_SHARE
+    return "test" if k == 0 else "validation" if k == 1 else "train"
+
+
 def parse(name: str) -> tuple[int, int] | None:
     """(seed, index) of a population name in its one spelling (``pop0-017``: no leading zeros in the
     seed, the index zero-padded to 3 digits), None for any other name: ``pop0-17`` is not the same
@@ -90,4 +101,4 @@ def resolve(name: str) -> SubjectProfile | None:
 
 SUBJECT_REGISTRY.add_resolver(resolve, "a generated person pop<seed>-<index>")
 
-__all__ = ["MAX_CONSISTENCY", "parse", "person", "person_name", "population", "population_names", "resolve"]
+__all__ = ["MAX_CONSISTENCY", "SPLIT_SHARE", "parse", "person_split", "person", "person_name", "population", "population_names", "resolve"]

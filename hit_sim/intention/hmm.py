@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from hit_sim.errors import ConfigError
-from hit_sim.intention.prior import N_GOALS
+from hit_sim.intention.prior import N_GOALS, read_model
 from hit_sim.registry import LOW_TRACKERS
 
 FORMAT = "hit_sim-hmm"
@@ -82,14 +82,8 @@ class HMMModel:
 
     @classmethod
     def load(cls, path: str | Path) -> HMMModel:
-        try:
-            data = json.loads(Path(path).read_text(encoding="utf-8"))
-        except (OSError, ValueError) as exc:
-            raise ConfigError(f"HMM model {path}: cannot read it ({exc})") from None
-        if not isinstance(data, Mapping) or data.get("format") != FORMAT:
-            raise ConfigError(f"HMM model {path}: not a hit_sim HMM (expected format {FORMAT!r})")
-        if data.get("version") != 1:
-            raise ConfigError(f"HMM model {path}: version {data.get('version')!r} (expected 1)")
+        """Raises ConfigError (one line) for a missing, malformed or out-of-version file."""
+        data = read_model(path, "HMM model", FORMAT, "hit_sim.intention.hmm.HMMModel.save")
         try:
             return cls(data["means"], data["covs"], data["transition"], data["start"])
         except (KeyError, TypeError, ValueError) as exc:
@@ -183,8 +177,7 @@ def refine_em(model: HMMModel, recordings: Iterable[Mapping[str, Any]], iteratio
             s0 += gamma[0]
             n_k += gamma.sum(axis=0)
             s1 += gamma.T @ x
-            for t in range(1, t_len):
-                xi += np.outer(alpha[t - 1], b[t] * beta[t]) * m.transition / c[t]
+            xi += (alpha[:-1].T @ (b[1:] * beta[1:] / c[1:, None])) * m.transition
         means = s1 / n_k[:, None]
         covs = np.empty((k, 6, 6))
         for j in range(k):

@@ -63,16 +63,8 @@ class TaskPrior:
 
     @classmethod
     def load(cls, path: str | Path) -> TaskPrior:
-        """Raises ConfigError (one line) for a missing or malformed file."""
-        try:
-            data = json.loads(Path(path).read_text(encoding="utf-8"))
-        except (OSError, ValueError) as exc:
-            raise ConfigError(f"task prior {path}: cannot read it ({exc}; expected a JSON file that "
-                              "hit_sim.intention.prior.TaskPrior.save wrote)") from None
-        if not isinstance(data, Mapping) or data.get("format") != FORMAT:
-            raise ConfigError(f"task prior {path}: not a hit_sim task prior (expected format {FORMAT!r})")
-        if data.get("version") != 1:
-            raise ConfigError(f"task prior {path}: version {data.get('version')!r} (expected 1)")
+        """Raises ConfigError (one line) for a missing, malformed or out-of-version file."""
+        data = read_model(path, "task prior", FORMAT, "hit_sim.intention.prior.TaskPrior.save")
         try:
             return cls(np.asarray(data.get("counts"), dtype=float), float(data.get("pseudo", DIRICHLET)))
         except (TypeError, ValueError) as exc:
@@ -80,24 +72,52 @@ class TaskPrior:
                               f"({N_STATES}, {N_GOALS}, {N_GOALS}) and a positive pseudo-count)") from None
 
 
+def read_model(path: str | Path, what: str, fmt: str, writer: str, version: int = 1) -> Mapping[str, Any]:
+    """The JSON mapping of a learned model's file, checked for its ``format`` and ``version``.
+
+    Raises:
+        ConfigError: one line naming ``what`` and ``path``: unreadable, not JSON, another format or
+            another version.
+    """
+    try:
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise ConfigError(f"{what} {path}: cannot read it ({exc}; expected a JSON file that {writer} wrote)") from None
+    if not isinstance(data, Mapping) or data.get("format") != fmt:
+        raise ConfigError(f"{what} {path}: not a hit_sim {what} (expected format {fmt!r})")
+    if data.get("version") != version:
+        raise ConfigError(f"{what} {path}: version {data.get('version')!r} (expected {version})")
+    return data
+
+
+def latches(recording: Mapping[str, Any]) -> list[tuple[float, int]]:
+    """(time [s], part) of each successful push of a recording (:mod:`hit_sim.study.recordings`)."""
+    return [(float(pt), int(pp)) for pt, pp, ok in zip(recording["push_t"], recording["push_part"],
+                                                       recording["push_success"], strict=True) if ok]
+
+
+def assembled_at(latched: Sequence[tuple[float, int]], t: float) -> tuple[bool, ...]:
+    """Which pairs are assembled at time ``t`` [s], from :func:`latches`."""
+    done = [False] * C.NUM_PARTS
+    for pt, pp in latched:
+        if pt <= t:
+            done[pp] = True
+    return tuple(done)
+
+
 def goal_changes(recording: Mapping[str, Any]) -> Iterable[tuple[int, int, int]]:
     """(state, from goal, to goal) for each change of the ground-truth low-level goal in one recording
     (ticks of failure recovery or no label are skipped; the state is the pairs assembled by then)."""
     gt = np.asarray(recording["gt_low"])
     t = np.asarray(recording["t"])
-    latched = [(float(pt), int(pp)) for pt, pp, ok in zip(recording["push_t"], recording["push_part"],
-                                                          recording["push_success"], strict=True) if ok]
+    latched = latches(recording)
     last = None
     for tick in range(len(gt)):
         g = int(gt[tick])
         if not 0 <= g < N_GOALS:
             continue
         if last is not None and g != last:
-            done = [False] * C.NUM_PARTS
-            for pt, pp in latched:
-                if pt <= t[tick]:
-                    done[pp] = True
-            yield state_index(done), last, g
+            yield state_index(assembled_at(latched, t[tick])), last, g
         last = g
 
 
@@ -111,4 +131,5 @@ def learn_prior(recordings: Iterable[Mapping[str, Any]], pseudo: float = DIRICHL
     return TaskPrior(counts, pseudo)
 
 
-__all__ = ["DIRICHLET", "N_GOALS", "N_STATES", "TaskPrior", "goal_changes", "learn_prior", "state_index"]
+__all__ = ["DIRICHLET", "N_GOALS", "N_STATES", "TaskPrior", "assembled_at", "goal_changes", "latches", "learn_prior",
+           "read_model", "state_index"]

@@ -28,7 +28,6 @@ lies in one split and a person keeps its split as a population grows.
 
 from __future__ import annotations
 
-import hashlib
 import os
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -49,11 +48,11 @@ TICK_ARRAYS = ("t", "wrist_tracked", "keypoints_tracked", "gt_low", "gt_high", "
 
 
 def subject_split(name: str) -> str:
-    """The split of a person by its name: the first 8 bytes of its SHA-256, as an integer, modulo 5:
-    0 test, 1 validation, the rest train (the environments' test people are the same:
-    :func:`hit_sim.env.gym_env.split_subjects`)."""
-    k = int.from_bytes(hashlib.sha256(name.encode()).digest()[:8], "big") % 5
-    return "test" if k == 0 else "validation" if k == 1 else "train"
+    """The split of a person by its name (:func:`hit_sim.human.population.person_split`: test,
+    validation or train; the environments' test people are the same)."""
+    from hit_sim.human.population import person_split
+
+    return person_split(name)
 
 
 def record_trial(scenario_dict: Mapping[str, Any]) -> dict[str, Any]:

@@ -24,7 +24,7 @@ from scipy import stats
 
 from hit_sim.config import HighTrackerConfig, LowTrackerConfig, SceneConfig
 from hit_sim.intention.hmm import learn_hmm, refine_em
-from hit_sim.intention.prior import learn_prior
+from hit_sim.intention.prior import assembled_at, latches, learn_prior
 from hit_sim.intention.two_level import LOW_LABELS, TwoLevelTracker
 from hit_sim.study.metrics import tracking_delay
 
@@ -48,13 +48,12 @@ def replay(recording: Mapping[str, Any], tracker: Any, prior: bool = False) -> t
     w = np.asarray(recording["wrist_tracked"], float)
     grasp = np.asarray(recording["grasp"], float)
     t = np.asarray(recording["t"], float)
-    latched = [(float(pt), int(pp)) for pt, pp, ok in zip(recording["push_t"], recording["push_part"],
-                                                          recording["push_success"], strict=True) if ok]
+    latched = latches(recording)
     low, high = np.empty((len(t), len(LOW_LABELS))), np.empty((len(t), 2))
     for k in range(len(t)):
         if np.all(np.isfinite(w[k])):
             if prior:
-                tracker.set_task_state(tuple(any(pp == i and pt <= t[k] for pt, pp in latched) for i in range(4)))
+                tracker.set_task_state(assembled_at(latched, t[k]))
             tracker.step(w[k], grasp[k])
         low[k], high[k] = tracker.low_posterior, tracker.high_posterior
     return low, high

@@ -9,6 +9,8 @@ from typing import Any
 
 import numpy as np
 
+from hit_sim.intention.hmm import NearestGoal
+
 
 def fingerprint(payload: tuple[Mapping[str, Any], str]) -> str:
     """Run the resolved scenario ``payload[0]`` and hash what it produced (``payload[1]`` is a label)."""
@@ -25,19 +27,6 @@ def fingerprint(payload: tuple[Mapping[str, Any], str]) -> str:
     return h.hexdigest()
 
 
-class NearestGoalTracker:
-    """A stand-in low-level tracker (softmax of the negative distance to each goal)."""
-
-    def __init__(self, goal_centers: np.ndarray, goal_half_sizes: Any = 0.02, *, rng: Any = None,
-                 **params: Any) -> None:
-        self.goals = np.asarray(goal_centers, float)
-        self.reset()
-
-    def reset(self) -> None:
-        self.probabilities = np.full(len(self.goals), 1.0 / len(self.goals))
-
-    def update(self, position: np.ndarray) -> np.ndarray:
-        logits = -np.linalg.norm(self.goals - np.asarray(position), axis=1) / 0.05
-        p = np.exp(logits - logits.max())
-        self.probabilities = p / p.sum()
-        return self.probabilities
+class NearestGoalTracker(NearestGoal):
+    """A stand-in low-level tracker named by import path (the registered ``nearest``'s softmax of the
+    negative distance to each goal)."""
