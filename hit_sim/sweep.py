@@ -49,6 +49,32 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def check_runner(path: str) -> None:
+    """Refuse a ``--runner`` that is not a trial function before anything is written.
+
+    Raises:
+        ConfigError: one line: the path does not import, or names something that cannot be called
+            as ``f(scenario, progress=None)``.
+    """
+    import inspect
+
+    from hit_sim.registry import import_object
+
+    expected = "MODULE:FUNC, a trial function f(scenario, progress=None)"
+    try:
+        fn = import_object(path)
+    except ConfigError as exc:
+        text = str(exc)
+        raise ConfigError(f"--runner: {text}" + ("" if "expected" in text else f" (expected {expected})")) from None
+    try:
+        inspect.signature(fn).bind(None, progress=None)
+    except TypeError:
+        raise ConfigError(f"--runner: {path!r} cannot be called as f(scenario, progress=None) (expected "
+                          f"{expected})") from None
+    except ValueError:  # a builtin without a signature: let the trial report it
+        return
+
+
 def _resume_hint(out: Path) -> str:
     """Where the finished trials are, for a sweep that stopped (nothing where none was written)."""
     trials = Path(out) / TRIALS_DIR
@@ -65,6 +91,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         spec = load_sweep(args.sweep)
         if args.resume and args.out is None:
             raise ConfigError("--resume: needs the folder to resume (got no --out; expected --out DIR)")
+        if args.resume and not args.out.is_dir():
+            raise ConfigError(f"--resume: nothing to resume (got {str(args.out)!r}, no such folder; expected the "
+                              "folder of a sweep that stopped)")
+        check_runner(args.runner)
         out = args.out
         if out is None:
             stamp = datetime.now().strftime("%Y%m%d-%H%M%S")

@@ -123,3 +123,60 @@ def test_a_sweep_read_as_a_scenario_and_back_says_which_it_is(capsys: pytest.Cap
     assert sweep.main(["hit", "--out", "/nonexistent/never"]) == 2
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 1 and "unknown key; this is a scenario file: run it with python -m hit_sim.run" in err[0], err
+
+
+def _sweep_file(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "s.yaml"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ("base: hit\nseeds: {start: 0, count: 100000000}\n",
+     "seeds.count: too many trials (got 100000000; expected at most 100000 trials in one sweep)"),
+    ("base: hit\ngrid:\n  human.variation: [" + ", ".join(f"0.{i:03d}" for i in range(400)) + "]\n"
+     "  time_limit: [" + ", ".join(str(10 + i) for i in range(300)) + "]\nseeds: [0, 1]\n",
+     "grid: too many trials (got '240000 trials (grid x list x seeds)'; expected at most 100000"),
+    ("base: hit\ntime_limit: 30\ngrid: {seed: [0, 1]}\n",
+     "time_limit: unknown key; a scenario key at a sweep's top level: put it under base: (or sweep it in grid:)"),
+], ids=["seeds", "grid", "scenario-key"])
+def test_a_sweep_too_large_or_misshapen_is_refused_before_it_expands(text: str, message: str, tmp_path: Path,
+                                                                     capsys: pytest.CaptureFixture[str]) -> None:
+    """10^8 seeds expanded for minutes and then ran out of memory; the limit is checked on the counts."""
+    from hit_sim import sweep
+
+    assert sweep.main([str(_sweep_file(tmp_path, text)), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and message in err[0], err
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize(("runner", "message"), [
+    ("nomod:f", "--runner: cannot import module 'nomod'"),
+    ("garbage", "--runner: malformed import path 'garbage'"),
+    ("os:sep", "--runner: 'os:sep' cannot be called as f(scenario, progress=None)"),
+    ("os:getcwd", "--runner: 'os:getcwd' cannot be called as f(scenario, progress=None)"),
+])
+def test_a_bad_runner_is_refused_before_the_sweep_writes(runner: str, message: str, tmp_path: Path,
+                                                         capsys: pytest.CaptureFixture[str]) -> None:
+    """It wrote a whole sweep of error rows and exited 1."""
+    from hit_sim import sweep
+
+    path = _sweep_file(tmp_path, "base: {base: hit, time_limit: 1}\nseeds: [0, 1]\n")
+    assert sweep.main([str(path), "--out", str(tmp_path / "out"), "--workers", "0", "--runner", runner]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith("hit_sim: error: " + message), err
+    assert not (tmp_path / "out").exists()
+
+
+def test_resume_into_a_folder_that_does_not_exist_is_refused(tmp_path: Path,
+                                                             capsys: pytest.CaptureFixture[str]) -> None:
+    """A typo in --out started a fresh sweep."""
+    from hit_sim import sweep
+
+    path = _sweep_file(tmp_path, "base: {base: hit, time_limit: 1}\nseeds: [0]\n")
+    out = tmp_path / "nosuch"
+    assert sweep.main([str(path), "--out", str(out), "--resume"]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and "--resume: nothing to resume" in err[0] and "no such folder" in err[0], err
+    assert not out.exists()

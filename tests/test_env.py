@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 import unittest
 import warnings
 
@@ -168,6 +171,26 @@ def test_dm_env_episode_ends_by_truncation_with_discount_one_and_renders() -> No
     assert frame.shape == (env.scenario.output.height, env.scenario.output.width, 3) and frame.std() > 10
     assert env.step(action).step_type == StepType.FIRST  # the next episode
     assert env.cell.scenario.seed == 5
+
+
+def test_dm_env_renders_without_mujoco_gl_and_leaves_the_process_sound() -> None:
+    """With MUJOCO_GL unset on a machine without a display, dm_control would render through GLFW and
+    fail (and a failed context could later abort the process): the dm face draws through the offscreen
+    renderer, as the Gymnasium face does, and a Gymnasium check in the same process still runs."""
+    code = (
+        "import gymnasium, hit_sim.env\n"
+        "from gymnasium.utils.env_checker import check_env\n"
+        "from hit_sim.env.dm import HitDmEnv\n"
+        "env = HitDmEnv(overrides=['time_limit=1']); env.reset()\n"
+        "top, side = env.render(), env.render('side')\n"
+        "assert top.shape == side.shape == (360, 480, 3) and top.std() > 10 and not (top == side).all()\n"
+        "env.close()\n"
+        "check_env(gymnasium.make('hit_sim/AssemblyFlat-v0', scenario='hit', overrides=['time_limit=1']).unwrapped)\n"
+        "print('ok')\n"
+    )
+    environ = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY", "PYOPENGL_PLATFORM")}
+    done = subprocess.run([sys.executable, "-c", code], env=environ, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0 and done.stdout.strip() == "ok", done.stderr[-2000:]
 
 
 def test_an_unknown_render_mode_is_a_config_error() -> None:

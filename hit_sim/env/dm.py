@@ -4,8 +4,8 @@ Same ticks, action and observation as the Gymnasium face (:mod:`hit_sim.env.inte
 with dm_env's conventions: ``reset()`` returns a FIRST time step, ``step()`` after a
 LAST one starts a new episode, and the specs are ``dm_env.specs`` arrays. The
 episode's MuJoCo state is wrapped in a ``dm_control.mujoco.Physics``
-(:attr:`HitDmEnv.physics`): it renders the views (:meth:`HitDmEnv.render`) and
-names the state for users and dm_control tools (``physics.named.data.site_xpos["tcp"]``).
+(:attr:`HitDmEnv.physics`): it names the state for users and dm_control tools (``physics.named.data.site_xpos["tcp"]``);
+:meth:`HitDmEnv.render` draws a view offscreen as the Gymnasium face does.
 
 A time limit ends the episode with a LAST step whose discount is 1 (the episode
 could have gone on); completion, giving up and divergence end it with discount 0.
@@ -72,6 +72,8 @@ class HitDmEnv(dm_env.Environment):
         self._physics: Physics | None = None
         self._pending: dm_env.TimeStep | None = None  # a first episode built for ``physics``, not yet started
         self.cost = 0.0  # the last tick's safety cost
+        self._renderer: Any = None  # hit_sim.render.ViewRenderer, built at the first render
+        self._renderer_key: tuple[int, str] | None = None
         self._action_spec = {f.name: _spec(f) for f in ACTION_FIELDS}
         self._observation_spec = {f.name: _spec(f) for f in OBSERVATION_FIELDS}
 
@@ -126,9 +128,28 @@ class HitDmEnv(dm_env.Environment):
         return self._observation_spec
 
     def render(self, camera: str = "top") -> np.ndarray:
-        """One view of the current state, (output.height, output.width, 3) uint8, through dm_control."""
-        out = self.scenario.output
-        return self.physics.render(height=out.height, width=out.width, camera_id=camera)
+        """One view of the current state, (output.height, output.width, 3) uint8.
+
+        Offscreen through the Gymnasium face's renderer (:class:`hit_sim.render.ViewRenderer`:
+        ``MUJOCO_GL``, or EGL where it is unset), not ``physics.render``: dm_control picks its GL
+        backend when it is imported, GLFW without ``MUJOCO_GL``, which needs a display."""
+        import dataclasses
+
+        from hit_sim.render import ViewRenderer
+
+        model = self.physics.model.ptr
+        key = (id(model), camera)
+        if self._renderer is None or self._renderer_key != key:
+            if self._renderer is not None:
+                self._renderer.close()
+            self._renderer = ViewRenderer(model, dataclasses.replace(self.scenario.output, views=(camera,)))
+            self._renderer_key = key
+        return self._renderer.render(self.physics.data.ptr)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
 
     @property
     def termination(self) -> str | None:

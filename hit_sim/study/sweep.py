@@ -56,6 +56,10 @@ __all__ = [
 PROG = "hit_sim"
 DEFAULT_RUNNER = "hit_sim.trial:run_trial"
 SWEEP_KEYS = ("name", "base", "grid", "list", "seeds")
+# The most trials one sweep file may expand to (chosen: 10^5 trials of a 30 s scenario are about two
+# days on 2 workers here, and expanding them alone takes 40 s and 0.7 GB; a larger study is several
+# sweeps).
+MAX_TRIALS = 100_000
 TRIALS_DIR = "trials"
 
 
@@ -139,6 +143,8 @@ def _seeds(value: Any, source: str) -> tuple[int, ...]:
             raise _err(source, "seeds.start", "not a seed", start, "an integer >= 0")
         if not is_int(count) or count < 1:
             raise _err(source, "seeds.count", "not a count", count, "an integer >= 1")
+        if count > MAX_TRIALS:
+            raise _err(source, "seeds.count", "too many trials", count, f"at most {MAX_TRIALS} trials in one sweep")
         return tuple(range(start, start + count))
     raise _err(source, "seeds", "wrong type", value, "a list of seeds or {start, count}")
 
@@ -165,8 +171,11 @@ def sweep_from_dict(data: Any, source: str = "<dict>", folder: Path = Path("."))
         if key not in SWEEP_KEYS:
             close = difflib.get_close_matches(str(key), SWEEP_KEYS, n=1)
             hint = f"; did you mean {close[0]!r}?" if close else ""
-            if key in ("system", "human", "control", "time_limit", "scene", "perception", "tracking"):
-                hint = "; this is a scenario file: run it with python -m hit_sim.run, or name it as a sweep's base:"
+            if key in ("system", "human", "control", "time_limit", "scene", "perception", "tracking", "seed"):
+                if any(k in data for k in ("grid", "list", "seeds")):  # a sweep with a scenario key at its top level
+                    hint = "; a scenario key at a sweep's top level: put it under base: (or sweep it in grid:)"
+                else:
+                    hint = "; this is a scenario file: run it with python -m hit_sim.run, or name it as a sweep's base:"
             raise _err(source, str(key), f"unknown key{hint}", key, "one of " + ", ".join(SWEEP_KEYS))
 
     base_value = data.get("base")
@@ -216,6 +225,10 @@ def sweep_from_dict(data: Any, source: str = "<dict>", folder: Path = Path("."))
         if "seed" in grid or any("seed" in e for e in list_raw):
             raise _err(source, "seeds", "seed also swept in grid/list", "seed", "seeds in one place only")
 
+    n_trials = math.prod(len(v) for v in grid.values()) * max(len(list_raw), 1) * max(len(seeds), 1)
+    if n_trials > MAX_TRIALS:
+        raise _err(source, "grid", "too many trials", f"{n_trials} trials (grid x list x seeds)",
+                   f"at most {MAX_TRIALS} trials in one sweep")
     name = data.get("name", Path(source).stem if source != "<dict>" else "sweep")
     if not isinstance(name, str) or not name:
         raise _err(source, "name", "wrong type", name, "a non-empty string")
