@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import NoReturn
 
-__all__ = ["PROG", "OneLineParser"]
+__all__ = ["PROG", "OneLineParser", "path_arg"]
 
 PROG = "hit_sim"  # the name every command's error lines start with
 
@@ -15,3 +16,10 @@ class OneLineParser(argparse.ArgumentParser):
 
     def error(self, message: str) -> NoReturn:
         self.exit(2, f"{PROG}: error: {message}\n")
+
+
+def path_arg(text: str) -> Path:
+    """An argument that names a file or folder: refuses an empty one (``Path("")`` is the current folder)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"empty path (got {text!r}; expected a file or folder name)")
+    return Path(text)

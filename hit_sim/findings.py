@@ -33,8 +33,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("run", type=Path, help="a sweep's output folder (holds results.csv)")
     args = parser.parse_args(argv)
     if not (args.run / "results.csv").is_file():
-        print(f"hit_sim: error: {args.run}: results.csv: file not found (got no such file; expected a sweep's "
-              "output folder)", file=sys.stderr)
+        if args.run.is_file():
+            got = f"a file; give its folder, {args.run.parent}" if args.run.name == "results.csv" else "a file"
+        else:
+            got = "a folder without results.csv" if args.run.is_dir() else "no such folder"
+        print(f"hit_sim: error: {args.run}: not a sweep's output folder (got {got}; expected the folder a sweep "
+              "wrote, which holds results.csv)", file=sys.stderr)
         return 2
     try:
         rows = read_rows(args.run)

@@ -77,7 +77,12 @@ def _check_tracker(path: str, scenario: Scenario) -> None:
     except (TypeError, ValueError):
         arr = None
     if arr is None or arr.shape != (len(goals),) or not np.all(np.isfinite(arr)) or np.any(arr < 0):
-        got = "None" if p is None else (f"shape {arr.shape}" if arr is not None else type(p).__name__)
+        if p is None or arr is None:
+            got = "None" if p is None else type(p).__name__
+        elif arr.shape != (len(goals),):
+            got = f"shape {arr.shape}"
+        else:
+            got = "values that are not finite" if not np.all(np.isfinite(arr)) else "negative values"
         raise PluginError(f"tracking.low.kind: {path}.update returned {got} for {len(goals)} goals "
                           f"({expected}, finite and >= 0)")
 

@@ -11,23 +11,21 @@ if __name__ == "__main__":  # a stop signal while this command loads waits for i
 import os
 import sys
 from collections.abc import Sequence
-from pathlib import Path
 
+from hit_sim.cli import PROG
 from hit_sim.errors import ConfigError, HitSimError, OutputError
-
-PROG = "hit_sim.record"
 
 __all__ = ["build_parser", "main"]
 
 
 def build_parser():  # noqa: ANN201 - an OneLineParser
     """The parser of ``python -m hit_sim.record``."""
-    from hit_sim.cli import OneLineParser
+    from hit_sim.cli import OneLineParser, path_arg
 
     parser = OneLineParser(prog="python -m hit_sim.record",
                            description="Record a sweep's trials, tick by tick, as one HDF5 dataset.")
     parser.add_argument("sweep", help="sweep YAML file, or a shipped name such as ablation")
-    parser.add_argument("--out", type=Path, required=True, help="the new .h5 file")
+    parser.add_argument("--out", type=path_arg, required=True, help="the new .h5 file")
     parser.add_argument("--workers", type=int, default=None, help="worker processes (default: all CPUs; 0: here)")
     parser.add_argument("--executor", choices=("process", "ray"), default="process")
     parser.add_argument("--ray-address", default=None, help="existing Ray cluster (e.g. auto)")

@@ -87,8 +87,8 @@ def ensure_gl_backend(default: str = "egl", *, probe: bool = True) -> str:
     if not backend:
         os.environ["MUJOCO_GL"] = backend = default
     if backend not in _GL_BACKENDS:
-        raise HitSimError(f"MUJOCO_GL={backend!r} is not a headless-capable backend; "
-                          f"use one of: {', '.join(_GL_BACKENDS)}")
+        raise HitSimError(f"MUJOCO_GL: unknown OpenGL backend (got {backend!r}; expected egl or osmesa, which "
+                          "render without a display, or glfw or glx, which need one)")
     hint = _GL_HINTS[backend]
     failure = None
     # A GL context whose construction failed complains from its __del__ when it is freed
@@ -513,6 +513,11 @@ def check_trace(trace: Mapping[str, Any], model: mujoco.MjModel, *, overlay: boo
                               f"one row per tick of 't')")
         if integer and arr.dtype.kind == "f" and not np.all(np.isfinite(arr) & (arr == np.round(arr))):
             raise HitSimError(f"trace '{key}' holds values that are not whole numbers (expected labels)")
+        if not integer and arr.dtype.kind == "f":
+            bad = ~np.isfinite(arr.reshape(n, -1)).all(axis=1)
+            if bad.any():
+                raise HitSimError(f"trace '{key}' holds NaN or inf in {int(bad.sum())} of {n} rows, the first at row "
+                                  f"{int(np.argmax(bad))} (expected finite numbers: a diverged trial cannot be drawn)")
     for key, probs in (("low_labels", "p_low"), ("high_labels", "p_high")):
         if overlay and key in trace:
             labels, k = np.asarray(trace[key]), np.asarray(trace[probs]).shape[1]
@@ -650,13 +655,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     import sys
 
-    from hit_sim.cli import OneLineParser
+    from hit_sim.cli import OneLineParser, path_arg
     from hit_sim.errors import HitSimError
     from hit_sim.interrupt import exit_status, quiet_signals, signal_name, stop_on_signals
 
-    parser = OneLineParser(prog="python -m hit_sim.render", description=main.__doc__.splitlines()[0])
+    parser = OneLineParser(prog="python -m hit_sim.render",
+                           description="Render a finished run's trace.npz into a video, offscreen (MUJOCO_GL, or EGL).")
     parser.add_argument("run_dir", type=Path, help="a folder written by python -m hit_sim.run")
-    parser.add_argument("--out", type=Path, default=None, help="video path (default RUN_DIR/video.mp4)")
+    parser.add_argument("--out", type=path_arg, default=None, help="video path (default RUN_DIR/video.mp4)")
     args = parser.parse_args(argv)
     out = args.out or args.run_dir / "video.mp4"
     try:

@@ -42,7 +42,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from hit_sim.cli import OneLineParser
+from hit_sim.cli import OneLineParser, path_arg
 from hit_sim.errors import ConfigError, HitSimError, OutputError
 
 __all__ = ["RUN_FILES", "AfterTrialError", "build_parser", "default_out_dir", "is_run_folder", "main",
@@ -66,7 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("scenario", help="scenario YAML file, or a shipped name such as hit or cooperation "
                         "(see scenarios/reference.yaml)")
-    parser.add_argument("--out", type=Path, default=None,
+    parser.add_argument("--out", type=path_arg, default=None,
                         help="output folder (default: runs/<name>-<timestamp>-seed<N>/)")
     parser.add_argument("--seed", type=int, default=None, help="trial seed (overrides the file)")
     parser.add_argument("--video", action="store_true", help="also write video.mp4")

@@ -486,17 +486,15 @@ def _check_semantics(s: Scenario, source: str, *, import_plugins: bool = True) -
                          "the path of a file hit_sim.intention.hmm.learn_hmm(...).save wrote")
         try:
             HMMModel.load(low.model)
-        except ConfigError as exc:
-            raise _error(source, "tracking.low.model", f"not an HMM model: {exc}", low.model,
-                         "the path of a file hit_sim.intention.hmm.learn_hmm(...).save wrote") from None
+        except ConfigError as exc:  # its message names the file, what is wrong and what was expected
+            raise ConfigError(f"{source}: tracking.low.model: {exc}") from None
     if s.tracking.low.transition != "uniform":
         from hit_sim.intention.prior import TaskPrior
 
         try:
             TaskPrior.load(s.tracking.low.transition)
-        except ConfigError as exc:
-            raise _error(source, "tracking.low.transition", f"not a task prior: {exc}", s.tracking.low.transition,
-                         "uniform, or the path of a task prior's JSON file (hit_sim.intention.prior)") from None
+        except ConfigError as exc:  # its message names the file, what is wrong and what was expected
+            raise ConfigError(f"{source}: tracking.low.transition: {exc}") from None
     n_regions = len(s.scene.region_centers)
     if n_regions != NUM_PARTS:
         raise _error(source, "scene.region_centers", f"wrong number of regions {n_regions}",
@@ -748,19 +746,26 @@ def reference_yaml() -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m hit_sim.scenario``: print the reference, or validate a file (a plug-in named by
     import path is checked for its form, not imported: validating a file runs none of its code)."""
-    parser = OneLineParser(prog="python -m hit_sim.scenario", description=__doc__.splitlines()[0])
+    parser = OneLineParser(prog="python -m hit_sim.scenario",
+                            description="Validate a scenario file and print it resolved, or print the reference "
+                                        "scenario (every key with its default, units and range).")
     parser.add_argument("file", nargs="?", help="scenario file to validate and print resolved")
     parser.add_argument("--reference", action="store_true", help="print the commented reference scenario")
-    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="override one dotted key of FILE (repeatable), as python -m hit_sim.run takes it")
     parser.add_argument("-o", "--output", help="write to this file instead of stdout")
     args = parser.parse_args(argv)
     try:
         if args.reference:
+            if args.file or args.overrides:
+                what = f"FILE {args.file!r}" if args.file else f"--set {args.overrides[0]!r}"
+                parser.error(f"--reference prints the defaults and takes no FILE or --set (got {what}; expected "
+                             "--reference alone, or FILE [--set KEY=VALUE ...])")
             text = reference_yaml()
         elif args.file:
             text = dump_scenario(load_scenario(args.file, args.overrides, import_plugins=False))
         else:
-            parser.error("give a scenario FILE or --reference")
+            parser.error("nothing to do (got no FILE and no --reference; expected a scenario FILE or --reference)")
     except ConfigError as exc:
         print(f"hit_sim: error: {exc}", file=sys.stderr)
         return 2
@@ -773,7 +778,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         except OSError as exc:
             with contextlib.suppress(OSError):  # (under a file, there is nothing to remove)
                 partial.unlink(missing_ok=True)
-            print(f"hit_sim: error: cannot write {str(out)!r}: {exc.strerror or exc}", file=sys.stderr)
+            what = "a folder" if out.is_dir() else (exc.strerror or str(exc))
+            print(f"hit_sim: error: -o: cannot write {str(out)!r} (got {what}; expected the path of a file to "
+                  "write)", file=sys.stderr)
             return 2
     else:
         sys.stdout.write(text)

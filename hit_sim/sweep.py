@@ -33,12 +33,12 @@ __all__ = ["build_parser", "main"]
 
 def build_parser() -> argparse.ArgumentParser:
     """The parser of ``python -m hit_sim.sweep``."""
-    from hit_sim.cli import OneLineParser
+    from hit_sim.cli import OneLineParser, path_arg
 
     parser = OneLineParser(prog="python -m hit_sim.sweep",
                             description="Run a sweep of hit_sim trials and write results.csv and the Table I summary.")
     parser.add_argument("sweep", help="sweep YAML file, or a shipped name such as ablation (see scenarios/ablation.yaml)")
-    parser.add_argument("--out", type=Path, default=None, help="output folder (default runs/<name>-<timestamp>/)")
+    parser.add_argument("--out", type=path_arg, default=None, help="output folder (default runs/<name>-<timestamp>/)")
     parser.add_argument("--workers", type=int, default=None,
                         help="worker processes (default: all CPUs; 0 = run in this process); with ray, trials in flight")
     parser.add_argument("--executor", choices=("process", "ray"), default="process")

@@ -13,9 +13,8 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from hit_sim.cli import PROG
 from hit_sim.errors import ConfigError
-
-PROG = "hit_sim.trackers"
 
 __all__ = ["build_parser", "main"]
 

@@ -34,7 +34,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from hit_sim.cli import OneLineParser
+from hit_sim.cli import OneLineParser, path_arg
 
 PROG = "hit_sim.view"
 # The viewer's camera at the start (chosen): looking at the task regions from the human's side.
@@ -76,7 +76,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scenario key (repeatable)")
     p.add_argument("--drive", action="store_true", help="drag the human's wrist with the mouse")
-    p.add_argument("--out", type=Path, default=None, help="write metrics.json and trace.npz here")
+    p.add_argument("--out", type=path_arg, default=None, help="write metrics.json and trace.npz here")
     p.add_argument("--speed", type=float, default=1.0, help="real-time factor at the start (default 1)")
     return p
 

@@ -111,7 +111,7 @@ def test_scenario_output_under_a_file_is_one_line(tmp_path: Path, capsys: pytest
     out = tmp_path / "afile" / "x.yaml"
     assert scenario.main(["--reference", "-o", str(out)]) == 2  # was a 27-line NotADirectoryError
     err = capsys.readouterr().err.splitlines()
-    assert len(err) == 1 and err[0].startswith(f"hit_sim: error: cannot write '{out}'"), err
+    assert len(err) == 1 and err[0].startswith(f"hit_sim: error: -o: cannot write '{out}' (got "), err
 
 
 def test_a_sweep_read_as_a_scenario_and_back_says_which_it_is(capsys: pytest.CaptureFixture[str]) -> None:
@@ -180,3 +180,49 @@ def test_resume_into_a_folder_that_does_not_exist_is_refused(tmp_path: Path,
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 1 and "--resume: nothing to resume" in err[0] and "no such folder" in err[0], err
     assert not out.exists()
+
+
+@pytest.mark.parametrize("argv", [["--reference", "hit"], ["--reference", "--set", "time_limit=5"]],
+                         ids=["file", "set"])
+def test_scenario_reference_with_a_file_or_an_override_is_refused(argv: list[str],
+                                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    """Both were ignored: the plain reference was printed with exit status 0."""
+    with pytest.raises(SystemExit) as exc:
+        scenario.main(argv)
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and "--reference prints the defaults and takes no FILE or --set (got " in err[0], err
+
+
+@pytest.mark.parametrize("command", ["run", "sweep", "record", "render"])
+def test_an_empty_out_path_is_refused(command: str, capsys: pytest.CaptureFixture[str]) -> None:
+    """``--out ""`` was the current folder."""
+    import importlib
+
+    main = importlib.import_module(f"hit_sim.{command}").main
+    with pytest.raises(SystemExit) as exc:
+        main(["hit", "--out", ""])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.splitlines()
+    assert err == ["hit_sim: error: argument --out: empty path (got ''; expected a file or folder name)"], err
+
+
+def test_findings_names_what_it_was_given(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A results.csv named itself was 'results.csv: file not found'; a header-only one was '0 rows without
+    the columns' that it had."""
+    from hit_sim import findings
+
+    folder = tmp_path / "sw"
+    folder.mkdir()
+    (folder / "results.csv").write_text("trial_id,system,completion_time,automated_path,guided_path,human_force,"
+                                        "human_energy,failures\n", encoding="utf-8")
+    cases = {
+        str(folder / "results.csv"): f"not a sweep's output folder (got a file; give its folder, {folder};",
+        str(tmp_path / "nosuch"): "not a sweep's output folder (got no such folder;",
+        str(tmp_path): "not a sweep's output folder (got a folder without results.csv;",
+        str(folder): "results.csv: no trials (got the header only; expected a row per finished trial)",
+    }
+    for arg, message in cases.items():
+        assert findings.main([arg]) == 2
+        err = capsys.readouterr().err.splitlines()
+        assert len(err) == 1 and message in err[0], (arg, err)

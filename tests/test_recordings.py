@@ -81,5 +81,5 @@ def test_recording_refuses_in_one_line_and_writes_whole_or_nothing(tmp_path: Pat
     assert proc.returncode == 0 and proc.stdout.strip() == f"{tmp_path / 'c.h5'}: 2 trials recorded", proc.stderr
     bad = subprocess.run([sys.executable, "-m", "hit_sim.record", str(tmp_path / "nope.yaml"), "--out",
                           str(tmp_path / "d.h5")], capture_output=True, text=True, timeout=120, cwd=tmp_path)
-    assert bad.returncode == 2 and len(bad.stderr.splitlines()) == 1 and bad.stderr.startswith("hit_sim.record: error:")
+    assert bad.returncode == 2 and len(bad.stderr.splitlines()) == 1 and bad.stderr.startswith("hit_sim: error:")
     assert not (tmp_path / "d.h5").exists() and not list(tmp_path.glob("*.partial"))

@@ -207,7 +207,7 @@ def test_ensure_gl_backend_rejects_unknown_backend() -> None:
     result = _ensure_in_subprocess("nonsense", import_mujoco_first=False)
     assert result.returncode != 0
     last = result.stderr.strip().splitlines()[-1]
-    assert "HitSimError: MUJOCO_GL='nonsense' is not a headless-capable backend" in last
+    assert "HitSimError: MUJOCO_GL: unknown OpenGL backend (got 'nonsense'; expected egl or osmesa" in last
 
 
 def test_ensure_gl_backend_names_what_to_install() -> None:
@@ -282,6 +282,8 @@ def _broken_copy(run_dir: Path, folder: Path, case: str) -> Path:
         trace["mocap_pos"] = trace["mocap_pos"][:, :, :2]
     elif case == "labels":
         trace["mode"] = trace["mode"] + 0.5
+    elif case == "NaN qpos":  # drew a video with the robot and the person missing
+        trace["qpos"] = np.where(np.arange(n)[:, None] >= n // 2, np.nan, trace["qpos"])
     elif case == "plain .npy":
         with (folder / "trace.npz").open("wb") as fh:
             np.save(fh, trace["qpos"])
@@ -304,6 +306,7 @@ def _broken_copy(run_dir: Path, folder: Path, case: str) -> Path:
     ("1-D p_low", "trace 'p_low' has shape ("), ("short p_low", "trace 'p_low' has shape ("),
     ("mocap shape", "trace 'mocap_pos' has shape ("), ("labels", "trace 'mode' holds values that are not whole"),
     ("plain .npy", "not a readable trace.npz (not an .npz archive"),
+    ("NaN qpos", "trace 'qpos' holds NaN or inf in "),
     ("1e11 elements", "its arrays would take 7.63e+05 MB, more than 256 MB"),
 ])
 def test_render_cli_refuses_a_bad_trace_in_one_line(run_dir: Path, tmp_path: Path, case: str, message: str,

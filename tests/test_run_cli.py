@@ -263,6 +263,9 @@ _PLUGIN_CASES = {
     "tracker wrong shape": ("tracking.low.kind", "tests.data.bad_plugins:WrongShapeTracker",
                             "tracking.low.kind: tests.data.bad_plugins:WrongShapeTracker.update returned shape (3,) "
                             "for 5 goals"),
+    "tracker NaN": ("tracking.low.kind", "tests.data.bad_plugins:NaNTracker",
+                    "tracking.low.kind: tests.data.bad_plugins:NaNTracker.update returned values that are not "
+                    "finite for 5 goals"),
     "tracker without update": ("tracking.low.kind", "tests.data.bad_plugins:NoUpdateTracker",
                                "tracking.low.kind: tests.data.bad_plugins:NoUpdateTracker lacks update()"),
     "tracker not a class": ("tracking.low.kind", "tests.data.bad_plugins:not_a_class",

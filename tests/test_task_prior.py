@@ -79,8 +79,8 @@ def test_a_prior_saves_loads_and_is_refused_when_malformed(tmp_path: Path) -> No
     (tmp_path / "bad.json").write_text(json.dumps({"format": "other"}))
     with pytest.raises(ConfigError, match=r"not a hit_sim task prior"):
         TaskPrior.load(tmp_path / "bad.json")
-    with pytest.raises(ConfigError, match=r"^--set: tracking.low.transition: not a task prior: task prior "
-                                          r".*nope.json: cannot read it"):
+    with pytest.raises(ConfigError, match=r"^--set: tracking.low.transition: task prior "
+                                          r".*nope.json: cannot read it \(.*; expected a JSON file"):
         load_scenario("hit", {"tracking.low.transition": str(tmp_path / "nope.json")})
     with pytest.raises(ConfigError, match=r"counts must be \(16, 5, 5\)"):
         TaskPrior(np.zeros((2, N_GOALS, N_GOALS)))

@@ -162,7 +162,7 @@ def test_bad_models_files_and_names_are_one_line_errors(recordings: Path, tmp_pa
              "singular": {**data, "covs": np.zeros((5, 6, 6)).tolist()}}
     for name, content in cases.items():
         (tmp_path / f"{name}.json").write_text(json.dumps(content))
-        with pytest.raises(ConfigError, match=r"^--set: tracking.low.model: not an HMM model: HMM model "):
+        with pytest.raises(ConfigError, match=r"^--set: tracking.low.model: HMM model .*expected"):
             load_scenario("hit", {"tracking.low.kind": "hmm", "tracking.low.model": str(tmp_path / f"{name}.json")})
     with pytest.raises(ConfigError, match=r"tracking.low.model: only a learned tracker reads it"):
         load_scenario("hit", {"tracking.low.model": str(tmp_path / "hmm.json")})
@@ -189,3 +189,21 @@ def test_bad_models_files_and_names_are_one_line_errors(recordings: Path, tmp_pa
     proc = subprocess.run([sys.executable, "-m", "hit_sim.trackers", str(recordings), "--save-models",
                            str(tmp_path / "a_file")], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 2 and len(proc.stderr.splitlines()) == 1 and "--save-models" in proc.stderr
+
+
+def test_the_markdown_report_writes_missing_values_as_the_study_tables_do() -> None:
+    """One held-out recording has no interval and a trial with no change of goal no delay: the Markdown
+    printed nan where the JSON has null."""
+    from hit_sim.study.trackers import format_report
+
+    nan = float("nan")
+    entry = {f"{m}_{lv}": [0.87, nan, nan] for m in ("accuracy", "missed") for lv in ("low", "high")}
+    entry |= {"delay_low": [0.53, nan, nan], "delay_high": [nan, nan, nan]}
+    other = dict(entry, vs_mif={"accuracy_low": [0.004, nan, nan], "delay_low": [-0.07, nan, nan],
+                                "accuracy_high": [0.0, -0.001, 0.001], "delay_high": [nan, nan, nan]})
+    text = format_report({"test_recordings": 1, "test_people": 1, "train_recordings": 3, "train_people": 2,
+                          "trackers": {"mif": entry, "mif_prior": other}})
+    assert "nan" not in text.lower()
+    assert text.splitlines()[0] == "1 held-out recording of 1 person; learned from 3 recordings of 2 others."
+    assert "| mif | 0.870 | 0.53 | 0.9 | – | – |" in text
+    assert "| mif_prior | 0.870 | N/A | 0.9 | +0.000 [-0.001, +0.001] | N/A |" in text

@@ -285,6 +285,8 @@ def read_rows(folder: Path) -> list[dict[str, Any]]:
         rows = list(csv.DictReader(io.StringIO(raw.decode("utf-8"), newline="")))
     except (OSError, UnicodeDecodeError, csv.Error) as exc:
         raise ConfigError(f"{path}: cannot read ({type(exc).__name__}: {exc}; expected a sweep's results.csv)") from None
+    if not rows:
+        raise ConfigError(f"{path}: no trials (got the header only; expected a row per finished trial)")
     needed = ["system", *(k for k, _, _ in SUMMARY_METRICS)]
     columns = set(rows[0]) if rows else set()
     missing = [k for k in needed if k not in columns]

@@ -172,6 +172,8 @@ def load(path: str | Path, split: str | None = None) -> list[dict[str, Any]]:
 
     if split is not None and split not in SPLITS:
         raise ConfigError(f"split must be one of {', '.join(SPLITS)} or None (got {split!r})")
+    if Path(path).is_dir():
+        raise ConfigError(f"{path}: a folder (expected a file python -m hit_sim.record wrote)")
     if not Path(path).is_file():
         raise ConfigError(f"{path}: no such file (expected a file python -m hit_sim.record wrote)")
     try:

@@ -251,7 +251,8 @@ def lock_sweep_folder(folder: Path, what: str = "--out") -> int:
         folder.mkdir(parents=True, exist_ok=True)
         fd = os.open(folder / SWEEP_LOCK, os.O_RDWR | os.O_CREAT, 0o666)
     except OSError as exc:
-        raise OutputError(f"{what}: cannot create {folder} ({exc.strerror or exc})") from None
+        raise OutputError(f"{what}: cannot create {folder} ({exc.strerror or exc}; expected a folder that can be created "
+                          "there)") from None
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:
@@ -311,7 +312,8 @@ class StagedFolder:
             self._take()
         except OSError as exc:
             self._remove_made()
-            raise OutputError(f"{self.what}: cannot create {self.final} ({exc.strerror or exc})") from None
+            raise OutputError(f"{self.what}: cannot create {self.final} ({exc.strerror or exc}; expected a folder "
+                              "that can be created there)") from None
         os.chmod(self.path, 0o777 & ~_umask())
         return self.path
 

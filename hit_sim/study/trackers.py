@@ -161,10 +161,21 @@ def jsonable(report: Any) -> Any:
 def format_report(report: Mapping[str, Any]) -> str:
     """The report as Markdown tables, one per level."""
     def cell(v: Sequence[float], fmt: str) -> str:
+        """Mean [95 % interval]; N/A where there is no value (a delay with no change), and no interval
+        where one recording cannot give one (as the study's tables write them)."""
+        if not np.isfinite(v[0]):
+            return "N/A"
+        if not (np.isfinite(v[1]) and np.isfinite(v[2])):
+            return f"{v[0]:{fmt}}"
         return f"{v[0]:{fmt}} [{v[1]:{fmt}}, {v[2]:{fmt}}]"
 
-    lines = [f"{report['test_recordings']} held-out recordings of {report['test_people']} people; learned from "
-             f"{report['train_recordings']} recordings of {report['train_people']} others."]
+    def count(n: int, one: str, many: str) -> str:
+        return f"{n} {one if n == 1 else many}"
+
+    lines = [f"{count(report['test_recordings'], 'held-out recording', 'held-out recordings')} of "
+             f"{count(report['test_people'], 'person', 'people')}; learned from "
+             f"{count(report['train_recordings'], 'recording', 'recordings')} of "
+             f"{count(report['train_people'], 'other', 'others')}."]
     for level in ("low", "high"):
         lines += ["", f"{level} level:", "",
                   "| tracker | accuracy | delay (s) | missed | accuracy - MIF | delay - MIF (s) |",
@@ -172,7 +183,7 @@ def format_report(report: Mapping[str, Any]) -> str:
         for name, e in report["trackers"].items():
             vs = e.get("vs_mif")
             lines.append(f"| {name} | {cell(e[f'accuracy_{level}'], '.3f')} | {cell(e[f'delay_{level}'], '.2f')} | "
-                         f"{e[f'missed_{level}'][0]:.1f} | "
+                         f"{cell([e[f'missed_{level}'][0], np.nan, np.nan], '.1f')} | "
                          f"{cell(vs[f'accuracy_{level}'], '+.3f') if vs else '–'} | "
                          f"{cell(vs[f'delay_{level}'], '+.2f') if vs else '–'} |")
     return "\n".join(lines)

@@ -30,6 +30,13 @@ class WrongShapeTracker:
         return np.full(3, 1.0 / 3.0)
 
 
+class NaNTracker(WrongShapeTracker):
+    """``update`` returns the right shape, but NaN."""
+
+    def update(self, position: np.ndarray) -> np.ndarray:
+        return np.full(len(self.probabilities), np.nan)
+
+
 class NoUpdateTracker:
     """No ``update`` at all."""
 
