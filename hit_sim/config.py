@@ -32,15 +32,15 @@ def _f(default: Any, doc: str, lo: float | None = None, hi: float | None = None,
 class SceneConfig:
     """Work-cell layout, world frame [m]; floor at z = 0, robot base at the origin of the table edge."""
 
-    table_height: float = _f(0.75, "table top height [m]", 0.3, 1.2)
+    table_height: float = _f(0.75, "table top height [m] (chosen)", 0.3, 1.2)
     # Four task regions in a row between robot and human (chosen: reachable by both).
     region_centers: tuple[tuple[float, float], ...] = _f(
         ((-0.24, 0.45), (-0.08, 0.45), (0.08, 0.45), (0.24, 0.45)),
         "xy centres of regions 1..4 on the table [m]",
     )
-    region_half_size: float = _f(0.05, "half side of each square task region [m]", 0.02, 0.15)
-    prep_center: tuple[float, float] = _f((0.0, 0.72), "xy centre of the preparation area [m]")
-    prep_half_size: tuple[float, float] = _f((0.16, 0.05), "half sizes of the preparation area [m]", 0.01, 0.3)
+    region_half_size: float = _f(0.05, "half side of each square task region [m] (chosen: a 10 cm square per pair)", 0.02, 0.15)
+    prep_center: tuple[float, float] = _f((0.0, 0.72), "xy centre of the preparation area [m] (chosen: between the regions and the person)")
+    prep_half_size: tuple[float, float] = _f((0.16, 0.05), "half sizes of the preparation area [m] (chosen: room for the four male parts)", 0.01, 0.3)
     human_shoulder: tuple[float, float, float] = _f(
         (0.0, 1.0, 1.30), "the human's right shoulder, world frame [m] (chosen)"
     )
@@ -58,7 +58,7 @@ class HumanConfig:
                                      "alike; the Table I study's, as the paper hid the order from the robot) or habit "
                                      "(the subject's Plackett-Luce task-order habit, docs/models.md)",
                           choices=("uniform", "habit"))
-    variation: float = _f(0.1, "relative per-trial spread of the subject's parameters", 0.0, 0.5)
+    variation: float = _f(0.1, "relative per-trial spread of the subject's parameters (chosen)", 0.0, 0.5)
     align_error_scale: float = _f(1.0, "multiplies the subject's alignment error (align_error_std), clipped to its "
                                        "range: the paper gives no placement error of its people (1.0 = the profiles)",
                                   0.0, 10.0)
@@ -98,14 +98,14 @@ class LowTrackerConfig:
     T_f = 20, tau = 10): the simulated reaches last 0.5-1 s, so the authors' 20-sample
     window at 30 Hz covers a whole reach and the filter only turned once the hand had
     arrived. A 10-sample window, sharper weights and more mutation follow a new reach
-    within about 0.3 s; with them the frame-wise accuracy is about 0.90 / 0.96 (README).
+    within about 0.3 s; with them the frame-wise accuracy is about 0.88 / 0.95 (README, Table I).
     """
 
     kind: str = _f("mif", "registered tracker name or import path module:Class")
     mutation_prob: float = _f(0.03, "MIF mutation probability p per update (alpha = 1 - p); authors' 0.01, calibrated", 0.0, 1.0)
     particles_per_intention: int = _f(25, "particles per intention (authors: 10-100; 25 tracks as well as 60 here)", 1, 10000)
     window: int = _f(10, "observation window T_f [samples]; authors' 20 spans a whole reach here, calibrated", 2, 1000)
-    update_every: int = _f(2, "update every this many samples", 1, 100)
+    update_every: int = _f(2, "update every this many samples (chosen)", 1, 100)
     tau: float = _f(60.0, "weight temperature tau [1/m]; authors' about 10, calibrated", 0.0, 1e4)
     goal_half_size: float | None = _f(
         None, "half size of the goal box sampled per intention [m]; null: each region's own box "
@@ -272,7 +272,8 @@ class SSMConfig:
                                                    "which the monitor's stop is decided and written (chosen from the "
                                                    "loop)", 0.0, 2.0)
     detection_capability: float = _f(0.020, "d [m] of ISO 13855 C = 8 (d - 14 mm) for 14 < d <= 40 mm: what the "
-                                            "hand/forearm geoms can miss of the body, about a finger (chosen)",
+                                            "tracked body (a keypoint skeleton with the body's radii) can miss of the person, about a finger "
+                                            "(chosen)",
                                      0.014, 0.040)
     sigma_k: float = _f(3.0, "Z_d = sigma_k times the largest position std of a tracked keypoint (chosen)",
                         0.0, 10.0)

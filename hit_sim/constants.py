@@ -63,7 +63,7 @@ ROBOT_COLLISION_BODIES: tuple[str, ...] = (*ARM_LINK_BODIES, GRIPPER_BODY, *FING
 TABLE_BODY = "table"
 TABLE_TOP_GEOM = "table_top"
 TABLE_HALF = (0.6, 0.6, 0.02)  # [m] table top half sizes (chosen)
-TABLE_CENTER_Y = 0.35  # [m] the table spans y in [-0.25, 0.95]; the robot's base at its near edge's middle
+TABLE_CENTER_Y = 0.35  # [m] the table spans y in [-0.25, 0.95]; the robot's base at its near edge's middle (chosen)
 TOP_CAMERA = "top"
 SIDE_CAMERA = "side"
 CAMERAS: tuple[str, ...] = (TOP_CAMERA, SIDE_CAMERA)
@@ -140,7 +140,7 @@ TRACKED_SEGMENTS: tuple[tuple[str, str, str], ...] = (
     ("tracked_left_forearm", "left_elbow", "left_wrist"),
     ("tracked_left_hand", "left_wrist", "left_wrist"),
 )
-NUM_PARTS = 4
+NUM_PARTS = 4  # the four male/female connector pairs of the task (paper §IV-A)
 REGION_SITES: tuple[str, ...] = tuple(f"region_{i}" for i in range(1, NUM_PARTS + 1))
 PREP_SITE = "prep_area"
 MALE_BODIES: tuple[str, ...] = tuple(f"male_{i}" for i in range(1, NUM_PARTS + 1))
@@ -180,7 +180,7 @@ FEMALE_BITS = 32  # female housings
 PHYSICS_DT = 0.002  # [s] F/T sensor at 500 Hz (paper §IV-B)
 TRACKING_HZ = 30.0  # [Hz] skeleton tracking and low-level tracker (paper §IV-B, §IV-C)
 HIGH_LEVEL_HZ = 5.0  # [Hz] high-level tracker (paper §IV-D)
-GRAVITY = 9.81  # [m/s^2]
+GRAVITY = 9.81  # [m/s^2] standard gravity, rounded (MuJoCo's default)
 
 # --- Robot poses --------------------------------------------------------------
 # Home pose: elbow up, tool pointing down, TCP about 0.4 m in front of the base
@@ -216,7 +216,8 @@ UR5E_MAX_JOINT_SPEED = math.radians(180.0)  # [rad/s] UR5e datasheet, every join
 UR5E_MAX_TCP_SPEED = 1.0  # [m/s] UR5e datasheet
 UR5E_REACH = 0.85  # [m] UR5e datasheet (reach 850 mm)
 # Default accelerations of URScript's motion commands (Universal Robots, "The URScript Programming
-# Language", movej/speedj a = 1.4 rad/s^2, movel/speedl a = 1.2 m/s^2).
+# Language": movej a = 1.4 rad/s^2, movel a = 1.2 m/s^2; speedj and speedl take an a without a default,
+# and these are used for them too, chosen).
 URSCRIPT_JOINT_ACCEL = 1.4  # [rad/s^2]
 URSCRIPT_TOOL_ACCEL = 1.2  # [m/s^2]
 # The guided ramp (chosen): while guided the set points ramp at most at this TCP acceleration and
@@ -269,5 +270,5 @@ HUMAN_CONTACT_LIMITS: tuple[float, ...] = (  # HUMAN_GEOMS order
 )
 # A push presses a part with what the insertion needs: at most this (docs/models.md,
 # "Contact forces, measured on every physics step"; the Hand-E's 185 N grip, Robotiq Hand-E manual,
-# is the part's order of magnitude).
+# is the part's order of magnitude; the value chosen).
 MAX_PART_FORCE = 150.0  # [N]

@@ -13,15 +13,15 @@ seed: 0
 time_limit: 240.0
 # Work-cell layout, world frame [m]; floor at z = 0, robot base at the origin of the table edge.
 scene:
-  # table top height [m] [float; 0.3 <= value <= 1.2]
+  # table top height [m] (chosen) [float; 0.3 <= value <= 1.2]
   table_height: 0.75
   # xy centres of regions 1..4 on the table [m] [a list of [float, float]]
   region_centers: [[-0.24, 0.45], [-0.08, 0.45], [0.08, 0.45], [0.24, 0.45]]
-  # half side of each square task region [m] [float; 0.02 <= value <= 0.15]
+  # half side of each square task region [m] (chosen: a 10 cm square per pair) [float; 0.02 <= value <= 0.15]
   region_half_size: 0.05
-  # xy centre of the preparation area [m] [[float, float]]
+  # xy centre of the preparation area [m] (chosen: between the regions and the person) [[float, float]]
   prep_center: [0.0, 0.72]
-  # half sizes of the preparation area [m] [[float, float]; 0.01 <= value <= 0.3]
+  # half sizes of the preparation area [m] (chosen: room for the four male parts) [[float, float]; 0.01 <= value <= 0.3]
   prep_half_size: [0.16, 0.05]
   # the human's right shoulder, world frame [m] (chosen) [[float, float, float]]
   human_shoulder: [0.0, 1.0, 1.3]
@@ -33,7 +33,7 @@ human:
   task_sequence: null
   # how a trial's order is drawn where task_sequence is null: uniform (every order alike; the Table I study's, as the paper hid the order from the robot) or habit (the subject's Plackett-Luce task-order habit, docs/models.md) [string; one of uniform, habit]
   order_model: uniform
-  # relative per-trial spread of the subject's parameters [float; 0.0 <= value <= 0.5]
+  # relative per-trial spread of the subject's parameters (chosen) [float; 0.0 <= value <= 0.5]
   variation: 0.1
   # multiplies the subject's alignment error (align_error_std), clipped to its range: the paper gives no placement error of its people (1.0 = the profiles) [float; 0.0 <= value <= 10.0]
   align_error_scale: 1.0
@@ -74,7 +74,7 @@ tracking:
     particles_per_intention: 25
     # observation window T_f [samples]; authors' 20 spans a whole reach here, calibrated [int; 2 <= value <= 1000]
     window: 10
-    # update every this many samples [int; 1 <= value <= 100]
+    # update every this many samples (chosen) [int; 1 <= value <= 100]
     update_every: 2
     # weight temperature tau [1/m]; authors' about 10, calibrated [float; 0.0 <= value <= 10000.0]
     tau: 60.0
@@ -210,7 +210,7 @@ ssm:
   human_speed: tracked
   # T_r [s]: one 30 Hz camera frame (a motion begins just after a frame) plus one 2 ms cycle of the controller's 500 Hz loop, in which the monitor's stop is decided and written (chosen from the loop) [float; 0.0 <= value <= 2.0]
   reaction_time: 0.035333333333333335
-  # d [m] of ISO 13855 C = 8 (d - 14 mm) for 14 < d <= 40 mm: what the hand/forearm geoms can miss of the body, about a finger (chosen) [float; 0.014 <= value <= 0.04]
+  # d [m] of ISO 13855 C = 8 (d - 14 mm) for 14 < d <= 40 mm: what the tracked body (a keypoint skeleton with the body's radii) can miss of the person, about a finger (chosen) [float; 0.014 <= value <= 0.04]
   detection_capability: 0.02
   # Z_d = sigma_k times the largest position std of a tracked keypoint (chosen) [float; 0.0 <= value <= 10.0]
   sigma_k: 3.0

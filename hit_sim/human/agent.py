@@ -79,11 +79,15 @@ Guidance = Literal["none", "recovery", "always"]
 GUIDANCE: tuple[Guidance, ...] = ("none", "recovery", "always")
 
 # -- the script's timing (all chosen; each activity's own in hit_sim.human.routine) --------------
-START_DELAY = (0.3, 1.0)  # [s] the first move starts after a uniform draw from this range
-PLAN_HORIZON = 1.0  # [s] the plan keeps segments that ended less than this ago
-CHANGE_OF_MIND_AT = (0.4, 0.7)  # a decoy reach turns at this share of its duration (uniform)
-HESITATION_AT = 0.5  # a hesitating reach pauses at this share of the way ...
-HESITATION_RESUME = 0.6  # ... and covers the rest in this share of the reach's duration
+START_DELAY = (0.3, 1.0)  # [s] the first move starts after a uniform draw from this range (chosen: a
+# moment to start, so that trials do not begin in step)
+PLAN_HORIZON = 1.0  # [s] the plan keeps segments that ended less than this ago (chosen: bookkeeping,
+# longer than anything the script looks back at)
+CHANGE_OF_MIND_AT = (0.4, 0.7)  # a decoy reach turns at this share of its duration (uniform; chosen:
+# late enough that the hand has visibly set off toward the decoy, early enough to turn before it)
+HESITATION_AT = 0.5  # a hesitating reach pauses at this share of the way ... (chosen: midway)
+HESITATION_RESUME = 0.6  # ... and covers the rest in this share of the reach's duration (chosen: a
+# little slower than the half it has left)
 
 _HUMAN_DEFAULTS = HumanConfig()
 

@@ -105,7 +105,7 @@ class GuidedMove:
         return t >= self.t_end
 
 
-FD_STEP = 0.005  # [s] central differences of a GuidedMove's wrist (chosen: a fifth of a 30 Hz tick)
+FD_STEP = 0.005  # [s] central differences of a GuidedMove's wrist (chosen: about a seventh of a 30 Hz tick)
 
 
 def effort_duration(distance: float, mass: float, damping: float, force: float) -> float:

@@ -44,10 +44,10 @@ MAX_REACH_PEAK_SPEED = 1.5  # [m/s]
 MIN_REACH_DURATION = 0.25  # [s]
 REACH_BASE_DURATION = 0.5  # [s] duration of a vanishing reach before the speed factor
 REACH_DURATION_PER_M = 1.1  # [s/m]
-TREMOR_BAND_HZ = (8.0, 12.0)  # physiological tremor band [Hz]
+TREMOR_BAND_HZ = (8.0, 12.0)  # physiological tremor band [Hz] (the 8-12 Hz component, Elble & Koller 1990, "Tremor")
 
-_TIME_TOL = 1e-9  # [s] segments must join within this
-_POS_TOL = 1e-9  # [m]
+_TIME_TOL = 1e-9  # [s] segments must join within this (chosen: a numerical tolerance)
+_POS_TOL = 1e-9  # [m] (chosen: likewise)
 
 
 def _vec3(value: ArrayLike, name: str) -> FloatArray:

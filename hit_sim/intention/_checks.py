@@ -8,7 +8,7 @@ import numpy as np
 
 from hit_sim.errors import ConfigError
 
-#: Tolerance on "sums to one" checks of user-supplied distributions.
+#: Tolerance on "sums to one" checks of user-supplied distributions (chosen: a numerical tolerance).
 SUM_TOL = 1e-9
 
 

@@ -10,8 +10,9 @@ per-sample step norms). Choices where the paper is silent:
 - The step is clamped so the prediction never overshoots the goal point:
   mean = x_t + min(d̃, ||g - x_t||) (g - x_t)/||g - x_t||; inside a box the mean is x_t.
 - The failure-recovery (FR) goal is the ball of radius ``fr_radius`` around the robot's
-  end effector (TCP), which moves: the TCP position is passed in at every call, either
-  once (3,) or per sample (T, 3) aligned with the wrist history.
+  gripper (the cell passes the Hand-E housing's centre, where the hand takes hold), which
+  moves: its position is passed in at every call, either once (3,) or per sample (T, 3)
+  aligned with the wrist history.
 """
 
 from __future__ import annotations

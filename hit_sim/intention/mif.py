@@ -43,7 +43,7 @@ from hit_sim.registry import LOW_TRACKERS
 
 #: Extra ILM steps U{2..9} added to floor(d / v̄) (the heuristic of the authors' mifwlstm code).
 ILM_EXTRA_STEPS = (2, 9)
-#: Below this mean step length [m/sample] the wrist is treated as still (avoids d / 0).
+#: Below this mean step length [m/sample] the wrist is treated as still (chosen: it only avoids d / 0).
 MIN_STEP_M = 1e-9
 ESTIMATES = ("weights", "share")
 

@@ -6,7 +6,9 @@ import numpy as np
 
 from hit_sim.intention._checks import check_range
 
-#: Default scene numbers (hit_sim.config.SceneConfig defaults, table top 0.75 m + 3 cm).
+#: The default scene's regions in x and y (hit_sim.config.SceneConfig), 3 cm above its 0.75 m table top, with a
+#: 2 cm half height for the preparation area (chosen for the synthetic tracks; the cell's own goals sit
+#: 5 cm above the table, 5 cm half high: hit_sim.world.tracker_goals).
 PART_CENTERS = np.array([[x, 0.45, 0.78] for x in (-0.24, -0.08, 0.08, 0.24)])
 PREP_CENTER = np.array([0.0, 0.72, 0.78])
 GOAL_CENTERS = np.vstack([PART_CENTERS, PREP_CENTER])

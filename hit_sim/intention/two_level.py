@@ -79,7 +79,8 @@ class TwoLevelTracker:
         high: ``tracking.high``: ``alpha_low``, ``alpha_high`` (Eq. 2 of the two levels), the
             Gaussian ILM's ``sigma`` [m] per 30 Hz sample and ``min_speed`` [m/s] (the floor on
             its average speed d̃, see GaussianILM.min_step), the failure-recovery ball's
-            ``fr_radius`` [m] around the TCP and the high level's ``rate_hz``.
+            ``fr_radius`` [m] around the gripper point passed as ``tcp_pos`` (the cell passes the Hand-E
+            housing's centre) and the high level's ``rate_hz``.
         rng: generator for the MIF; ``np.random.default_rng(0)`` when None.
         low_rate_hz: wrist sample rate [Hz]. The high level scores the last
             T_p = round(low_rate_hz / high.rate_hz) transitions.

@@ -67,7 +67,8 @@ BoolArray = NDArray[np.bool_]
 DEFAULT_DEPTH_RATIO = 2.0  # depth std / lateral std (chosen)
 DEFAULT_OCCLUSION_MARGIN = 0.03  # [m] hits this close to the wrist do not occlude it (chosen)
 DEFAULT_ASPECT = 4.0 / 3.0  # image width / height for the field-of-view test (chosen, RealSense 640x480)
-_MAX_RAY_HOPS = 8  # rays pass through at most this many ignored geoms
+_MAX_RAY_HOPS = 8  # rays pass through at most this many ignored geoms (chosen: more than a line of sight
+# through the cell crosses)
 _DEFAULTS = PerceptionConfig()  # the scenario's defaults are the detector's
 
 

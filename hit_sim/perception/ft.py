@@ -57,7 +57,7 @@ def low_pass_time_constant(cutoff_hz: float) -> float:
     return 1.0 / (2.0 * math.pi * cutoff_hz)
 
 
-_NOISE_BLOCK = 512  # normals drawn at once
+_NOISE_BLOCK = 512  # normals drawn at once (chosen: a speed setting)
 
 
 class FTNoiseModel:

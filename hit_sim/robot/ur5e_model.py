@@ -16,9 +16,9 @@ solid cylinders around the link geometry (chosen: UR publishes no inertia
 tensors in that table). Joints are driven by velocity servos (``kv`` gains
 chosen) whose force is limited to the rated joint torque. Each servo's velocity
 set point is its activation (``act``, limited to 180 deg/s), which integrates
-the control: ``ctrl`` is the set point's rate [rad/s^2], limited to URScript's
-default joint acceleration, so commands ramp inside ``mj_step`` as a UR5e's
-``speedj`` ramps them. Gravity is
+the control: ``ctrl`` is the set point's rate [rad/s^2], limited to the Cartesian commands' joint acceleration
+(``hit_sim.constants.CARTESIAN_JOINT_ACCEL``, 8 rad/s^2), so commands ramp inside ``mj_step`` as a
+UR5e's ``speedj`` ramps them. Gravity is
 compensated through the actuators (``gravcomp`` + ``actuatorgravcomp``), so
 contacts and external forces still act on the arm and show on the wrist F/T
 sensor.
@@ -46,8 +46,8 @@ JOINT_DAMPING = (1.0, 1.0, 1.0, 0.2, 0.2, 0.2)  # [N m s/rad] (chosen)
 # Link geometry [m]: housing radius and tube radius (chosen to look like a UR5e).
 HOUSING_R = (0.060, 0.060, 0.046, 0.046, 0.046, 0.046)
 TUBE_R = (0.0, 0.045, 0.038, 0.0, 0.0, 0.0)
-UPPER_ARM_Z = 0.120  # upper-arm tube offset along the shoulder axis (matches UR's COM z)
-FOREARM_Z = 0.020  # forearm tube offset along the elbow axis
+UPPER_ARM_Z = 0.120  # upper-arm tube offset along the shoulder axis (chosen: near UR's COM z, 0.113, for the looks)
+FOREARM_Z = 0.020  # forearm tube offset along the elbow axis (chosen, for the looks)
 
 # Hand-E (Robotiq Hand-E manual dimensions, rounded).
 HANDE_COUPLING = (0.0375, 0.012)  # radius, height [m]
@@ -57,10 +57,10 @@ FINGER_HALF = (0.0075, 0.011, 0.024)  # half sizes of one finger [m]
 FINGER_BASE_Z = 0.012 + 0.090  # where fingers leave the housing [m]
 FINGER_OPEN_X = 0.0085  # finger centre offset from the axis when closed [m]
 TCP_Z = FINGER_BASE_Z + 2 * FINGER_HALF[2] - TCP_TO_FINGERTIP  # between the fingertips [m]
-HANDE_BODY_MASS = 0.86  # [kg] housing + coupling; with fingers ~1 kg (Hand-E manual)
-FINGER_MASS = 0.07  # [kg]
+HANDE_BODY_MASS = 0.86  # [kg] housing + coupling: the Hand-E's ~1 kg (Hand-E manual) less the fingers (split chosen)
+FINGER_MASS = 0.07  # [kg] each (chosen: the rest of the Hand-E's ~1 kg)
 GRIPPER_KP = 1500.0  # [N/m] finger position servo (chosen)
-GRIPPER_FORCE = 130.0  # [N] force limit per finger, within the 20-185 N grip range
+GRIPPER_FORCE = 130.0  # [N] force limit per finger (chosen, within the Hand-E manual's 20-185 N grip range)
 
 
 def rx(angle: float) -> np.ndarray:

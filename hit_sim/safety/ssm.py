@@ -47,8 +47,8 @@ ISO13855_C_D0 = 0.014  # [m]
 # The separation query looks this far; farther is reported as it (chosen: S_p at the UR5e's 1 m/s is
 # under 0.4 m with 1.6 m/s for the person, and at 1 m of separation the speed law allows 1 m/s).
 SEPARATION_HORIZON = 1.0  # [m]
-# A keypoint whose filter's position std exceeds this is lost (chosen: five times the detector's
-# 1 cm noise; a keypoint hidden for about a second, self-occluded or out of view, passes it).
+# A keypoint whose filter's position std exceeds this is lost (chosen: three to four times the views'
+# 1.2-1.5 cm detection noise; a keypoint hidden for about a second, self-occluded or out of view, passes it).
 STALE_STD = 0.05  # [m]
 # A robot point moves "toward the person" faster than this (chosen: above the servo's creep at rest).
 TOWARD_SPEED = 0.005  # [m/s]
@@ -81,20 +81,22 @@ class StoppingModel:
         return self.distance_offset_s * v + v * v / (2.0 * self.decel)
 
 
-# The simulated arm's controlled stop: the set points ramp to zero at URScript's default
-# accelerations (1.4 rad/s^2 per joint, 1.2 m/s^2 at the TCP; hit_sim.robot.controller.ramp_rates),
-# the way the speed law slows the arm. Fitted to measure_stop(STOP_SPEEDS) on the home pose
+# The simulated arm's controlled stop: the set points ramp to zero at URScript's movej / movel default
+# accelerations (1.4 rad/s^2 per joint, 1.2 m/s^2 at the TCP; hit_sim.robot.controller.ramp_rates), a
+# program's stop, for reference: the monitor does not use it, and the cell's own ramp allows the joints
+# 8 rad/s^2 (constants.CARTESIAN_JOINT_ACCEL), so its slowdowns are quicker. Fitted to measure_stop(STOP_SPEEDS) on the home pose
 # (docs/ssm.md table; tests/test_ssm.py re-measures it).
 RAMP_STOP = StoppingModel(decel=0.745, time_offset=0.009, distance_offset_s=0.042,
-                          source="measure_stopping, ramp to zero at URScript accelerations (docs/ssm.md)")
-STOP_SPEEDS = (0.075, 0.25, 0.5, 0.75, 1.0)  # [m/s] TCP speeds of the measurement
+                          source="measure_stop, ramp to zero at URScript accelerations (docs/ssm.md)")
+STOP_SPEEDS = (0.075, 0.25, 0.5, 0.75, 1.0)  # [m/s] TCP speeds of the measurement (chosen: from the 30 %
+# coexistence speed to the UR5e's 1 m/s)
 # The simulated arm's protective stop, the stop the monitor issues when the separation falls below
 # S_p: the set points zeroed at once, the servos braking within their torque limits. Fitted to
 # stopping_table(kind="step") (docs/ssm.md; tests/test_ssm.py re-measures it): 14 ms / 0.15 mm from
 # 0.075 m/s, 46 ms / 12.7 mm from 1 m/s; the fit's distance offset (-4 ms, within the noise) is
 # taken as 0, which errs long. S_p rests on this stop.
 PROTECTIVE_STOP = StoppingModel(decel=28.0, time_offset=0.0116, distance_offset_s=0.0,
-                                source="measure_stopping, set points zeroed at once (docs/ssm.md)")
+                                source="measure_stop, set points zeroed at once (docs/ssm.md)")
 
 
 class Keypoints(NamedTuple):
@@ -556,8 +558,9 @@ def measure_stop(q0: np.ndarray, qdot0: np.ndarray, *, kind: str = "ramp", max_t
     """Run the simulated arm (``ur5e_handE.xml``) from joints ``q0`` (6,) [rad] moving steadily at
     ``qdot0`` (6,) [rad/s] into a stop, and measure it.
 
-    ``kind`` ``ramp``: the set points ramp to zero as the cell ramps them every 30 Hz tick
-    (:func:`hit_sim.robot.controller.ramp_rates`, URScript's 1.4 rad/s^2 and 1.2 m/s^2);
+    ``kind`` ``ramp``: the set points ramp to zero at URScript's movej / movel default accelerations,
+    1.4 rad/s^2 and 1.2 m/s^2 (:func:`hit_sim.robot.controller.ramp_rates`' defaults; the cell's own
+    ticks allow the joints 8 rad/s^2);
     ``step``: the set points zeroed at once (the protective stop), the servos brake within their
     torque limits.
     """

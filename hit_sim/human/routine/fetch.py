@@ -1,7 +1,9 @@
 """Fetching a part and aligning it: the hand goes to the preparation area, picks the part, carries it
 to its region (maybe turning from another region first), waits while the robot works where it must
 go, aligns the part in a dwell of small corrections and lets go; a re-alignment takes hold of the
-part where it lies. All the script's geometry and timing here are chosen."""
+part where it lies. All the script's geometry and timing here are chosen: clearances of a few
+millimetres to centimetres over parts 2-3 cm tall, and phases of a brisk pick and place, a few
+tenths of a second each."""
 
 from __future__ import annotations
 

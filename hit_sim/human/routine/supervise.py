@@ -11,8 +11,10 @@ from hit_sim import constants as C
 from hit_sim.cell.insertion import PartState
 from hit_sim.human.routine.fetch import WATCH_INTERVAL
 
-UNNOTICED_WAIT = 0.5  # share of patience the human waits for the robot to come to an aligned part
+UNNOTICED_WAIT = 0.5  # share of patience the human waits for the robot to come to an aligned part (chosen:
+# half of what the person waits for the robot to clear, since here it has not even started)
 IDLE_PATIENCE = 2.0  # with nothing to fix, the human waits this many times its patience, then gives up
+# (chosen: twice the wait for one part, for a robot that has stopped coming at all)
 
 
 class Supervise:
