@@ -58,11 +58,13 @@ def check_runner(path: str) -> None:
     """
     import inspect
 
+    from hit_sim.interrupt import held_signals
     from hit_sim.registry import import_object
 
     expected = "MODULE:FUNC, a trial function f(scenario, progress=None)"
     try:
-        fn = import_object(path)
+        with held_signals():  # a stop signal acts after the import, not as a failed import inside it
+            fn = import_object(path)
     except ConfigError as exc:
         text = str(exc)
         raise ConfigError(f"--runner: {text}" + ("" if "expected" in text else f" (expected {expected})")) from None
