@@ -44,6 +44,11 @@ class SceneConfig:
     human_shoulder: tuple[float, float, float] = _f(
         (0.0, 1.0, 1.30), "the human's right shoulder, world frame [m] (chosen)"
     )
+    wrist_stiffness: float = _f(0.0, "the arm's elasticity lumped at the tool: a spring [N/m] in each direction "
+                                     "between the flange and the Hand-E (three slide joints); 0: rigid "
+                                     "(docs/models.md, \"Series compliance\")", 0.0, 1e7)
+    wrist_damping: float = _f(600.0, "the damping [N s/m] of that spring (rarely matters: read only where wrist_stiffness > 0)",
+                                  0.0, 1e5)
 
 
 @dataclass(frozen=True)

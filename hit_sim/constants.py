@@ -140,6 +140,7 @@ TRACKED_SEGMENTS: tuple[tuple[str, str, str], ...] = (
     ("tracked_left_forearm", "left_elbow", "left_wrist"),
     ("tracked_left_hand", "left_wrist", "left_wrist"),
 )
+WRIST_COMPLIANCE_JOINTS = ("wrist_compliance_x", "wrist_compliance_y", "wrist_compliance_z")  # scene.wrist_stiffness
 NUM_PARTS = 4  # the four male/female connector pairs of the task (paper §IV-A)
 REGION_SITES: tuple[str, ...] = tuple(f"region_{i}" for i in range(1, NUM_PARTS + 1))
 PREP_SITE = "prep_area"

@@ -25,6 +25,10 @@ scene:
   prep_half_size: [0.16, 0.05]
   # the human's right shoulder, world frame [m] (chosen) [[float, float, float]]
   human_shoulder: [0.0, 1.0, 1.3]
+  # the arm's elasticity lumped at the tool: a spring [N/m] in each direction between the flange and the Hand-E (three slide joints); 0: rigid (docs/models.md, "Series compliance") [float; 0.0 <= value <= 10000000.0]
+  wrist_stiffness: 0.0
+  # the damping [N s/m] of that spring (rarely matters: read only where wrist_stiffness > 0) [float; 0.0 <= value <= 100000.0]
+  wrist_damping: 600.0
 # The simulated human: a named subject profile plus per-trial variation.
 human:
   # subject profile name (s1..s5) or import path module:Class [string]

@@ -45,15 +45,19 @@ def _targets(model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, np.ndarray
 
 def _drive(model: mujoco.MjModel, data: mujoco.MjData, idx: ArmIndices, ctl: ArmController,
            target: np.ndarray, max_ticks: int = 150, arrive: bool = True) -> tuple[float, int]:
-    """Run 30 Hz ticks until the TCP rests at ``target``; returns (peak TCP speed [m/s], ticks)."""
+    """Run 30 Hz ticks until the TCP rests at ``target``; returns (peak TCP speed [m/s], ticks).
+
+    The speed is the arm's own TCP, the joints' kinematics (``ArmController.tcp_pose``), as a UR5e's
+    controller computes the speed it limits: the Hand-E on its wrist spring (``scene.wrist_stiffness``)
+    may swing a little faster for a moment, which no speed limit sees."""
     tcp = model.site(C.TCP_SITE).id
-    prev = data.site_xpos[tcp].copy()
+    prev = ctl.tcp_pose(data.qpos[idx.qpos])[0]
     peak = 0.0
     for tick in range(max_ticks):
         apply_joint_velocities(data, idx, ctl.velocities_to_pose(data.qpos[idx.qpos], target, arrive=arrive))
         for _ in range(PHYSICS_STEPS_PER_TICK):
             mujoco.mj_step(model, data)
-            pos = data.site_xpos[tcp].copy()
+            pos = ctl.tcp_pose(data.qpos[idx.qpos])[0]
             peak = max(peak, float(np.linalg.norm(pos - prev)) / model.opt.timestep)
             prev = pos
         if np.linalg.norm(data.site_xpos[tcp] - target) < 0.002 and np.abs(data.qvel[idx.qvel]).max() < 1e-3:

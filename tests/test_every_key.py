@@ -36,7 +36,7 @@ VALUES: dict[str, Any] = {
     "insertion.insertion_force": 40.0, "insertion.capture_tolerance": 0.0002, "insertion.yaw_tolerance_deg": 0.05,
     "insertion.seat_height_tolerance": 0.0, "insertion.jam_offset": 0.0005, "insertion.knock_distance": 0.02,
     "ssm.max_tcp_speed": 0.02, "ssm.crawl_speed": 0.5, "ssm.resume_speed": 0.5, "ssm.human_speed": "iso13855",
-    "safety.force_limit_time": 0.0,
+    "safety.force_limit_time": 0.0, "scene.wrist_stiffness": 1.0e5,
 }
 # (system, time limit [s]) where a key acts; the rest: hit, 20 s.
 CONTEXTS: dict[str, tuple[str, float]] = {
@@ -103,7 +103,8 @@ def test_the_key_list_is_complete() -> None:
     assert "only the environments read them" in " ".join((config.CostConfig.__doc__ or "").split())
     exempt = {k for k, _, f in _scalar_keys() if _exempt(k, f) and not k.startswith(ENV_ONLY)}
     assert exempt == {"name", "output.figures", "output.video", "output.fps", "output.width", "output.height",
-                      "perception.occlusion", "control.contact_switch", "safety.tool_force_limit"}
+                      "perception.occlusion", "control.contact_switch", "safety.tool_force_limit",
+                      "scene.wrist_damping"}
 
 
 @pytest.mark.slow

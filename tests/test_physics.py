@@ -620,3 +620,41 @@ def test_a_fast_move_decelerates_into_its_target(monkeypatch: pytest.MonkeyPatch
     assert _overrun_of_a_fast_move() > 0.02
     monkeypatch.setattr(controller, "APPROACH_DECEL", math.inf)
     assert _overrun_of_a_fast_move() > 0.05
+
+
+def test_the_wrist_spring_is_absent_by_default_and_holds_a_force_with_its_stiffness() -> None:
+    """``scene.wrist_stiffness``: 0 keeps the generated rigid tool (no joint added); k puts the Hand-E on
+    three slide joints of stiffness k, so a steady 50 N on the gripper deflects it by 50 N / k and the
+    wrist F/T, at the flange, reads the 50 N the spring carries."""
+    import mujoco
+
+    from hit_sim import constants as C
+    from hit_sim.cell.scene import build_model
+    from hit_sim.config import SceneConfig
+
+    rigid = build_model()
+    assert all(mujoco.mj_name2id(rigid, mujoco.mjtObj.mjOBJ_JOINT, n) == -1 for n in C.WRIST_COMPLIANCE_JOINTS)
+    k, b = 1.0e5, 600.0
+    model = build_model(SceneConfig(wrist_stiffness=k, wrist_damping=b))
+    assert model.nq == rigid.nq + 3
+    joints = [model.joint(n) for n in C.WRIST_COMPLIANCE_JOINTS]
+    assert [float(model.jnt_stiffness[j.id]) for j in joints] == [k] * 3
+    assert [float(model.dof_damping[j.dofadr[0]]) for j in joints] == [b] * 3
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key(C.HOME_KEY).id)
+    gripper = model.body(C.GRIPPER_BODY).id
+    data.xfrc_applied[gripper, :3] = [0.0, 0.0, -50.0]  # pressing the tool down, world frame
+    for _ in range(250):  # 0.5 s: the spring settles (the servos hold the arm, creeping a little)
+        mujoco.mj_step(model, data)
+    deflection = np.array([data.qpos[j.qposadr[0]] for j in joints])
+    assert np.linalg.norm(deflection) == pytest.approx(50.0 / k, rel=0.05)
+    # The F/T reads what the rigid tool's reads: the push plus the Hand-E's weight (which the payload
+    # compensation removes).
+    rigid_data = mujoco.MjData(rigid)
+    mujoco.mj_resetDataKeyframe(rigid, rigid_data, rigid.key(C.HOME_KEY).id)
+    rigid_data.xfrc_applied[gripper, :3] = [0.0, 0.0, -50.0]
+    for _ in range(250):
+        mujoco.mj_step(rigid, rigid_data)
+    read, rigid_read = data.sensor(C.WRIST_FORCE_SENSOR).data, rigid_data.sensor(C.WRIST_FORCE_SENSOR).data
+    assert np.linalg.norm(read) == pytest.approx(50.0 + C.HANDE_MASS * C.GRAVITY, rel=0.02)
+    np.testing.assert_allclose(read, rigid_read, atol=0.5)

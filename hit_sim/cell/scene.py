@@ -326,6 +326,7 @@ def build_spec(cfg: SceneConfig | None = None) -> mujoco.MjSpec:
     cfg = cfg or SceneConfig()
     lay = Layout.from_config(cfg)
     spec = _robot_spec(lay)
+    _add_wrist_compliance(spec, cfg)
     _add_floor_and_lights(spec)
     _add_table(spec, lay)
     _add_regions(spec, lay)
@@ -362,6 +363,19 @@ def _robot_spec(lay: Layout) -> mujoco.MjSpec:
     spec.stat.extent = 1.2
     spec.body(C.ROBOT_BASE_BODY).pos = lay.base_pos
     return spec
+
+
+def _add_wrist_compliance(spec: mujoco.MjSpec, cfg: SceneConfig) -> None:
+    """The arm's elasticity lumped at the tool (``scene.wrist_stiffness`` > 0): three slide joints with
+    that stiffness and ``scene.wrist_damping`` between the flange and the Hand-E, so that what the
+    gripper meets is met through a spring in series with the arm (docs/models.md, "Series
+    compliance"). None with 0 (the rigid tool of the generated model)."""
+    if cfg.wrist_stiffness <= 0.0:
+        return
+    gripper = spec.body(C.GRIPPER_BODY)
+    for name, axis in zip(C.WRIST_COMPLIANCE_JOINTS, ((1, 0, 0), (0, 1, 0), (0, 0, 1)), strict=True):
+        gripper.add_joint(name=name, type=mujoco.mjtJoint.mjJNT_SLIDE, axis=list(axis),
+                          stiffness=cfg.wrist_stiffness, damping=cfg.wrist_damping)
 
 
 def _add_floor_and_lights(spec: mujoco.MjSpec) -> None:
