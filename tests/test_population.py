@@ -119,3 +119,22 @@ def test_a_population_person_runs_a_trial_and_joins_a_pool() -> None:
     assert env.cell.scenario.human.subject in env.subjects and 0 < len(env.subjects) < 20
     with pytest.raises(ConfigError, match=r"unknown subject \(got .pop2-x.; expected one of s1, s2, s3, s4, s5, a generated person pop<seed>-<index>"):
         load_scenario("hit", {"human.subject": "pop2-x"})
+
+
+def test_the_trackers_study_sweeps_hold_the_people_docs_results_names() -> None:
+    """examples/trackers/: the 60 training-population people x 2 seeds, and the first 50 test people of
+    population 0 x 2 seeds with habit and with uniform orders (docs/results.md)."""
+    from pathlib import Path
+
+    from hit_sim.human.population import person_split
+    from hit_sim.study.sweep import expand, load_sweep
+
+    folder = Path(__file__).resolve().parents[1] / "examples" / "trackers"
+    first_test = [n for n in population_names(0, 300) if person_split(n) == "test"][:50]
+    for name, people, order in (("pop", population_names(0, 60), "habit"), ("test100", first_test, "habit"),
+                                ("uni100", first_test, "uniform")):
+        trials = expand(load_sweep(folder / f"{name}.yaml"))
+        assert sorted({t.scenario["human"]["subject"] for t in trials}) == sorted(people), name
+        assert {t.scenario["seed"] for t in trials} == {0, 1} and len(trials) == 2 * len(people), name
+        assert {t.scenario["human"]["order_model"] for t in trials} == {order}
+        assert {t.scenario["system"] for t in trials} == {"hit"} and {t.scenario["time_limit"] for t in trials} == {120.0}
