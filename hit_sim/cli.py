@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import NoReturn
 
-__all__ = ["PROG", "OneLineParser", "path_arg"]
+__all__ = ["PROG", "OneLineParser", "fail", "path_arg"]
 
 PROG = "hit_sim"  # the name every command's error lines start with
 
@@ -23,3 +24,10 @@ def path_arg(text: str) -> Path:
     if not text.strip():
         raise argparse.ArgumentTypeError(f"empty path (got {text!r}; expected a file or folder name)")
     return Path(text)
+
+
+def fail(message: object, status: int = 2) -> int:
+    """Print a command's error as its one line, ``hit_sim: error: MESSAGE`` on stderr (whitespace and
+    line breaks in the message folded to single spaces); returns ``status``, the exit status."""
+    print(f"{PROG}: error: {' '.join(str(message).split())}", file=sys.stderr)
+    return status

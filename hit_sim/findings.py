@@ -26,7 +26,7 @@ __all__ = ["main"]
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m hit_sim.findings RUN_DIR``: the study and findings tables of a sweep, in Markdown."""
-    from hit_sim.cli import OneLineParser
+    from hit_sim.cli import OneLineParser, fail
 
     parser = OneLineParser(prog="python -m hit_sim.findings",
                             description="Table I and the paper's findings beside a sweep's results.")
@@ -37,15 +37,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             got = f"a file; give its folder, {args.run.parent}" if args.run.name == "results.csv" else "a file"
         else:
             got = "a folder without results.csv" if args.run.is_dir() else "no such folder"
-        print(f"hit_sim: error: {args.run}: not a sweep's output folder (got {got}; expected the folder a sweep "
-              "wrote, which holds results.csv)", file=sys.stderr)
-        return 2
+        return fail(f"{args.run}: not a sweep's output folder (got {got}; expected the folder a sweep wrote, which "
+                    "holds results.csv)", 2)
     try:
         rows = read_rows(args.run)
         settings = setting_keys(args.run)
     except ConfigError as exc:
-        print(f"hit_sim: error: {exc}", file=sys.stderr)
-        return 2
+        return fail(exc, 2)
     if settings:
         sys.stdout.write(sensitivity_markdown(rows, settings))
     else:

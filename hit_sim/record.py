@@ -12,7 +12,7 @@ import os
 import sys
 from collections.abc import Sequence
 
-from hit_sim.cli import PROG
+from hit_sim.cli import fail
 from hit_sim.errors import ConfigError, HitSimError, OutputError
 
 __all__ = ["build_parser", "main"]
@@ -44,14 +44,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             n = record_sweep(args.sweep, args.out, workers=args.workers, executor=args.executor,
                              ray_address=args.ray_address)
     except (ConfigError, OutputError) as exc:
-        print(f"{PROG}: error: {exc}", file=sys.stderr)
-        return 2
+        return fail(exc, 2)
     except HitSimError as exc:
-        print(f"{PROG}: error: {exc}", file=sys.stderr)
-        return 1
+        return fail(exc, 1)
     except OSError as exc:
-        print(f"{PROG}: error: cannot write {exc.filename or args.out} ({exc.strerror or exc})", file=sys.stderr)
-        return 1
+        return fail(f"cannot write {exc.filename or args.out} ({exc.strerror or exc})", 1)
     except KeyboardInterrupt as exc:  # (record_sweep removed its partial file)
         quiet_signals()
         print(f"hit_sim: interrupted by {signal_name(exc)}; nothing written", file=sys.stderr)

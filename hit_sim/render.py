@@ -655,7 +655,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     import sys
 
-    from hit_sim.cli import OneLineParser, path_arg
+    from hit_sim.cli import OneLineParser, fail, path_arg
     from hit_sim.errors import HitSimError
     from hit_sim.interrupt import exit_status, quiet_signals, signal_name, stop_on_signals
 
@@ -687,8 +687,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 ensure_gl_backend()
                 out = write_video(model, trace, out, scenario.output)
             except HitSimError as exc:
-                print(f"hit_sim: error: {exc}", file=sys.stderr)
-                return 2
+                return fail(exc, 2)
     except KeyboardInterrupt as exc:
         quiet_signals()
         print(f"hit_sim: interrupted by {signal_name(exc)}; no video written to {out}", file=sys.stderr)

@@ -42,13 +42,12 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from hit_sim.cli import OneLineParser, path_arg
+from hit_sim.cli import PROG, OneLineParser, fail, path_arg
 from hit_sim.errors import ConfigError, HitSimError, OutputError
 
 __all__ = ["RUN_FILES", "AfterTrialError", "build_parser", "default_out_dir", "is_run_folder", "main",
            "run_scenario"]
 
-PROG = "hit_sim"
 # Everything a run writes: a folder holding only these (and a valid version.json) is a previous run's.
 RUN_FILES = frozenset({"metrics.json", "trace.npz", "scenario.resolved.yaml", "version.json", "video.mp4",
                        "tracking.png", "trajectory_force.png", "separation.png"})
@@ -305,11 +304,6 @@ def _summary(metrics: dict[str, Any], out: Path) -> str:
     return "\n".join(lines)
 
 
-def _fail(message: str, status: int) -> int:
-    print(f"{PROG}: error: {' '.join(str(message).split())}", file=sys.stderr)
-    return status
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``python -m hit_sim.run``; returns the exit status."""
     from hit_sim.interrupt import exit_status, quiet_signals, signal_name, stop_on_signals
@@ -337,7 +331,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
                     ensure_gl_backend()  # a video needs a working GL backend: find out before the trial
             except HitSimError as exc:  # nothing has run or been written
-                return _fail(str(exc), 2)
+                return fail(str(exc), 2)
 
             update, close = _progress_bar(scenario.time_limit)
             if scenario.output.video:  # the video takes far longer than the trial on a CPU: say so up front
@@ -346,13 +340,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             try:
                 result, out = run_scenario(scenario, out, argv=argv, progress=update)
             except (ConfigError, OutputError) as exc:  # found before the trial ran
-                return _fail(str(exc), 2)
+                return fail(str(exc), 2)
             except AfterTrialError as exc:
-                return _fail(str(exc), 1)
+                return fail(str(exc), 1)
             except HitSimError as exc:
-                return _fail(f"{type(exc).__name__}: {exc}", 1)
+                return fail(f"{type(exc).__name__}: {exc}", 1)
             except Exception as exc:  # a bug in the trial or a plug-in: one line, not a traceback
-                return _fail(f"the trial failed: {_describe(exc)}; nothing was written", 1)
+                return fail(f"the trial failed: {_describe(exc)}; nothing was written", 1)
             finally:
                 close()
     except KeyboardInterrupt as exc:

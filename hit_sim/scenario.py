@@ -44,7 +44,7 @@ from typing import Any
 import yaml
 
 from hit_sim import config
-from hit_sim.cli import OneLineParser
+from hit_sim.cli import OneLineParser, fail
 from hit_sim.config import Scenario
 from hit_sim.constants import CAMERAS, NUM_PARTS, SCENARIOS_DIR
 from hit_sim.errors import ConfigError
@@ -767,8 +767,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         else:
             parser.error("nothing to do (got no FILE and no --reference; expected a scenario FILE or --reference)")
     except ConfigError as exc:
-        print(f"hit_sim: error: {exc}", file=sys.stderr)
-        return 2
+        return fail(exc, 2)
     if args.output:
         out = Path(args.output)
         partial = out.with_name(f".{out.name}.partial")
@@ -779,9 +778,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             with contextlib.suppress(OSError):  # (under a file, there is nothing to remove)
                 partial.unlink(missing_ok=True)
             what = "a folder" if out.is_dir() else (exc.strerror or str(exc))
-            print(f"hit_sim: error: -o: cannot write {str(out)!r} (got {what}; expected the path of a file to "
-                  "write)", file=sys.stderr)
-            return 2
+            return fail(f"-o: cannot write {str(out)!r} (got {what}; expected the path of a file to write)", 2)
     else:
         sys.stdout.write(text)
     return 0

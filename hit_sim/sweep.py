@@ -16,10 +16,10 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
+from hit_sim.cli import PROG, fail
 from hit_sim.errors import ConfigError, HitSimError
 from hit_sim.study.sweep import (
     DEFAULT_RUNNER,
-    PROG,
     TRIALS_DIR,
     TrialSpec,
     _slug,
@@ -103,8 +103,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             out = Path("runs") / f"{_slug(spec.name)}-{stamp}"
         n_total = len(expand(spec))
     except ConfigError as exc:
-        print(f"{PROG}: error: {exc}", file=sys.stderr)
-        return 2
+        return fail(exc, 2)
 
     bar = None
     if sys.stderr.isatty():
@@ -125,20 +124,14 @@ def main(argv: Sequence[str] | None = None) -> int:
                              ray_address=args.ray_address, resume=args.resume, runner=args.runner,
                              on_trial=tick)
     except (ConfigError, OutputError) as exc:
-        print(f"{PROG}: error: {exc}", file=sys.stderr)
-        return 2
+        return fail(exc, 2)
     except HitSimError as exc:
-        print(f"{PROG}: error: {exc}{_resume_hint(out)}", file=sys.stderr)
-        return 1
+        return fail(f"{exc}{_resume_hint(out)}", 1)
     except OSError as exc:  # a full disk, a file size limit, the folder deleted meanwhile
         where = exc.filename or out
-        print(f"{PROG}: error: the sweep cannot write {where} ({exc.strerror or exc}){_resume_hint(out)}",
-              file=sys.stderr)
-        return 1
+        return fail(f"the sweep cannot write {where} ({exc.strerror or exc}){_resume_hint(out)}", 1)
     except Exception as exc:  # a bug, not the trials (theirs are error rows): one line, not a traceback
-        print(f"{PROG}: error: the sweep stopped: {type(exc).__name__}: {' '.join(str(exc).split())[:300]}"
-              f"{_resume_hint(out)}", file=sys.stderr)
-        return 1
+        return fail(f"the sweep stopped: {type(exc).__name__}: {' '.join(str(exc).split())[:300]}{_resume_hint(out)}", 1)
     except KeyboardInterrupt as exc:
         quiet_signals()
         if bar is not None:
@@ -156,8 +149,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if rows and n_err == len(rows):
         # Every trial failed: most likely the environment (an import error, say), not the trials.
         first = next(r["error"] for r in rows if r.get("error"))
-        print(f"{PROG}: error: every trial failed; the first: {first}", file=sys.stderr)
-        return 1
+        return fail(f"every trial failed; the first: {first}", 1)
     return 0
 
 

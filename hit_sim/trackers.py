@@ -13,7 +13,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from hit_sim.cli import PROG
+from hit_sim.cli import fail
 from hit_sim.errors import ConfigError
 
 __all__ = ["build_parser", "main"]
@@ -43,8 +43,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         with stop_on_signals():
             report = benchmark(args.recordings, learn_from=args.learn_from, save_models=args.save_models)
     except ConfigError as exc:
-        print(f"{PROG}: error: {exc}", file=sys.stderr)
-        return 2
+        return fail(exc, 2)
     except KeyboardInterrupt as exc:
         print(f"hit_sim: interrupted by {signal_name(exc)}", file=sys.stderr)
         return exit_status(exc)

@@ -34,7 +34,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from hit_sim.cli import OneLineParser, path_arg
+from hit_sim.cli import OneLineParser, fail, path_arg
 
 PROG = "hit_sim.view"
 # The viewer's camera at the start (chosen): looking at the task regions from the human's side.
@@ -97,11 +97,6 @@ def display_problem() -> str | None:
         return f"no display: cannot open a window on DISPLAY={os.environ.get('DISPLAY', '')!r}"
     glfw.terminate()
     return None
-
-
-def _fail(message: str, status: int = 2) -> int:
-    print(f"hit_sim: error: {' '.join(str(message).split())}", file=sys.stderr)
-    return status
 
 
 def run_viewer(scenario: Any, *, drive: bool = False, speed: float = 1.0,
@@ -180,16 +175,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         overrides = list(args.overrides) + ([f"seed={args.seed}"] if args.seed is not None else [])
         scenario = load_scenario(args.scenario, overrides)
     except HitSimError as exc:
-        return _fail(str(exc))
+        return fail(str(exc))
     if not 0.0 < args.speed <= SPEEDS[-1]:
-        return _fail(f"--speed: must be in (0, {SPEEDS[-1]}], got {args.speed}")
+        return fail(f"--speed: must be in (0, {SPEEDS[-1]}], got {args.speed}")
     problem = display_problem()
     if problem is not None:
-        return _fail(problem)
+        return fail(problem)
     try:
         metrics = run_viewer(scenario, drive=args.drive, speed=args.speed, out=args.out)
     except KeyboardInterrupt:
-        return _fail("interrupted", 130)
+        return fail("interrupted", 130)
     print(f"{metrics['system']} / {metrics['subject']} / seed {metrics['seed']}: {metrics['termination']} "
           f"at {metrics['sim_time']:.1f} s" + (f"; wrote {args.out}" if args.out else ""))
     return 0

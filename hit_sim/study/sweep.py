@@ -39,6 +39,7 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from hit_sim.cli import PROG
 from hit_sim.errors import ConfigError, OutputError
 
 __all__ = [
@@ -53,7 +54,6 @@ __all__ = [
     "sweep_from_dict",
 ]
 
-PROG = "hit_sim"
 DEFAULT_RUNNER = "hit_sim.trial:run_trial"
 SWEEP_KEYS = ("name", "base", "grid", "list", "seeds")
 # The most trials one sweep file may expand to (chosen: 10^5 trials of a 30 s scenario are about two
