@@ -48,6 +48,7 @@ __all__ = [
     "ensure_gl_backend",
     "frame_indices",
     "render_frames",
+    "reuse_renderer",
     "states_from_trace",
     "write_video",
 ]
@@ -399,6 +400,16 @@ class ViewRenderer:
         for renderer in self._renderers:
             renderer.close()
         self._renderers = []
+
+
+def reuse_renderer(renderer: ViewRenderer | None, model: mujoco.MjModel, cfg: OutputConfig) -> ViewRenderer:
+    """The renderer that draws ``model`` as ``cfg`` says: ``renderer`` itself where it already does,
+    else a new one (``renderer``, if any, closed). The environments' ``render`` keep theirs with it."""
+    if renderer is not None and renderer.model is model and renderer.cfg == cfg:
+        return renderer
+    if renderer is not None:
+        renderer.close()
+    return ViewRenderer(model, cfg)
 
 
 def _with_offscreen(model: mujoco.MjModel, width: int, height: int) -> mujoco.MjModel:

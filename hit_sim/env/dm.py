@@ -73,7 +73,6 @@ class HitDmEnv(dm_env.Environment):
         self._pending: dm_env.TimeStep | None = None  # a first episode built for ``physics``, not yet started
         self.cost = 0.0  # the last tick's safety cost
         self._renderer: Any = None  # hit_sim.render.ViewRenderer, built at the first render
-        self._renderer_key: tuple[int, str] | None = None
         self._action_spec = {f.name: _spec(f) for f in ACTION_FIELDS}
         self._observation_spec = {f.name: _spec(f) for f in OBSERVATION_FIELDS}
 
@@ -135,15 +134,10 @@ class HitDmEnv(dm_env.Environment):
         backend when it is imported, GLFW without ``MUJOCO_GL``, which needs a display."""
         import dataclasses
 
-        from hit_sim.render import ViewRenderer
+        from hit_sim.render import reuse_renderer
 
-        model = self.physics.model.ptr
-        key = (id(model), camera)
-        if self._renderer is None or self._renderer_key != key:
-            if self._renderer is not None:
-                self._renderer.close()
-            self._renderer = ViewRenderer(model, dataclasses.replace(self.scenario.output, views=(camera,)))
-            self._renderer_key = key
+        view = dataclasses.replace(self.scenario.output, views=(camera,))
+        self._renderer = reuse_renderer(self._renderer, self.physics.model.ptr, view)
         return self._renderer.render(self.physics.data.ptr)
 
     def close(self) -> None:

@@ -294,12 +294,9 @@ class HitEnv(gym.Env):
             return None
         if self.cell.world is None:
             raise HitSimError("render() needs reset() first (there is no cell to draw yet)")
-        from hit_sim.render import ViewRenderer
+        from hit_sim.render import reuse_renderer
 
-        if self._renderer is None or self._renderer.model is not self.cell.world.model:
-            if self._renderer is not None:
-                self._renderer.close()
-            self._renderer = ViewRenderer(self.cell.world.model, self.scenario.output)
+        self._renderer = reuse_renderer(self._renderer, self.cell.world.model, self.scenario.output)
         return self._renderer.render(self.cell.world.data)
 
     def close(self) -> None:

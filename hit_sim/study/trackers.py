@@ -160,13 +160,14 @@ def jsonable(report: Any) -> Any:
 
 def format_report(report: Mapping[str, Any]) -> str:
     """The report as Markdown tables, one per level."""
+    def value(x: float, fmt: str) -> str:
+        """N/A where there is no value (a delay with no change), as the study's tables write it."""
+        return f"{x:{fmt}}" if np.isfinite(x) else "N/A"
+
     def cell(v: Sequence[float], fmt: str) -> str:
-        """Mean [95 % interval]; N/A where there is no value (a delay with no change), and no interval
-        where one recording cannot give one (as the study's tables write them)."""
-        if not np.isfinite(v[0]):
-            return "N/A"
-        if not (np.isfinite(v[1]) and np.isfinite(v[2])):
-            return f"{v[0]:{fmt}}"
+        """Mean [95 % interval]; no interval where one recording cannot give one."""
+        if not (np.isfinite(v[0]) and np.isfinite(v[1]) and np.isfinite(v[2])):
+            return value(v[0], fmt)
         return f"{v[0]:{fmt}} [{v[1]:{fmt}}, {v[2]:{fmt}}]"
 
     def count(n: int, one: str, many: str) -> str:
@@ -183,7 +184,7 @@ def format_report(report: Mapping[str, Any]) -> str:
         for name, e in report["trackers"].items():
             vs = e.get("vs_mif")
             lines.append(f"| {name} | {cell(e[f'accuracy_{level}'], '.3f')} | {cell(e[f'delay_{level}'], '.2f')} | "
-                         f"{cell([e[f'missed_{level}'][0], np.nan, np.nan], '.1f')} | "
+                         f"{value(e[f'missed_{level}'][0], '.1f')} | "
                          f"{cell(vs[f'accuracy_{level}'], '+.3f') if vs else '–'} | "
                          f"{cell(vs[f'delay_{level}'], '+.2f') if vs else '–'} |")
     return "\n".join(lines)
